@@ -1,0 +1,236 @@
+"""The `croprow` command line: detect, evaluate, bench, train, export."""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import math
+import sys
+from pathlib import Path
+
+CSV_HEADER = ["image", "valid", "anchor_x", "anchor_y", "bottom_x", "bottom_y", "theta_deg",
+              "offset_px", "shifts", "eor_y"]
+
+
+def _fmt(v: float) -> str:
+    return f"{v:.2f}" if math.isfinite(v) else ""
+
+
+def _scan_params(a):
+    from .scan import ScanParams
+
+    return ScanParams(refine_px=a.refine_px)
+
+
+def _perception(a):
+    """The RowPerception for --detector, or None when --masks replaces the segmentation."""
+    from .perception import PerceptionConfig, RowPerception
+
+    if a.masks is not None:
+        return None
+    if a.detector == "unet" and a.model is None:
+        from .segmentation.infer import DEFAULT_MODEL
+
+        if not DEFAULT_MODEL.exists():
+            raise FileNotFoundError(f"the shipped U-Net model is missing ({DEFAULT_MODEL}); "
+                                    "train one with `croprow train`, or pass --model or --masks")
+    return RowPerception(PerceptionConfig(detector=a.detector, model=a.model, backend=a.backend,
+                                          threads=a.threads, scan=_scan_params(a)))
+
+
+def _detect_fn(a, perception):
+    """image path -> (mask or None, RowDetection); with --masks, the scan reads the mask files."""
+    from .imageio import binary_label, find_by_stem, read_color, read_gray
+    from .scan import triangle_scan
+
+    scan = _scan_params(a)
+
+    def detect(path: Path):
+        if perception is None:
+            mpath = find_by_stem(a.masks, path.stem)
+            if mpath is None:
+                raise FileNotFoundError(f"no mask for {path.name} in {a.masks}")
+            mask = binary_label(read_gray(mpath), 512)
+            return mask, triangle_scan(mask, scan)
+        return perception.detect_image(read_color(path))
+
+    return detect
+
+
+def _cmd_detect(a) -> int:
+    from .detection import RowDetection
+    from .imageio import list_images, read_color
+    from .overlay import draw_overlay
+
+    images = list_images(a.images)
+    if not images:
+        raise FileNotFoundError(f"no images in {a.images}")
+    perception = _perception(a)
+    detect = _detect_fn(a, perception)
+    out = Path(a.out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    if a.overlays:
+        Path(a.overlays).mkdir(parents=True, exist_ok=True)
+    n_valid = 0
+    with out.open("w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(CSV_HEADER)
+        for path in images:
+            mask = None
+            try:
+                mask, det = detect(path)
+            except (ValueError, FileNotFoundError) as exc:
+                print(f"warning: {path.name}: {exc}", file=sys.stderr)
+                det = RowDetection.invalid()
+            n_valid += det.valid
+            w.writerow([path.name, int(det.valid), _fmt(det.anchor_x), _fmt(det.anchor_y), _fmt(det.bottom_x),
+                        _fmt(det.bottom_y), _fmt(det.theta_deg), _fmt(det.offset_px), det.shifts,
+                        _fmt(det.eor_raw)])
+            if a.overlays:
+                try:
+                    bgr = read_color(path)
+                except ValueError:
+                    continue
+                import cv2
+
+                cv2.imwrite(str(Path(a.overlays) / f"{path.stem}.png"),
+                            draw_overlay(bgr, mask, det, _scan_params(a)))
+    print(f"{len(images)} images, {n_valid} with a row -> {out}")
+    return 0
+
+
+def _cmd_evaluate(a) -> int:
+    from .evaluation import evaluate_dataset
+
+    perception = _perception(a)
+    detect = _detect_fn(a, perception)
+    summary = evaluate_dataset(a.dataset, lambda p: detect(Path(p))[1], a.out,
+                               images_per_class=a.images_per_class, progress=True)
+    overall = summary.get("overall", summary)
+    print(json.dumps({k: overall[k] for k in overall if not isinstance(overall[k], (dict, list))}, indent=1))
+    print(f"report: {Path(a.out) / 'report.md'}")
+    return 0
+
+
+def _cmd_bench(a) -> int:
+    from . import bench
+
+    if a.stage == "scan":
+        res = bench.bench_scan(n=a.n)
+        print(f"triangle scan + EOR scan on 512x512 masks: median {res['scan_ms']:.3f} ms "
+              f"(p90 {res['scan_ms_p90']:.3f} ms, {res['n']} runs)")
+    else:
+        if a.images is None:
+            raise ValueError("bench needs --images DIR (or --stage scan)")
+        res = bench.bench_perception(a.images, n=a.n, model=a.model, threads=a.threads,
+                                     backend=a.backend)
+        print(f"segmentation {res['segmentation_fps']:.1f} frames/s, scan {res['scan_ms']:.3f} ms, "
+              f"total {res['total_fps']:.1f} frames/s (read + resize + infer + scan, "
+              f"{res['threads']} threads, nproc {res['nproc']})")
+    if a.json:
+        Path(a.json).parent.mkdir(parents=True, exist_ok=True)
+        Path(a.json).write_text(json.dumps(res, indent=1))
+    return 0
+
+
+def _cmd_train(a) -> int:
+    from .segmentation.model import UNetConfig
+    from .segmentation.train import TrainConfig, train
+
+    cfg = TrainConfig(data=a.data, val=a.val, out=a.out, epochs=a.epochs, batch_size=a.batch_size,
+                      lr=a.lr, dice_weight=a.dice_weight, seed=a.seed, threads=a.threads,
+                      max_minutes=a.max_minutes,
+                      model=UNetConfig(base_width=a.width, depth=a.depth, input_size=a.input_size,
+                                       stem_stride=a.stem_stride))
+    result = train(cfg, resume=a.resume)
+    out = Path(a.out)
+    if (out / "model.pt").exists() and not a.no_export:
+        from .segmentation.export import export_onnx
+        onnx_path = export_onnx(out / "model.pt", out / "model.onnx")
+        print(f"exported {onnx_path}")
+    print(f"best val eps_paper {result['best_eps_paper']:.4f}")
+    return 0
+
+
+def _cmd_export(a) -> int:
+    from .segmentation.export import export_onnx
+
+    print(f"exported {export_onnx(a.model, a.out)}")
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(prog="croprow", description=__doc__)
+    sub = ap.add_subparsers(dest="command", required=True)
+
+    def detector_args(p):
+        p.add_argument("--detector", choices=("unet", "exg"), default="unet")
+        p.add_argument("--masks", type=Path, help="scan these masks (same stems) instead of segmenting")
+        p.add_argument("--model", help="model folder, .onnx or (torch backend) model.pt; default: shipped")
+        p.add_argument("--backend", choices=("onnx", "torch"), default="onnx")
+        p.add_argument("--threads", type=int, default=2, help="inference threads")
+        p.add_argument("--refine-px", type=float, default=0.0,
+                       help="refit the scanned row to mask pixels within this band [px]; 0: paper's scan")
+
+    d = sub.add_parser("detect", help="detect the central crop row in a folder of images")
+    d.add_argument("--images", required=True, type=Path)
+    detector_args(d)
+    d.add_argument("--out", required=True, help="CSV file")
+    d.add_argument("--overlays", help="folder for overlay PNGs")
+    d.set_defaults(func=_cmd_detect)
+
+    v = sub.add_parser("evaluate", help="epsilon score of a detector on a CRDLD-layout folder")
+    v.add_argument("--dataset", required=True, type=Path, help="folder with image/ and label/")
+    detector_args(v)
+    v.add_argument("--images-per-class", type=int, help="K images per data class (CRDLD v2.1: 10)")
+    v.add_argument("--out", required=True, help="output folder for tables, plots and report.md")
+    v.set_defaults(func=_cmd_evaluate)
+
+    b = sub.add_parser("bench", help="benchmark the scan or the whole perception")
+    b.add_argument("--stage", choices=("scan", "all"), default="all")
+    b.add_argument("--images", type=Path, help="images for the perception benchmark")
+    b.add_argument("--n", type=int, default=200, help="timed frames (after warm-up)")
+    b.add_argument("--model", help="model folder or .onnx; default: shipped")
+    b.add_argument("--backend", choices=("onnx", "torch"), default="onnx")
+    b.add_argument("--threads", type=int, default=2)
+    b.add_argument("--json", help="write the figures to this JSON file")
+    b.set_defaults(func=_cmd_bench)
+
+    t = sub.add_parser("train", help="train the crop-row U-Net on CRDLD-layout folders")
+    t.add_argument("--data", nargs="+", required=True, help="training folders with image/ and label/")
+    t.add_argument("--val", required=True, help="validation folder with image/ and label/")
+    t.add_argument("--out", required=True, help="output folder (models/NAME)")
+    t.add_argument("--epochs", type=int, default=30)
+    t.add_argument("--batch-size", type=int, default=8)
+    t.add_argument("--lr", type=float, default=2e-3)
+    t.add_argument("--dice-weight", type=float, default=0.5)
+    t.add_argument("--width", type=int, default=16, help="base width of the U-Net")
+    t.add_argument("--depth", type=int, default=4)
+    t.add_argument("--input-size", type=int, default=256)
+    t.add_argument("--stem-stride", type=int, default=2, choices=(1, 2))
+    t.add_argument("--seed", type=int, default=0)
+    t.add_argument("--threads", type=int, default=2)
+    t.add_argument("--max-minutes", type=float, default=0.0, help="stop after this wall time")
+    t.add_argument("--resume", action="store_true", help="continue from OUT/checkpoint.pt")
+    t.add_argument("--no-export", action="store_true", help="skip the ONNX export at the end")
+    t.set_defaults(func=_cmd_train)
+
+    e = sub.add_parser("export", help="export a checkpoint (model.pt) to ONNX")
+    e.add_argument("--model", required=True, help="model.pt written by train")
+    e.add_argument("--out", required=True, help="X.onnx")
+    e.set_defaults(func=_cmd_export)
+    return ap
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        return args.func(args)
+    except (FileNotFoundError, ValueError) as exc:
+        print(f"croprow {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,213 @@
+"""Typed, validated parameters of the controllers, the exit manoeuvre and the row-end state machine.
+
+Every dataclass validates itself on construction and raises ``ValueError`` on a bad value (fail
+fast: a mistyped launch-file parameter must not reach the wheels). Units are in the comments.
+Sign conventions follow ROS REP-103: base_link x forward, y left, z up; a positive angular velocity
+turns the robot to the left (counter-clockwise seen from above).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, replace
+
+from .. import SCAN_SIZE
+
+#: clearpath husky_velocity_controller caps (SPEC "Husky facts").
+HUSKY_MAX_V = 1.0       # [m/s]
+HUSKY_MAX_OMEGA = 2.0   # [rad/s]
+
+
+def _finite(name: str, value: float) -> float:
+    try:
+        value = float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be a number, got {value!r}") from None
+    if not math.isfinite(value):
+        raise ValueError(f"{name} must be finite, got {value}")
+    return value
+
+
+def _check_range(name: str, value: float, lo: float | None = None, hi: float | None = None,
+                 lo_open: bool = False, hi_open: bool = False) -> None:
+    value = _finite(name, value)
+    if lo is not None and (value < lo or (lo_open and value == lo)):
+        raise ValueError(f"{name} must be {'>' if lo_open else '>='} {lo}, got {value}")
+    if hi is not None and (value > hi or (hi_open and value == hi)):
+        raise ValueError(f"{name} must be {'<' if hi_open else '<='} {hi}, got {value}")
+
+
+@dataclass(frozen=True)
+class RobotLimits:
+    """Velocity limits every output twist is clamped to (defaults: the Husky's controller caps)."""
+
+    max_v: float = HUSKY_MAX_V          # [m/s] |v| limit, (0, 1.0]
+    max_omega: float = HUSKY_MAX_OMEGA  # [rad/s] |omega| limit, (0, 2.0]
+
+    def __post_init__(self):
+        _check_range("max_v", self.max_v, 0.0, HUSKY_MAX_V, lo_open=True)
+        _check_range("max_omega", self.max_omega, 0.0, HUSKY_MAX_OMEGA, lo_open=True)
+
+
+@dataclass(frozen=True)
+class CameraIntrinsics:
+    """Pinhole intrinsics in the scan space (the full image resized to ``width`` x ``height``)."""
+
+    fx: float = 610.0 * SCAN_SIZE / 640  # [px] focal length along x (D435i 640x480: 610 px)
+    fy: float = 610.0 * SCAN_SIZE / 480  # [px] focal length along y
+    cx: float = (SCAN_SIZE - 1) / 2.0    # [px] principal point x
+    cy: float = (SCAN_SIZE - 1) / 2.0    # [px] principal point y
+    width: int = SCAN_SIZE   # [px]
+    height: int = SCAN_SIZE  # [px]
+
+    def __post_init__(self):
+        for name in ("fx", "fy"):
+            _check_range(name, getattr(self, name), 0.0, lo_open=True)
+        for name in ("cx", "cy"):
+            _finite(name, getattr(self, name))
+        if int(self.width) < 2 or int(self.height) < 2:
+            raise ValueError(f"image size must be >= 2x2, got {self.width}x{self.height}")
+
+    @classmethod
+    def from_camera_info(cls, k, width: int, height: int, scan_size: int = SCAN_SIZE
+                         ) -> "CameraIntrinsics":
+        """Intrinsics of a ``camera_info`` (row-major 3x3 ``K``, image ``width`` x ``height``)
+        scaled to the ``scan_size`` square scan space (the full image resized, as cv2.resize
+        does: pixel centres map by u' = (u + 0.5) * s - 0.5)."""
+        k = [float(x) for x in k]
+        if len(k) != 9:
+            raise ValueError(f"K must have 9 elements, got {len(k)}")
+        if int(width) < 2 or int(height) < 2:
+            raise ValueError(f"camera_info size must be >= 2x2, got {width}x{height}")
+        sx, sy = scan_size / float(width), scan_size / float(height)
+        return cls(fx=k[0] * sx, fy=k[4] * sy, cx=(k[2] + 0.5) * sx - 0.5,
+                   cy=(k[5] + 0.5) * sy - 0.5, width=scan_size, height=scan_size)
+
+    @classmethod
+    def d435i_640x480(cls) -> "CameraIntrinsics":
+        """Nominal RealSense D435i colour intrinsics at 640x480 (fx = fy = 610 px), scaled."""
+        return cls.from_camera_info([610.0, 0, 319.5, 0, 610.0, 239.5, 0, 0, 1], 640, 480)
+
+
+@dataclass(frozen=True)
+class CameraMounting:
+    """Camera pose on the robot: on the centre line, ``forward`` ahead of base_link, ``height``
+    above the ground, optical axis pitched ``tilt`` below the horizontal.
+
+    Defaults: a mast on the Husky's front bumper plate (the paper's simulated Husky looks down at
+    the rows from about 1 m); with a D435i at 640x480 (43 deg vertical field of view) the image's
+    top edge then looks 13.5 deg below the horizon, 4.2 m ahead, so the rows converge near the top.
+    """
+
+    height: float = 1.0                  # [m] optical centre above the ground, (0.1, 5]
+    tilt: float = math.radians(35.0)     # [rad] pitch below the horizontal, (0, pi/2)
+    forward: float = 0.4                 # [m] ahead of base_link (rotation centre), [-2, 2]
+
+    def __post_init__(self):
+        _check_range("height", self.height, 0.1, 5.0)
+        _check_range("tilt", self.tilt, 0.0, math.pi / 2, lo_open=True, hi_open=True)
+        _check_range("forward", self.forward, -2.0, 2.0)
+
+
+@dataclass(frozen=True)
+class PLawParams:
+    """The paper's proportional law (Sec. IV-D): omega = alpha * (w_theta*dtheta + w_offset*dP).
+
+    dtheta is the row's angle to the vertical [rad] and dP = P_r.x - W/2 [px] (RowDetection's
+    theta_rad and offset_px, both positive when the row lies to the right). ``alpha`` is negative
+    because REP-103's omega turns left when positive: a row to the right needs omega < 0.
+    """
+
+    v: float = 0.5              # [m/s] constant forward speed, [0, max_v]
+    alpha: float = -1.6         # [rad/s] proportional gain, < 0
+    w_theta: float = 1.0        # [1/rad] weight of the heading error, >= 0
+    w_offset: float = 1.0 / 256  # [1/px] weight of the offset error (1/256: per half width), >= 0
+    limits: RobotLimits = field(default_factory=RobotLimits)
+
+    def __post_init__(self):
+        _check_range("v", self.v, 0.0, self.limits.max_v)
+        _check_range("alpha", self.alpha, hi=0.0, hi_open=True)
+        _check_range("w_theta", self.w_theta, 0.0)
+        _check_range("w_offset", self.w_offset, 0.0)
+        if self.w_theta == 0.0 and self.w_offset == 0.0:
+            raise ValueError("w_theta and w_offset must not both be zero")
+
+
+@dataclass(frozen=True)
+class IbvsParams:
+    """Image-based visual servoing on ViSP (Cherubini-Chaumette row features, v imposed).
+
+    Features s = (X, theta): the row line's x at image row ``y_ref`` and its angle, in normalised
+    coordinates (vpFeatureLine on the ground plane). The desired line is the image's vertical
+    through the principal point (the row under the robot's centre line, parallel to it). omega
+    minimises || W (J_v v + J_omega omega + gain * e) ||, W = diag(w_x, w_theta); the linearised
+    closed loop then has the real poles -gain and -a*v with a = J_omega^T W J_lat / J_omega^T W
+    J_omega [1/m] (about 0.9 /m by default), so both errors converge without oscillation.
+    """
+
+    v: float = 0.5             # [m/s] imposed forward speed, [0, max_v]
+    gain: float = 1.2          # [1/s] feature error convergence rate lambda, (0, 20]
+    w_x: float = 1.0           # [-] weight of the X (lateral image position) error, >= 0
+    w_theta: float = 0.1       # [-] weight of the theta (line angle) error, >= 0
+    y_ref: float = float(SCAN_SIZE - 1)  # [px] scan-space row of the X feature (P_r's row)
+    camera: CameraIntrinsics = field(default_factory=CameraIntrinsics.d435i_640x480)
+    mounting: CameraMounting = field(default_factory=CameraMounting)
+    limits: RobotLimits = field(default_factory=RobotLimits)
+
+    def __post_init__(self):
+        _check_range("v", self.v, 0.0, self.limits.max_v)
+        _check_range("gain", self.gain, 0.0, 20.0, lo_open=True)
+        _check_range("w_x", self.w_x, 0.0)
+        _check_range("w_theta", self.w_theta, 0.0)
+        if self.w_x == 0.0 and self.w_theta == 0.0:
+            raise ValueError("w_x and w_theta must not both be zero")
+        _check_range("y_ref", self.y_ref, 0.0, 4.0 * self.camera.height)
+
+    def with_camera(self, camera: CameraIntrinsics) -> "IbvsParams":
+        """The same parameters with the intrinsics of a new ``camera_info``."""
+        return replace(self, camera=camera)
+
+
+@dataclass(frozen=True)
+class ExitParams:
+    """Exit manoeuvre (Sec. IV-E): omega(t) = omega_EOR * exp(-decay * t), v unchanged, halt at T_e."""
+
+    decay: float = 0.01        # [1/s] lambda of the exponential decay, [0, 10]
+    duration: float = 20.0     # [s] T_e, time from the exit's start to the halt, (0, 600]
+
+    def __post_init__(self):
+        _check_range("decay", self.decay, 0.0, 10.0)
+        _check_range("duration", self.duration, 0.0, 600.0, lo_open=True)
+
+
+@dataclass(frozen=True)
+class StateMachineParams:
+    """Row-end state machine and watchdog."""
+
+    rate_hz: float = 20.0          # [Hz] output rate of the command, [10, 1000] (Husky: 0.25 s timeout)
+    row_timeout: float = 0.3       # [s] no CropRow for longer -> SAFE_STOP, (0, 5]
+    follow_timeout: float = 0.3    # [s] no follow twist for longer -> SAFE_STOP (external follow only)
+    invalid_grace: float = 0.5     # [s] invalid rows for longer -> SAFE_STOP (while FOLLOWING), [0, 10]
+    min_confidence: float = 0.0    # [-] a row counts as good when valid and confidence >= this, [0, 1]
+    acquire_frames: int = 3        # [frames] consecutive good rows to start FOLLOWING, >= 1
+    recover_frames: int = 2        # [frames] consecutive good rows to leave SAFE_STOP, >= 1
+    eor_band: tuple[float, float] = (0.4 * SCAN_SIZE, 0.6 * SCAN_SIZE)  # [px] [2h, 3h], h = 0.2*512
+    exit_confirm_frames: int = 1   # [frames] consecutive in-band filtered EORs to start EXITING
+    exit: ExitParams = field(default_factory=ExitParams)
+    limits: RobotLimits = field(default_factory=RobotLimits)
+
+    def __post_init__(self):
+        _check_range("rate_hz", self.rate_hz, 10.0, 1000.0)
+        _check_range("row_timeout", self.row_timeout, 0.0, 5.0, lo_open=True)
+        _check_range("follow_timeout", self.follow_timeout, 0.0, 5.0, lo_open=True)
+        _check_range("invalid_grace", self.invalid_grace, 0.0, 10.0)
+        _check_range("min_confidence", self.min_confidence, 0.0, 1.0)
+        for name in ("acquire_frames", "recover_frames", "exit_confirm_frames"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or int(value) != value or value < 1:
+                raise ValueError(f"{name} must be an integer >= 1, got {value!r}")
+        if len(self.eor_band) != 2:
+            raise ValueError(f"eor_band must be (low, high), got {self.eor_band!r}")
+        lo, hi = (_finite("eor_band", b) for b in self.eor_band)
+        if not 0.0 <= lo < hi:
+            raise ValueError(f"eor_band must satisfy 0 <= low < high, got {self.eor_band!r}")

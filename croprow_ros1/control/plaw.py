@@ -1,0 +1,38 @@
+"""The paper's proportional steering law (Sec. IV-D)."""
+
+from __future__ import annotations
+
+import math
+
+from ..detection import RowDetection
+from .params import PLawParams
+from .twist import ZERO, Twist, safe_twist
+
+
+class PaperPController:
+    """omega = alpha * (w_theta * dtheta + w_offset * dP) at the constant forward speed ``v``.
+
+    dtheta [rad] and dP [px] are the detection's ``theta_rad`` and ``offset_px``. An invalid or
+    non-finite detection gives a zero twist; omega is clamped to the robot's limits.
+    """
+
+    def __init__(self, params: PLawParams | None = None):
+        self.params = params or PLawParams()
+
+    def omega(self, dtheta: float, dp: float) -> float:
+        """Unclamped law [rad/s] (nan for a non-finite input)."""
+        p = self.params
+        return p.alpha * (p.w_theta * dtheta + p.w_offset * dp)
+
+    def compute(self, det: RowDetection | None) -> Twist:
+        if det is None or not det.valid:
+            return ZERO
+        try:
+            dtheta, dp = float(det.theta_rad), float(det.offset_px)
+        except (TypeError, ValueError):
+            return ZERO
+        if not (math.isfinite(dtheta) and math.isfinite(dp)):
+            return ZERO
+        return safe_twist(self.params.v, self.omega(dtheta, dp), self.params.limits)
+
+    __call__ = compute

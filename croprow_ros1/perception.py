@@ -1,0 +1,82 @@
+"""Camera image -> crop-row mask -> central row: the detector the CLI, benchmarks and nodes share."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from .detection import RowDetection
+from .eor import EndOfRowFilter, EorParams
+from .scan import ScanParams, prepare_mask, triangle_scan
+
+DETECTORS = ("unet", "exg")
+
+
+@dataclass
+class PerceptionConfig:
+    """Which detector runs and how (one typed config for CLI and nodes)."""
+
+    detector: str = "unet"            # "unet" (segmentation + triangle scan) or "exg" (baseline)
+    model: str | None = None          # model folder or file; None: the shipped model
+    backend: str = "onnx"             # "onnx" (default) or "torch"
+    threads: int = 2                  # inference threads
+    scan: ScanParams = field(default_factory=ScanParams)
+
+    def __post_init__(self):
+        if self.detector not in DETECTORS:
+            raise ValueError(f"detector must be one of {DETECTORS}, got {self.detector!r}")
+
+
+class RowPerception:
+    """Stateful per-camera perception: segmentation (or ExG), triangle scan, EOR filter."""
+
+    def __init__(self, config: PerceptionConfig | None = None, eor: EorParams | None = None):
+        self.config = cfg = config or PerceptionConfig()
+        self.segmenter = None
+        if cfg.detector == "unet":
+            from .segmentation.infer import load_segmenter
+
+            self.segmenter = load_segmenter(cfg.model, cfg.backend, cfg.threads)
+        self.eor = EndOfRowFilter(eor)
+
+    def segment(self, bgr: np.ndarray) -> np.ndarray:
+        """512x512 float32 crop-row mask of a BGR image (probabilities, or the ExG plant mask)."""
+        if self.segmenter is not None:
+            return self.segmenter(bgr)
+        from .baseline_exg import exg_mask
+
+        return prepare_mask(exg_mask(bgr))
+
+    def detect_image(self, bgr: np.ndarray) -> tuple[np.ndarray, RowDetection]:
+        """One frame, no sequence state: (mask, detection)."""
+        if self.segmenter is None:
+            from .baseline_exg import detect_exg
+
+            det, debug = detect_exg(bgr, return_debug=True)
+            return prepare_mask(debug.mask), det
+        mask = self.segmenter(bgr)
+        return mask, triangle_scan(mask, self.config.scan)
+
+    def detect_mask(self, mask: np.ndarray) -> RowDetection:
+        return triangle_scan(mask, self.config.scan)
+
+    def process(self, bgr: np.ndarray) -> tuple[np.ndarray, RowDetection]:
+        """One frame of a sequence: detection plus the filtered end of row."""
+        mask, det = self.detect_image(bgr)
+        return mask, self.eor.update(det)
+
+    def process_mask(self, mask: np.ndarray) -> RowDetection:
+        return self.eor.update(self.detect_mask(mask))
+
+    def reset(self) -> None:
+        """Forget the end-of-row state (call between rows)."""
+        self.eor.reset()
+
+
+def model_description(perception: RowPerception) -> str:
+    seg = perception.segmenter
+    if seg is None:
+        return "ExG baseline"
+    return f"U-Net ({seg.backend}, {Path(seg.path).name}, input {seg.input_size})"

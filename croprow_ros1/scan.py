@@ -1,0 +1,212 @@
+"""Triangle scan (de Silva et al., Sec. IV-B) and end-of-row scan (Sec. IV-C) on a crop-row mask.
+
+All coordinates are in the 512x512 scan space (x right, y down). Both scans are vectorised:
+the anchor scan is a column sum, the line scan one gather of every candidate segment's pixels.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+from . import SCAN_SIZE
+from .detection import RowDetection
+
+
+@dataclass(frozen=True)
+class ScanParams:
+    """Triangle-scan parameters; defaults are the paper's (fractions are of W or H)."""
+
+    roi_scale: float = 0.2           # s: anchor ROI height h = s*H [fraction of H]
+    anchor_x_min: float = 0.2        # anchor columns start [fraction of W]
+    anchor_x_max: float = 0.7        # anchor columns end [fraction of W]
+    anchor_threshold: float = 40.0   # min best column sum for a valid anchor [mask units, 0/1 mask]
+    max_shifts: int = 2              # n_max: anchor ROI shifts down by h at most this often
+    fallback_anchor: float | None = 277.0  # A when every band fails [px]; None: report invalid
+    min_confidence: float = 0.02     # below: no row structure in the mask, valid = False [0, 1]
+    eor_method: str = "argmax"       # "argmax" (paper: row of max row sum) or "edge" (first row
+                                     # reaching half the band's max row sum)
+    refine_px: float = 0.0           # >0: refit the row to mask pixels within this band [px]
+    binarize: float | None = None    # threshold a probability mask first (None: scan as given)
+
+    def __post_init__(self):
+        if not 0.0 < self.roi_scale <= 1.0 / 3.0:
+            raise ValueError(f"roi_scale must be in (0, 1/3], got {self.roi_scale}")
+        if not 0.0 <= self.anchor_x_min < self.anchor_x_max <= 1.0:
+            raise ValueError("need 0 <= anchor_x_min < anchor_x_max <= 1")
+        if self.anchor_threshold < 0 or not math.isfinite(self.anchor_threshold):
+            raise ValueError(f"anchor_threshold must be finite and >= 0, got {self.anchor_threshold}")
+        if self.max_shifts not in (0, 1, 2):
+            raise ValueError(f"max_shifts must be 0, 1 or 2, got {self.max_shifts}")
+        if self.eor_method not in ("argmax", "edge"):
+            raise ValueError(f"eor_method must be 'argmax' or 'edge', got {self.eor_method!r}")
+        if self.refine_px < 0:
+            raise ValueError(f"refine_px must be >= 0, got {self.refine_px}")
+        if self.fallback_anchor is not None and not 0 <= self.fallback_anchor < SCAN_SIZE:
+            raise ValueError(f"fallback_anchor must be in [0, {SCAN_SIZE}), got {self.fallback_anchor}")
+
+    @property
+    def band_height(self) -> int:
+        return int(self.roi_scale * SCAN_SIZE)
+
+
+#: No anchor band held a valid anchor (every shift failed): the rows ahead have ended.
+SHIFTS_ALL_FAILED = 3
+
+
+def prepare_mask(mask: np.ndarray) -> np.ndarray:
+    """Return a 512x512 float32 mask in [0, 1] from any binary, 0-255 or probability mask.
+
+    NaN and -inf become 0, +inf 1; 3-channel masks are averaged; other sizes are resized (nearest for
+    integer masks, bilinear for probabilities). Raises ValueError on an unusable array.
+    """
+    m = np.asarray(mask)
+    if m.size == 0:
+        raise ValueError("mask is empty")
+    if m.ndim == 3 and m.shape[2] in (1, 3, 4):
+        m = m[..., :3].mean(axis=2) if m.shape[2] > 1 else m[..., 0]
+    if m.ndim != 2:
+        raise ValueError(f"mask must be HxW (or HxWxC), got shape {m.shape}")
+    if m.dtype == np.bool_:
+        m = m.view(np.uint8)
+    integer = np.issubdtype(m.dtype, np.integer)
+    if integer:
+        peak = int(m.max())
+        scale = 1.0 if peak <= 1 else (255.0 if peak <= 255 else 65535.0)
+        m = m.astype(np.float32)
+        if scale != 1.0:
+            m *= np.float32(1.0 / scale)
+        np.clip(m, 0.0, 1.0, out=m)
+    else:
+        m = np.fmax(m.astype(np.float32, copy=False), np.float32(0.0))  # NaN -> 0 (copies)
+        peak = float(m.max())
+        if 1.0 < peak < math.inf:
+            m *= np.float32(1.0 / (65535.0 if peak > 255.0 else 255.0))
+        np.fmin(m, np.float32(1.0), out=m)
+    if m.shape != (SCAN_SIZE, SCAN_SIZE):
+        interp = cv2.INTER_NEAREST if integer else cv2.INTER_LINEAR
+        m = cv2.resize(m, (SCAN_SIZE, SCAN_SIZE), interpolation=interp)
+    return np.ascontiguousarray(m, dtype=np.float32)
+
+
+_ROWS = np.arange(SCAN_SIZE, dtype=np.float32)
+_ROW_IDX = np.arange(SCAN_SIZE, dtype=np.int32)
+_ROW_BASE = _ROW_IDX * SCAN_SIZE
+
+
+def _line_sums(mask: np.ndarray, ax: int, px: np.ndarray) -> np.ndarray:
+    """Sum of mask pixels on each segment (ax, 0) -> (px_i, H-1), one sample per image row.
+
+    Integer arithmetic: x(y) = ax + round((px - ax) * y / (H - 1)).
+    """
+    n = SCAN_SIZE - 1
+    dx = (px.astype(np.int32) - int(ax))[:, None] * _ROW_IDX[None, :]
+    xs = int(ax) + np.floor_divide(2 * dx + n, 2 * n)
+    np.clip(xs, 0, n, out=xs)
+    xs += _ROW_BASE
+    return mask.ravel().take(xs).sum(axis=1)
+
+
+def _plateau_argmax(values: np.ndarray) -> float:
+    """Index of the maximum; on a plateau of equal maxima (a thick line), the plateau's centre.
+
+    np.argmax alone returns the plateau's first index, which biases every thick mask line by
+    half its width to the left.
+    """
+    best = values.max()
+    at_max = np.flatnonzero(values >= best - 1e-6 * max(abs(float(best)), 1.0))
+    first = int(at_max[0])
+    breaks = np.flatnonzero(np.diff(at_max) != 1)
+    last = int(at_max[breaks[0]]) if breaks.size else int(at_max[-1])
+    return 0.5 * (first + last)
+
+
+def _candidate_range(ax: float) -> tuple[int, int]:
+    """Bottom-edge candidates [B, C] of the triangle ROI (paper Eq. 4)."""
+    H = SCAN_SIZE
+    b = 0.4 * H if ax <= 0.6 * H else ax - 0.2 * H
+    c = 0.9 * H if ax >= 0.7 * H else ax + 0.2 * H
+    lo, hi = math.ceil(b), math.floor(c)
+    return lo, max(lo, min(hi, H - 1))
+
+
+def eor_scan(mask: np.ndarray, shifts: int, params: ScanParams) -> float:
+    """End-of-row image row in the band [(n-1)h, nh] above the shifted anchor ROI."""
+    h = params.band_height
+    y0, y1 = (shifts - 1) * h, min(shifts * h, SCAN_SIZE)
+    sums = mask[y0:y1].sum(axis=1)
+    if params.eor_method == "edge" and sums.max() > 0:
+        return float(y0 + int(np.argmax(sums >= 0.5 * sums.max())))
+    return float(y0 + int(np.argmax(sums)))
+
+
+def _refine(mask: np.ndarray, ax: float, bx: float, half_width: float) -> tuple[float, float] | None:
+    """Weighted least-squares refit x = a*y + b of the mask pixels near the scanned row."""
+    r = math.ceil(half_width)
+    offsets = np.arange(-r, r + 1, dtype=np.float32)
+    for _ in range(2):
+        centre = ax + (bx - ax) * _ROWS / (SCAN_SIZE - 1)
+        cols = np.rint(centre)[:, None] + offsets[None, :]
+        inside = (cols >= 0) & (cols < SCAN_SIZE)
+        idx = np.clip(cols, 0, SCAN_SIZE - 1).astype(np.intp)
+        w = mask[np.arange(SCAN_SIZE)[:, None], idx] * inside
+        row_w = w.sum(axis=1)
+        keep = row_w > 1e-3
+        if keep.sum() < SCAN_SIZE // 8:
+            return None
+        x_c = (w * cols).sum(axis=1)[keep] / row_w[keep]
+        y = _ROWS[keep]
+        a, b = np.polyfit(y, x_c, 1, w=np.sqrt(row_w[keep]))
+        ax, bx = float(b), float(a * (SCAN_SIZE - 1) + b)
+    return ax, bx
+
+
+def triangle_scan(mask: np.ndarray, params: ScanParams | None = None) -> RowDetection:
+    """Find the central crop row in a mask: anchor scan, line scan and (if shifted) EOR scan."""
+    p = params or ScanParams()
+    m = prepare_mask(mask)
+    if p.binarize is not None:
+        m = (m >= p.binarize).astype(np.float32)
+    h = p.band_height
+    x0, x1 = round(p.anchor_x_min * SCAN_SIZE), round(p.anchor_x_max * SCAN_SIZE)
+
+    shifts, anchor, anchor_score = 0, None, 0.0
+    for n in range(p.max_shifts + 1):
+        col = m[n * h:(n + 1) * h, x0:x1].sum(axis=0)
+        anchor_score = float(col.max())
+        shifts = n
+        if anchor_score >= p.anchor_threshold and anchor_score > 0:
+            anchor = float(x0 + _plateau_argmax(col))
+            break
+    if anchor is None:
+        shifts = SHIFTS_ALL_FAILED
+        if p.fallback_anchor is None:
+            det = RowDetection.invalid(shifts=shifts, anchor_score=anchor_score)
+            det.eor_raw = eor_scan(m, shifts, p)
+            return det
+        anchor = float(p.fallback_anchor)
+
+    lo, hi = _candidate_range(anchor)
+    cand = np.arange(lo, hi + 1, dtype=np.int32)
+    sums = _line_sums(m, round(anchor), cand)
+    line_score = float(sums.max())
+    confidence = float(np.clip((line_score - float(np.median(sums))) / SCAN_SIZE * 4.0, 0.0, 1.0))
+    if shifts == SHIFTS_ALL_FAILED:
+        confidence *= 0.5
+    eor_raw = eor_scan(m, shifts, p) if shifts >= 1 else math.nan
+
+    top, bottom = anchor, float(lo + _plateau_argmax(sums))
+    if p.refine_px > 0:
+        refined = _refine(m, top, bottom, p.refine_px)
+        if refined is not None:
+            top, bottom = refined
+    if line_score <= 0 or confidence < p.min_confidence:
+        det = RowDetection.invalid(shifts=shifts, anchor_score=anchor_score)
+        det.line_score, det.confidence, det.eor_raw = line_score, confidence, eor_raw
+        return det
+    return RowDetection.from_points(top, 0.0, bottom, float(SCAN_SIZE - 1), shifts=shifts,
+                                    eor_raw=eor_raw, anchor_score=anchor_score,
+                                    line_score=line_score, confidence=confidence)

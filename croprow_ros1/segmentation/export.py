@@ -1,0 +1,58 @@
+"""Export a trained checkpoint (model.pt) to ONNX with the sigmoid and the input contract inside."""
+
+from __future__ import annotations
+
+import json
+import warnings
+from pathlib import Path
+
+import torch
+
+from .model import UNet, UNetConfig
+
+#: ONNX metadata key holding the UNetConfig as JSON (read by the ONNX Runtime backend).
+CONFIG_KEY = "croprow_unet_config"
+
+
+class _WithSigmoid(torch.nn.Module):
+    def __init__(self, net: torch.nn.Module):
+        super().__init__()
+        self.net = net
+
+    def forward(self, x):
+        return torch.sigmoid(self.net(x))
+
+
+def load_checkpoint(path: str | Path) -> tuple[UNet, dict]:
+    """Load a model.pt written by training; raise ValueError naming the problem when it is unusable."""
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"model checkpoint not found: {path}")
+    try:
+        ck = torch.load(path, map_location="cpu", weights_only=False)
+        model = UNet(UNetConfig(**ck["config"]))
+        model.load_state_dict(ck["model"])
+    except Exception as exc:  # corrupt file, wrong format, mismatched weights
+        raise ValueError(f"cannot load model checkpoint {path}: {exc}") from exc
+    return model.eval(), ck
+
+
+def export_onnx(checkpoint: str | Path, out: str | Path, opset: int = 17) -> Path:
+    """Write ``out`` (.onnx): input ``image`` N x 3 x S x S float32, output ``prob`` N x 1 x S' x S'."""
+    import onnx
+
+    model, _ = load_checkpoint(checkpoint)
+    cfg = model.config
+    out = Path(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    x = torch.zeros(1, 3, cfg.input_size, cfg.input_size)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        torch.onnx.export(_WithSigmoid(model), x, str(out), input_names=["image"], output_names=["prob"],
+                          dynamic_axes={"image": {0: "batch"}, "prob": {0: "batch"}},
+                          opset_version=opset, dynamo=False)
+    proto = onnx.load(str(out))
+    entry = proto.metadata_props.add()
+    entry.key, entry.value = CONFIG_KEY, json.dumps(cfg.to_dict())
+    onnx.save(proto, str(out))
+    return out

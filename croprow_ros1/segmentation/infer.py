@@ -1,0 +1,104 @@
+"""Segmentation inference: ONNX Runtime (default, CPU) or the optional torch backend.
+
+Both backends share ``preprocess``/``postprocess`` with training and return a 512x512 float32
+probability mask for the scan.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+
+from .preprocess import postprocess, preprocess
+
+#: The model the project ships (trained by `croprow train`, see models/unet16/MODEL_CARD.md).
+DEFAULT_MODEL = Path(__file__).resolve().parents[2] / "models" / "unet16" / "model.onnx"
+
+
+class OnnxSegmenter:
+    """ONNX Runtime CPU inference with a fixed thread count."""
+
+    backend = "onnx"
+
+    def __init__(self, path: str | Path = DEFAULT_MODEL, threads: int = 2):
+        import onnxruntime as ort
+
+        from .export import CONFIG_KEY
+
+        path = Path(path)
+        if not path.is_file():
+            raise FileNotFoundError(f"segmentation model not found: {path}")
+        if threads < 1:
+            raise ValueError(f"threads must be >= 1, got {threads}")
+        so = ort.SessionOptions()
+        so.intra_op_num_threads = threads
+        so.inter_op_num_threads = 1
+        so.execution_mode = ort.ExecutionMode.ORT_SEQUENTIAL
+        so.graph_optimization_level = ort.GraphOptimizationLevel.ORT_ENABLE_ALL
+        try:
+            self.session = ort.InferenceSession(str(path), so, providers=["CPUExecutionProvider"])
+        except Exception as exc:  # ORT raises its own exception types for corrupt files
+            raise ValueError(f"cannot load ONNX model {path}: {exc}") from exc
+        inp = self.session.get_inputs()[0]
+        self.input_name = inp.name
+        shape = inp.shape
+        if len(shape) != 4 or shape[1] != 3 or not isinstance(shape[2], int) or shape[2] != shape[3]:
+            raise ValueError(f"ONNX model {path} has input shape {shape}, expected N x 3 x S x S")
+        self.input_size = int(shape[2])
+        meta = self.session.get_modelmeta().custom_metadata_map
+        self.config = json.loads(meta[CONFIG_KEY]) if CONFIG_KEY in meta else {}
+        self.path = path
+
+    def infer(self, x: np.ndarray) -> np.ndarray:
+        """Network input (N x 3 x S x S float32) -> probabilities N x 1 x S' x S'."""
+        if x.ndim != 4 or x.shape[1:] != (3, self.input_size, self.input_size):
+            raise ValueError(f"input shape {x.shape} does not match the model's "
+                             f"N x 3 x {self.input_size} x {self.input_size}")
+        return self.session.run(None, {self.input_name: x.astype(np.float32, copy=False)})[0]
+
+    def __call__(self, bgr: np.ndarray) -> np.ndarray:
+        """BGR camera image -> 512x512 float32 crop-row probability mask."""
+        return postprocess(self.infer(preprocess(bgr, self.input_size)))
+
+
+class TorchSegmenter:
+    """The same network run by PyTorch from a training checkpoint (model.pt); needs torch."""
+
+    backend = "torch"
+
+    def __init__(self, path: str | Path, threads: int = 2):
+        import torch
+
+        from .export import load_checkpoint
+
+        torch.set_num_threads(threads)
+        self.model, ck = load_checkpoint(path)
+        self.input_size = self.model.config.input_size
+        self.config = ck["config"]
+        self.path = Path(path)
+        self._torch = torch
+
+    def infer(self, x: np.ndarray) -> np.ndarray:
+        if x.ndim != 4 or x.shape[1:] != (3, self.input_size, self.input_size):
+            raise ValueError(f"input shape {x.shape} does not match the model's "
+                             f"N x 3 x {self.input_size} x {self.input_size}")
+        with self._torch.no_grad():
+            return self._torch.sigmoid(self.model(self._torch.from_numpy(x))).numpy()
+
+    def __call__(self, bgr: np.ndarray) -> np.ndarray:
+        return postprocess(self.infer(preprocess(bgr, self.input_size)))
+
+
+def load_segmenter(path: str | Path | None = None, backend: str = "onnx", threads: int = 2):
+    """Open a segmentation model: ``onnx`` reads X.onnx, ``torch`` reads model.pt.
+
+    ``path`` may also be a model folder (models/NAME) holding model.onnx and model.pt.
+    """
+    if backend not in ("onnx", "torch"):
+        raise ValueError(f"backend must be 'onnx' or 'torch', got {backend!r}")
+    p = Path(path) if path is not None else DEFAULT_MODEL.parent
+    if p.is_dir():
+        p = p / ("model.onnx" if backend == "onnx" else "model.pt")
+    return OnnxSegmenter(p, threads) if backend == "onnx" else TorchSegmenter(p, threads)

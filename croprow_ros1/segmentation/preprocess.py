@@ -1,0 +1,61 @@
+"""Pre- and post-processing shared by training and every inference backend (numpy + OpenCV)."""
+
+from __future__ import annotations
+
+import cv2
+import numpy as np
+
+from .. import SCAN_SIZE
+
+#: Input normalisation: x = (rgb / 255 - MEAN) / STD.
+MEAN = 0.5
+STD = 0.25
+MIN_IMAGE_SIDE = 32
+
+
+def check_image(bgr: np.ndarray) -> np.ndarray:
+    """Validate a camera image (HxWx3 uint8, BGR) and return it; raise ValueError naming the problem."""
+    img = np.asarray(bgr)
+    if img.ndim == 2 or (img.ndim == 3 and img.shape[2] == 1):
+        raise ValueError(f"expected a 3-channel colour image, got a grayscale image of shape {img.shape}")
+    if img.ndim != 3:
+        raise ValueError(f"expected an HxWx3 colour image, got shape {img.shape}")
+    if img.shape[2] == 4:
+        raise ValueError(f"expected a 3-channel colour image, got 4 channels (RGBA/BGRA) {img.shape}: "
+                         "drop the alpha channel first")
+    if img.shape[2] != 3:
+        raise ValueError(f"expected 3 colour channels, got {img.shape[2]}")
+    if min(img.shape[:2]) < MIN_IMAGE_SIDE:
+        raise ValueError(f"image {img.shape[1]}x{img.shape[0]} is too small (min side {MIN_IMAGE_SIDE} px)")
+    if img.dtype != np.uint8:
+        raise ValueError(f"expected a uint8 image, got dtype {img.dtype}")
+    return img
+
+
+def resize_rgb(bgr: np.ndarray, size: int) -> np.ndarray:
+    """BGR camera image -> size x size RGB uint8 (area interpolation when shrinking)."""
+    img = check_image(bgr)
+    interp = cv2.INTER_AREA if min(img.shape[:2]) > size else cv2.INTER_LINEAR
+    return cv2.cvtColor(cv2.resize(img, (size, size), interpolation=interp), cv2.COLOR_BGR2RGB)
+
+
+def to_tensor(rgb: np.ndarray) -> np.ndarray:
+    """size x size x 3 RGB uint8 (or a batch N x size x size x 3) -> float32 N x 3 x size x size."""
+    x = rgb.astype(np.float32) * np.float32(1.0 / (255.0 * STD)) - np.float32(MEAN / STD)
+    if x.ndim == 3:
+        x = x[None]
+    return np.ascontiguousarray(x.transpose(0, 3, 1, 2))
+
+
+def preprocess(bgr: np.ndarray, input_size: int) -> np.ndarray:
+    """One BGR image -> the network input, 1 x 3 x input_size x input_size float32."""
+    return to_tensor(resize_rgb(bgr, input_size))
+
+
+def postprocess(prob: np.ndarray) -> np.ndarray:
+    """Network probabilities (any square size, leading singleton axes allowed) -> 512x512 float32."""
+    p = np.asarray(prob, dtype=np.float32)
+    p = p.reshape(p.shape[-2:])
+    if p.shape != (SCAN_SIZE, SCAN_SIZE):
+        p = cv2.resize(p, (SCAN_SIZE, SCAN_SIZE), interpolation=cv2.INTER_LINEAR)
+    return p

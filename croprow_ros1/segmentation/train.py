@@ -1,0 +1,181 @@
+"""Training loop for the crop-row U-Net: BCE + Dice, Adam, cosine schedule, per-epoch val epsilon.
+
+The best epoch is chosen by the validation epsilon score of the full perception (network ->
+512x512 probabilities -> triangle scan), not by IoU, which misleads for thin lines.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import random
+import time
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import numpy as np
+import torch
+import torch.nn.functional as F
+from tqdm import tqdm
+
+from ..ground_truth import LabelError, central_row_from_label
+from ..imageio import find_by_stem, list_images, read_gray
+from ..metric import row_errors, summarize
+from ..scan import ScanParams, triangle_scan
+from .dataset import AugmentParams, augment, batches, load_crdld, target_at
+from .model import UNet, UNetConfig, count_parameters
+from .preprocess import postprocess, to_tensor
+
+
+@dataclass
+class TrainConfig:
+    """Everything that defines a training run (stored in checkpoints and the model card)."""
+
+    data: list[str]
+    val: str
+    out: str
+    model: UNetConfig = field(default_factory=UNetConfig)
+    epochs: int = 30
+    batch_size: int = 8
+    lr: float = 2e-3
+    weight_decay: float = 1e-4
+    dice_weight: float = 0.5      # loss = BCE + dice_weight * (1 - soft Dice)
+    pos_weight: float = 1.0       # BCE weight of line pixels
+    seed: int = 0
+    threads: int = 2
+    max_minutes: float = 0.0      # > 0: stop after this wall time (the best epoch is kept)
+    augment: AugmentParams = field(default_factory=AugmentParams)
+
+
+def seed_everything(seed: int) -> None:
+    random.seed(seed)
+    np.random.seed(seed)
+    torch.manual_seed(seed)
+
+
+def loss_fn(logits: torch.Tensor, target: torch.Tensor, cfg: TrainConfig) -> torch.Tensor:
+    bce = F.binary_cross_entropy_with_logits(
+        logits, target, pos_weight=torch.tensor(cfg.pos_weight) if cfg.pos_weight != 1 else None)
+    if cfg.dice_weight <= 0:
+        return bce
+    p = torch.sigmoid(logits)
+    inter = (p * target).sum(dim=(1, 2, 3))
+    dice = (2 * inter + 1) / (p.sum(dim=(1, 2, 3)) + target.sum(dim=(1, 2, 3)) + 1)
+    return bce + cfg.dice_weight * (1 - dice.mean())
+
+
+class Validator:
+    """Epsilon of the network + triangle scan on a CRDLD-layout folder (GT rows computed once)."""
+
+    def __init__(self, folder: str | Path, input_size: int, scan: ScanParams | None = None):
+        folder = Path(folder)
+        self.cache = load_crdld([folder], input_size)
+        self.scan = scan or ScanParams()
+        self.gt = []
+        for img_path in list_images(folder / "image"):
+            try:
+                self.gt.append(central_row_from_label(read_gray(find_by_stem(folder / "label", img_path.stem))))
+            except LabelError:
+                self.gt.append(None)
+
+    @torch.no_grad()
+    def probabilities(self, model: torch.nn.Module, batch: int = 16) -> list[np.ndarray]:
+        model.eval()
+        out = []
+        for i in range(0, len(self.cache.images), batch):
+            x = torch.from_numpy(to_tensor(self.cache.images[i:i + batch]))
+            out.extend(torch.sigmoid(model(x))[:, 0].numpy())
+        return out
+
+    def score(self, probs: list[np.ndarray], scan: ScanParams | None = None) -> dict:
+        dth, dp = [], []
+        for prob, gt in zip(probs, self.gt):
+            if gt is None:
+                continue
+            det = triangle_scan(postprocess(prob), scan or self.scan)
+            a, b = row_errors(det, gt)
+            dth.append(a)
+            dp.append(b)
+        return summarize(np.array(dth), np.array(dp))
+
+
+def _batch(data, idx, rng, cfg: TrainConfig, out_size: int):
+    xs, ys = [], []
+    for i in idx:
+        img, lab = augment(data.images[i], data.labels[i], rng, cfg.augment)
+        xs.append(img)
+        ys.append(target_at(lab, out_size))
+    x = torch.from_numpy(to_tensor(np.stack(xs)))
+    y = torch.from_numpy(np.stack(ys)[:, None].astype(np.float32))
+    return x, y
+
+
+def train(cfg: TrainConfig, resume: bool = False, log=print) -> dict:
+    """Train, validate every epoch, keep the best epoch by val eps_paper; returns the history."""
+    out = Path(cfg.out)
+    out.mkdir(parents=True, exist_ok=True)
+    torch.set_num_threads(cfg.threads)
+    seed_everything(cfg.seed)
+    model = UNet(cfg.model)
+    opt = torch.optim.Adam(model.parameters(), lr=cfg.lr, weight_decay=cfg.weight_decay)
+    history, start_epoch, best = [], 0, -math.inf
+    rng = np.random.default_rng(cfg.seed)
+    ckpt_path = out / "checkpoint.pt"
+    if resume:
+        if not ckpt_path.exists():
+            raise FileNotFoundError(f"--resume: no checkpoint at {ckpt_path}")
+        ck = torch.load(ckpt_path, weights_only=False)
+        model.load_state_dict(ck["model"])
+        opt.load_state_dict(ck["optimizer"])
+        history, start_epoch, best = ck["history"], ck["epoch"] + 1, ck["best"]
+        rng.bit_generator.state = ck["rng"]
+        torch.set_rng_state(ck["torch_rng"])
+        log(f"resumed from epoch {ck['epoch'] + 1}, best val eps_paper {best:.4f}")
+
+    log(f"model: {cfg.model} ({count_parameters(model) / 1e6:.2f} M parameters)")
+    data = load_crdld(cfg.data, cfg.model.input_size, progress=lambda x, **k: tqdm(x, **k, leave=False))
+    log(f"training images: {len(data.images)} from {cfg.data}")
+    val = Validator(cfg.val, cfg.model.input_size)
+    log(f"validation images: {len(val.cache.images)} from {cfg.val}")
+    total_steps = cfg.epochs * math.ceil(len(data.images) / cfg.batch_size)
+    sched = torch.optim.lr_scheduler.LambdaLR(
+        opt, lambda s: 0.5 * (1 + math.cos(math.pi * min(s, total_steps) / total_steps)))
+    for _ in range(start_epoch * math.ceil(len(data.images) / cfg.batch_size)):
+        sched.step()
+    t_start = time.monotonic() - (history[-1]["elapsed_s"] if history else 0.0)
+    for epoch in range(start_epoch, cfg.epochs):
+        model.train()
+        losses = []
+        bar = tqdm(list(batches(len(data.images), cfg.batch_size, rng)), desc=f"epoch {epoch + 1}/{cfg.epochs}")
+        for idx in bar:
+            x, y = _batch(data, idx, rng, cfg, cfg.model.output_size)
+            loss = loss_fn(model(x), y, cfg)
+            opt.zero_grad()
+            loss.backward()
+            opt.step()
+            sched.step()
+            losses.append(loss.item())
+            bar.set_postfix(loss=f"{np.mean(losses[-20:]):.4f}")
+        probs = val.probabilities(model)
+        scores = val.score(probs)
+        elapsed = time.monotonic() - t_start
+        rec = {"epoch": epoch + 1, "loss": float(np.mean(losses)), "elapsed_s": elapsed,
+               "lr": sched.get_last_lr()[0], **{f"val_{k}": v for k, v in scores.items()}}
+        history.append(rec)
+        is_best = scores["eps_paper"] > best
+        if is_best:
+            best = scores["eps_paper"]
+            torch.save({"model": model.state_dict(), "config": cfg.model.to_dict(), "epoch": epoch + 1,
+                        "val": scores}, out / "model.pt")
+        log(f"epoch {epoch + 1}: loss {rec['loss']:.4f} val eps_paper {scores['eps_paper']:.4f} "
+            f"eps_fixed {scores['eps_fixed']:.4f} theta_med {scores['theta_median']:.2f} deg "
+            f"offset_med {scores['offset_median']:.1f} px failures {scores['failures']:.3f}"
+            f"{' (best)' if is_best else ''} [{elapsed / 60:.1f} min]")
+        torch.save({"model": model.state_dict(), "optimizer": opt.state_dict(), "epoch": epoch,
+                    "history": history, "best": best, "rng": rng.bit_generator.state,
+                    "torch_rng": torch.get_rng_state(), "config": asdict(cfg)}, ckpt_path)
+        (out / "history.json").write_text(json.dumps(history, indent=1))
+        if cfg.max_minutes > 0 and elapsed > cfg.max_minutes * 60:
+            log(f"time budget of {cfg.max_minutes} min reached after epoch {epoch + 1}")
+            break
+    return {"history": history, "best_eps_paper": best}

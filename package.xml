@@ -1,0 +1,36 @@
+<?xml version="1.0"?>
+<?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
+<package format="3">
+  <name>croprow_ros1</name>
+  <version>0.1.0</version>
+  <description>
+    Vision-based crop-row following for ROS 1 Noetic: U-Net crop-row segmentation, the
+    triangle scan and end-of-row detection of de Silva, Cielniak and Gao (2024), an excess-green
+    baseline, ViSP visual-servoing and P-law controllers, and a row-end state machine.
+  </description>
+  <maintainer email="croprow@example.com">croprow_ros1 team</maintainer>
+  <license>BSD-3-Clause</license>
+
+  <buildtool_depend>catkin</buildtool_depend>
+
+  <build_depend>message_generation</build_depend>
+  <build_depend>libvisp-dev</build_depend>
+  <build_depend>pybind11-dev</build_depend>
+
+  <depend>std_msgs</depend>
+  <depend>sensor_msgs</depend>
+  <depend>geometry_msgs</depend>
+  <depend>visualization_msgs</depend>
+
+  <exec_depend>message_runtime</exec_depend>
+  <exec_depend>rospy</exec_depend>
+  <exec_depend>rosbag</exec_depend>
+  <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>python3-opencv</exec_depend>
+  <exec_depend>libvisp-dev</exec_depend>
+
+  <test_depend>rostest</test_depend>
+
+  <export>
+  </export>
+</package>

@@ -1,0 +1,57 @@
+#!/usr/bin/env bash
+# All tests: pytest test/unit, then the rostests (catkin_make run_tests + catkin_test_results).
+# Last line: "N passed, N failed"; exit status non-zero when anything failed.
+set -euo pipefail
+REPO="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
+cd "$REPO"
+
+tools/bootstrap.sh test
+# shellcheck source=tools/env.sh
+source tools/env.sh
+
+RESULTS="$REPO/.ws/test_results"
+rm -rf "$RESULTS" "$REPO/.ws/build/test_results"
+mkdir -p "$RESULTS"
+export CROPROW_REQUIRE_VISP=1 CROPROW_REQUIRE_ROS=1 MPLBACKEND=Agg
+
+echo "== pytest test/unit"
+set +e
+"$REPO/.venv/bin/python" -P -m pytest test/unit -q -p no:cacheprovider \
+  --junitxml="$RESULTS/pytest.xml" "$@"
+pytest_rc=$?
+
+echo "== rostest (catkin_make run_tests)"
+(cd .ws && catkin_make run_tests -j2) > "$RESULTS/run_tests.log" 2>&1
+make_rc=$?
+grep -E "^\[ROSTEST\]|^(SUMMARY|RESULT|FAILURE|ERROR)|^ \* |FAILURE!|FAIL:|ERROR:" \
+  "$RESULTS/run_tests.log" || true
+catkin_test_results "$REPO/.ws/build/test_results" > "$RESULTS/catkin_test_results.txt" 2>&1
+ctr_rc=$?
+cat "$RESULTS/catkin_test_results.txt"
+set -e
+
+read -r py_pass py_fail < <("$REPO/.venv/bin/python" - "$RESULTS/pytest.xml" <<'PY'
+import sys, xml.etree.ElementTree as ET
+try:
+    root = ET.parse(sys.argv[1]).getroot()
+except (OSError, ET.ParseError):
+    print(0, 1)  # pytest did not even write its report: count it as one failure
+    sys.exit()
+suites = [root] if root.tag == 'testsuite' else root.findall('testsuite')
+n = {k: sum(int(s.get(k, 0)) for s in suites) for k in ('tests', 'failures', 'errors', 'skipped')}
+print(n['tests'] - n['failures'] - n['errors'] - n['skipped'], n['failures'] + n['errors'])
+PY
+)
+read -r ros_pass ros_fail < <(
+  sed -n 's/^Summary: \([0-9]*\) tests, \([0-9]*\) errors, \([0-9]*\) failures, \([0-9]*\) skipped.*/\1 \2 \3 \4/p' \
+    "$RESULTS/catkin_test_results.txt" | awk 'END { if (NR == 0) print 0, 1; else print $1-$2-$3-$4, $2+$3 }')
+
+# A build error in run_tests or a missing rostest result is a failure even without a count.
+[ "$make_rc" -ne 0 ] && [ "$ros_fail" -eq 0 ] && ros_fail=1
+[ "$ctr_rc" -ne 0 ] && [ "$ros_fail" -eq 0 ] && ros_fail=1
+[ "$pytest_rc" -ne 0 ] && [ "$py_fail" -eq 0 ] && [ "$pytest_rc" -ne 5 ] && py_fail=1
+
+passed=$((py_pass + ros_pass))
+failed=$((py_fail + ros_fail))
+echo "$passed passed, $failed failed"
+[ "$failed" -eq 0 ]

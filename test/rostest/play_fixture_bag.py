@@ -1,0 +1,131 @@
+#!/usr/bin/env python3
+"""rostest helper node: write the fixture images into a ROS 1 bag, then `rosbag play --clock` it.
+
+The bag is generated at test time into a temporary directory with the `rosbags` library (no
+binary bag is committed): one sensor_msgs/Image (bgr8) per image of --images, in name order,
+stamped start + lead_in + i * period (header stamp == bag time), plus one std_msgs/String at
+`start` so that /clock runs for `lead_in` seconds before the first image (stock test nodes such
+as publishtest wait for /clock before they subscribe).
+
+Before playing, the node waits until the image topic and the --wait-topics have the requested
+numbers of subscribers, so that no message is lost to a node that is still starting.
+
+    play_fixture_bag.py --images DIR --topic /camera/color/image_raw \
+        --wait /camera/color/image_raw=2 --wait /crop_row=1
+    play_fixture_bag.py --images DIR --write-only out.bag      # just write the bag
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import re
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+START_NS = 1_700_000_000 * 10**9  # bag start time [ns since epoch]
+
+
+def fixture_images(image_dir: str) -> list[Path]:
+    """Image files of a directory in natural name order (2.jpg before 10.jpg)."""
+    def key(p: Path):
+        return [int(t) if t.isdigit() else t for t in re.split(r'(\d+)', p.name)]
+
+    files = [p for p in Path(image_dir).iterdir()
+             if p.suffix.lower() in ('.jpg', '.jpeg', '.png')]
+    return sorted(files, key=key)
+
+
+def image_stamps_ns(count: int, period: float, lead_in: float, start_ns: int = START_NS) -> list[int]:
+    return [start_ns + int(round((lead_in + i * period) * 1e9)) for i in range(count)]
+
+
+def write_bag(image_dir: str, bag_path: str, topic: str, period: float = 0.2,
+              lead_in: float = 2.0, frame_id: str = 'camera_color_optical_frame') -> list[int]:
+    """Write the bag; return the image stamps [ns]."""
+    import cv2
+    from rosbags.rosbag1 import Writer
+    from rosbags.typesys import Stores, get_typestore
+
+    ts = get_typestore(Stores.ROS1_NOETIC)
+    Image = ts.types['sensor_msgs/msg/Image']
+    Header = ts.types['std_msgs/msg/Header']
+    Time = ts.types['builtin_interfaces/msg/Time']
+    String = ts.types['std_msgs/msg/String']
+    files = fixture_images(image_dir)
+    if not files:
+        raise SystemExit(f'no images in {image_dir}')
+    stamps = image_stamps_ns(len(files), period, lead_in)
+    with Writer(bag_path) as writer:
+        start = writer.add_connection('/croprow_test/bag_start', String.__msgtype__, typestore=ts)
+        writer.write(start, START_NS, ts.serialize_ros1(String(data='start'), String.__msgtype__))
+        conn = writer.add_connection(topic, Image.__msgtype__, typestore=ts)
+        for seq, (path, t_ns) in enumerate(zip(files, stamps)):
+            bgr = cv2.imread(str(path), cv2.IMREAD_COLOR)
+            if bgr is None:
+                raise SystemExit(f'cannot read {path}')
+            h, w = bgr.shape[:2]
+            header = Header(seq=seq, stamp=Time(sec=t_ns // 10**9, nanosec=t_ns % 10**9),
+                            frame_id=frame_id)
+            msg = Image(header=header, height=h, width=w, encoding='bgr8', is_bigendian=0,
+                        step=w * 3, data=bgr.reshape(-1))
+            writer.write(conn, t_ns, ts.serialize_ros1(msg, Image.__msgtype__))
+    return stamps
+
+
+def wait_for_subscribers(wanted: dict[str, int], timeout: float) -> None:
+    import rosgraph
+
+    master = rosgraph.Master('/play_fixture_bag')
+    deadline = time.monotonic() + timeout
+    while True:
+        _, subs, _ = master.getSystemState()
+        counts = {topic: len(nodes) for topic, nodes in subs}
+        missing = {t: n for t, n in wanted.items() if counts.get(t, 0) < n}
+        if not missing:
+            return
+        if time.monotonic() > deadline:
+            raise SystemExit(f'timed out waiting for subscribers: {missing} (have {counts})')
+        time.sleep(0.2)
+
+
+def main(argv=None) -> int:
+    argv = [a for a in (sys.argv[1:] if argv is None else argv) if ':=' not in a]  # roslaunch args
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument('--images', required=True, help='directory of fixture images')
+    ap.add_argument('--topic', default='/camera/color/image_raw')
+    ap.add_argument('--period', type=float, default=0.2, help='time between images [s]')
+    ap.add_argument('--lead-in', type=float, default=2.0, help='clock time before the first image [s]')
+    ap.add_argument('--wait', action='append', default=[], metavar='TOPIC=N',
+                    help='wait until TOPIC has N subscribers before playing (repeatable)')
+    ap.add_argument('--wait-timeout', type=float, default=60.0, help='[s]')
+    ap.add_argument('--delay', type=float, default=1.0, help='rosbag play -d: after advertising [s]')
+    ap.add_argument('--write-only', metavar='BAG', help='write the bag to BAG and exit')
+    args = ap.parse_args(argv)
+
+    if args.write_only:
+        write_bag(args.images, args.write_only, args.topic, args.period, args.lead_in)
+        return 0
+    wanted = {}
+    for item in args.wait:
+        topic, _, n = item.rpartition('=')
+        wanted[topic] = int(n)
+    tmp = tempfile.mkdtemp(prefix='croprow_bag_')
+    try:
+        bag = os.path.join(tmp, 'fixtures.bag')
+        write_bag(args.images, bag, args.topic, args.period, args.lead_in)
+        wait_for_subscribers(wanted, args.wait_timeout)
+        cmd = ['rosbag', 'play', '--clock', '-d', str(args.delay), '--quiet', bag]
+        print('play_fixture_bag:', ' '.join(cmd), flush=True)
+        rc = subprocess.call(cmd)
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+    return rc
+
+
+if __name__ == '__main__':
+    sys.exit(main())
