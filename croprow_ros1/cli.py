@@ -140,7 +140,7 @@ def _cmd_train(a) -> int:
 
     cfg = TrainConfig(data=a.data, val=a.val, out=a.out, epochs=a.epochs, batch_size=a.batch_size,
                       lr=a.lr, dice_weight=a.dice_weight, seed=a.seed, threads=a.threads,
-                      max_minutes=a.max_minutes,
+                      max_minutes=a.max_minutes, init=a.init,
                       model=UNetConfig(base_width=a.width, depth=a.depth, input_size=a.input_size,
                                        stem_stride=a.stem_stride))
     result = train(cfg, resume=a.resume)
@@ -157,6 +157,16 @@ def _cmd_export(a) -> int:
     from .segmentation.export import export_onnx
 
     print(f"exported {export_onnx(a.model, a.out)}")
+    return 0
+
+
+def _cmd_pseudo(a) -> int:
+    from .segmentation.pseudo import make_pseudo_labels
+
+    reasons = make_pseudo_labels(a.images, a.model, a.out, threads=a.threads)
+    kept = reasons.get("ok", 0)
+    print(f"kept {kept} of {sum(reasons.values())} images -> {a.out}; " +
+          ", ".join(f"{k}: {v}" for k, v in sorted(reasons.items())))
     return 0
 
 
@@ -212,9 +222,17 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("--seed", type=int, default=0)
     t.add_argument("--threads", type=int, default=2)
     t.add_argument("--max-minutes", type=float, default=0.0, help="stop after this wall time")
+    t.add_argument("--init", help="start from the weights of this model.pt (fine-tuning)")
     t.add_argument("--resume", action="store_true", help="continue from OUT/checkpoint.pt")
     t.add_argument("--no-export", action="store_true", help="skip the ONNX export at the end")
     t.set_defaults(func=_cmd_train)
+
+    q = sub.add_parser("pseudo-label", help="pseudo-label unlabelled images with a model (self-training)")
+    q.add_argument("--images", required=True, type=Path)
+    q.add_argument("--model", help="model folder or .onnx; default: shipped")
+    q.add_argument("--out", required=True, help="output folder (image/, label/)")
+    q.add_argument("--threads", type=int, default=2)
+    q.set_defaults(func=_cmd_pseudo)
 
     e = sub.add_parser("export", help="export a checkpoint (model.pt) to ONNX")
     e.add_argument("--model", required=True, help="model.pt written by train")

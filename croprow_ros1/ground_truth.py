@@ -12,15 +12,17 @@ A label is one white line per crop row on black. The pipeline here:
    pixels removed, and the search repeated on what is left. This works for any convergence
    direction, not just the top.
 3. Pieces that belong to one row are joined again: a polyline row (curved rows are labelled as
-   chained straight segments) split into segments that meet end to end and point away from
-   each other, and collinear pieces of one line (from any component).
+   chained straight segments) split into segments that meet end to end in a similar
+   direction (rows merging at an apex overlap along their direction instead), and collinear
+   pieces of one line (from any component).
 4. Each row gets a least-squares line. The fit is orthogonal (total) least squares on the
    pixel coordinates, so it also holds for near-horizontal rows in rotated crops; it is
    reported as x = a*y + b (y down).
 5. The central row is the one whose intersection with the bottom edge y = H - 1 lies nearest
    W/2, among the lines whose labelled pixels reach the lower half of the image (all lines
-   if none does: rotated crops). Truth: ``theta_deg`` = atan(a) in degrees (angle to the vertical, positive when the
-   bottom end is right of the top end, as ``RowDetection.theta_deg``) and ``bottom_x``.
+   if none does: rotated crops). Truth: ``theta_deg`` = atan(a) in degrees (angle to the
+   vertical, positive when the bottom end is right of the top end, as
+   ``RowDetection.theta_deg``) and ``bottom_x``.
 """
 
 from __future__ import annotations
@@ -270,18 +272,33 @@ def _end_points(line: GroundTruthLine) -> np.ndarray:
 
 
 def _chained(l1: GroundTruthLine, l2: GroundTruthLine, gap: float) -> bool:
-    """Two segments meeting end to end and pointing away from each other (one polyline row)."""
-    e1, e2 = _end_points(l1), _end_points(l2)
-    dist = np.linalg.norm(e1[:, None, :] - e2[None, :, :], axis=2)
-    i, j = np.unravel_index(int(np.argmin(dist)), dist.shape)
-    if dist[i, j] > gap:
+    """Two pieces of one polyline row: similar direction (< 40 deg apart), extents along that
+    direction mostly disjoint (rows merging at an apex overlap instead) with a gap under
+    ``gap``, and the two lines within ``gap / 3`` of each other where they meet."""
+    d1, d2 = np.array([l1.dx, l1.dy]), np.array([l2.dx, l2.dy])
+    if float(d1 @ d2) < 0:
+        d2 = -d2
+    if float(d1 @ d2) < math.cos(math.radians(40.0)):
         return False
-    o1 = e1[1 - i] - e1[i]
-    o2 = e2[1 - j] - e2[j]
-    n1, n2 = np.linalg.norm(o1), np.linalg.norm(o2)
-    if n1 < 1e-9 or n2 < 1e-9:
+    d = (d1 + d2) / np.linalg.norm(d1 + d2)
+    e1, e2 = _end_points(l1) @ d, _end_points(l2) @ d
+    a1, b1 = sorted(e1)
+    a2, b2 = sorted(e2)
+    overlap = min(b1, b2) - max(a1, a2)
+    if overlap > 0.5 * min(b1 - a1, b2 - a2) or -overlap > gap:
         return False
-    return float(o1 @ o2) / (n1 * n2) < math.cos(math.radians(135.0))
+    # lateral offset of the two lines at the joint
+    t = 0.5 * (min(b1, b2) + max(a1, a2))
+    nrm = np.array([-d[1], d[0]])
+
+    def lateral(ln: GroundTruthLine) -> float:
+        c, u = np.array([ln.cx, ln.cy]), np.array([ln.dx, ln.dy])
+        if float(u @ d) < 0:
+            u = -u
+        k = (t - float(c @ d)) / float(u @ d)
+        return float((c + k * u) @ nrm)
+
+    return abs(lateral(l1) - lateral(l2)) <= gap / 3.0
 
 
 def _collinear(l1: GroundTruthLine, l2: GroundTruthLine, p: GTParams) -> bool:

@@ -9,6 +9,7 @@ from __future__ import annotations
 import json
 import math
 import random
+import sys
 import time
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -44,6 +45,7 @@ class TrainConfig:
     seed: int = 0
     threads: int = 2
     max_minutes: float = 0.0      # > 0: stop after this wall time (the best epoch is kept)
+    init: str | None = None       # start from these weights (model.pt of the same architecture)
     augment: AugmentParams = field(default_factory=AugmentParams)
 
 
@@ -74,7 +76,8 @@ class Validator:
         self.gt = []
         for img_path in list_images(folder / "image"):
             try:
-                self.gt.append(central_row_from_label(read_gray(find_by_stem(folder / "label", img_path.stem))))
+                label = read_gray(find_by_stem(folder / "label", img_path.stem))
+                self.gt.append(central_row_from_label(label))
             except LabelError:
                 self.gt.append(None)
 
@@ -132,21 +135,29 @@ def train(cfg: TrainConfig, resume: bool = False, log=print) -> dict:
         torch.set_rng_state(ck["torch_rng"])
         log(f"resumed from epoch {ck['epoch'] + 1}, best val eps_paper {best:.4f}")
 
+    if cfg.init and not resume:
+        from .export import load_checkpoint
+
+        init_model, _ = load_checkpoint(cfg.init)
+        if init_model.config != cfg.model:
+            raise ValueError(f"--init {cfg.init} is a {init_model.config}, not a {cfg.model}")
+        model.load_state_dict(init_model.state_dict())
+        log(f"initialised from {cfg.init}")
     log(f"model: {cfg.model} ({count_parameters(model) / 1e6:.2f} M parameters)")
     data = load_crdld(cfg.data, cfg.model.input_size, progress=lambda x, **k: tqdm(x, **k, leave=False))
     log(f"training images: {len(data.images)} from {cfg.data}")
     val = Validator(cfg.val, cfg.model.input_size)
     log(f"validation images: {len(val.cache.images)} from {cfg.val}")
-    total_steps = cfg.epochs * math.ceil(len(data.images) / cfg.batch_size)
+    steps = math.ceil(len(data.images) / cfg.batch_size)
+    total_steps, done_steps = cfg.epochs * steps, start_epoch * steps
     sched = torch.optim.lr_scheduler.LambdaLR(
-        opt, lambda s: 0.5 * (1 + math.cos(math.pi * min(s, total_steps) / total_steps)))
-    for _ in range(start_epoch * math.ceil(len(data.images) / cfg.batch_size)):
-        sched.step()
+        opt, lambda s: 0.5 * (1 + math.cos(math.pi * min(s + done_steps, total_steps) / total_steps)))
     t_start = time.monotonic() - (history[-1]["elapsed_s"] if history else 0.0)
     for epoch in range(start_epoch, cfg.epochs):
         model.train()
         losses = []
-        bar = tqdm(list(batches(len(data.images), cfg.batch_size, rng)), desc=f"epoch {epoch + 1}/{cfg.epochs}")
+        bar = tqdm(list(batches(len(data.images), cfg.batch_size, rng)),
+                   desc=f"epoch {epoch + 1}/{cfg.epochs}")
         for idx in bar:
             x, y = _batch(data, idx, rng, cfg, cfg.model.output_size)
             loss = loss_fn(model(x), y, cfg)
@@ -178,4 +189,11 @@ def train(cfg: TrainConfig, resume: bool = False, log=print) -> dict:
         if cfg.max_minutes > 0 and elapsed > cfg.max_minutes * 60:
             log(f"time budget of {cfg.max_minutes} min reached after epoch {epoch + 1}")
             break
+    best_rec = max(history, key=lambda r: r["val_eps_paper"])
+    summary = {"command": " ".join(["croprow", *sys.argv[1:]]) if sys.argv[0].endswith(("croprow", "cli.py"))
+               else " ".join(sys.argv), "config": asdict(cfg), "n_train": len(data.images),
+               "n_val": len(val.cache.images), "parameters": count_parameters(model),
+               "epochs_run": len(history), "best_epoch": best_rec["epoch"],
+               "training_minutes": history[-1]["elapsed_s"] / 60, "best_val": best_rec}
+    (out / "training.json").write_text(json.dumps(summary, indent=1))
     return {"history": history, "best_eps_paper": best}

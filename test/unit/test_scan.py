@@ -163,7 +163,7 @@ def test_eor_sequence_from_masks():
     """A row end approaching the camera: n goes 0 -> 1 -> 2 -> all failed and the exit triggers."""
     f = EndOfRowFilter()
     seen, triggered_at = [], None
-    for i, y_end in enumerate(range(0, 320, 8)):
+    for y_end in range(0, 320, 8):
         det = f.update(triangle_scan(draw_rows(256, 250, 190, -250, y_end=y_end),
                                      ScanParams(eor_method="edge")))
         seen.append(det.shifts)

@@ -1,0 +1,80 @@
+"""Pseudo-labels for self-training on unlabelled field images (e.g. CRDLD v2 with maize).
+
+The current model segments each image and its mirror (test-time augmentation); the averaged
+mask is turned into clean straight row lines like the hand labels. An image is kept only when
+the result is trustworthy: enough lines, most mask pixels explained by them, a confident
+triangle scan, and the scan of the mirrored prediction agreeing with the original.
+"""
+
+from __future__ import annotations
+
+import shutil
+from dataclasses import dataclass
+from pathlib import Path
+
+import cv2
+import numpy as np
+from tqdm import tqdm
+
+from .. import SCAN_SIZE
+from ..ground_truth import extract_lines
+from ..imageio import list_images, read_color
+from ..scan import triangle_scan
+from .infer import load_segmenter
+
+
+@dataclass(frozen=True)
+class PseudoLabelParams:
+    threshold: float = 0.5          # probability -> line pixel
+    line_width: int = 8             # drawn label width at 512 [px] (CRDLD v1 style)
+    min_lines: int = 2
+    min_explained: float = 0.8      # share of mask pixels within the drawn lines
+    min_confidence: float = 0.5     # triangle-scan confidence on the averaged mask
+    max_flip_theta_deg: float = 1.5  # scan of the mirrored prediction vs the original
+    max_flip_offset_px: float = 5.0
+
+
+def pseudo_label(prob: np.ndarray, prob_flipped_back: np.ndarray, p: PseudoLabelParams):
+    """(label 512x512 uint8 or None, reason) from a prediction and its un-mirrored flip twin."""
+    det_a, det_b = triangle_scan(prob), triangle_scan(prob_flipped_back)
+    if not (det_a.valid and det_b.valid):
+        return None, "no row"
+    if (abs(det_a.theta_deg - det_b.theta_deg) > p.max_flip_theta_deg
+            or abs(det_a.bottom_x - det_b.bottom_x) > p.max_flip_offset_px):
+        return None, "flip disagreement"
+    mean = 0.5 * (prob + prob_flipped_back)
+    det = triangle_scan(mean)
+    if not det.valid or det.confidence < p.min_confidence:
+        return None, "low confidence"
+    binary = (mean >= p.threshold).astype(np.uint8)
+    lines = extract_lines(binary)
+    if len(lines) < p.min_lines:
+        return None, "too few lines"
+    label = np.zeros((SCAN_SIZE, SCAN_SIZE), np.uint8)
+    for ln in lines:
+        cv2.line(label, (round(ln.x0), round(ln.y0)), (round(ln.x1), round(ln.y1)), 255, p.line_width)
+    explained = float((binary & (label > 0)).sum()) / max(int(binary.sum()), 1)
+    if explained < p.min_explained:
+        return None, "mask not explained by straight lines"
+    return label, "ok"
+
+
+def make_pseudo_labels(images: str | Path, model: str | Path | None, out: str | Path,
+                       params: PseudoLabelParams | None = None, threads: int = 2) -> dict:
+    """Write a CRDLD-layout folder (image/, label/) of the trusted pseudo-labelled images."""
+    p = params or PseudoLabelParams()
+    seg = load_segmenter(model, "onnx", threads)
+    out = Path(out)
+    (out / "image").mkdir(parents=True, exist_ok=True)
+    (out / "label").mkdir(parents=True, exist_ok=True)
+    reasons: dict[str, int] = {}
+    for path in tqdm(list_images(images), desc="pseudo-labels"):
+        bgr = read_color(path)
+        prob = seg(bgr)
+        prob_flip = seg(np.ascontiguousarray(bgr[:, ::-1]))[:, ::-1]
+        label, why = pseudo_label(prob, np.ascontiguousarray(prob_flip), p)
+        reasons[why] = reasons.get(why, 0) + 1
+        if label is not None:
+            shutil.copyfile(path, out / "image" / path.name)
+            cv2.imwrite(str(out / "label" / f"{path.stem}.png"), label)
+    return reasons

@@ -1,0 +1,91 @@
+"""The `croprow` command line end to end on CRDLD fixture images."""
+
+import csv
+import shutil
+import subprocess
+import sys
+
+import pytest
+
+from croprow_ros1.cli import CSV_HEADER, main
+
+
+def _rows(path):
+    with open(path, newline="") as f:
+        r = csv.reader(f)
+        header = next(r)
+        return header, list(r)
+
+
+def test_detect_on_label_masks(crdld_dir, tmp_path):
+    out = tmp_path / "d.csv"
+    assert main(["detect", "--images", str(crdld_dir / "image"), "--masks", str(crdld_dir / "label"),
+                 "--out", str(out), "--overlays", str(tmp_path / "ov")]) == 0
+    header, rows = _rows(out)
+    assert header == CSV_HEADER == ["image", "valid", "anchor_x", "anchor_y", "bottom_x", "bottom_y",
+                                    "theta_deg", "offset_px", "shifts", "eor_y"]
+    assert len(rows) == 8 and all(r[1] == "1" for r in rows)
+    for r in rows:
+        assert float(r[5]) == 511 and float(r[3]) == 0
+        ax, bx, theta = float(r[2]), float(r[4]), float(r[6])
+        assert (theta > 0) == (bx > ax) or abs(theta) < 1e-9  # positive: bottom right of top
+        assert float(r[7]) == pytest.approx(bx - 256)
+    assert len(list((tmp_path / "ov").glob("*.png"))) == 8
+
+
+def test_detect_keeps_bad_images_as_invalid_rows(crdld_dir, tmp_path, capsys):
+    images = tmp_path / "image"
+    shutil.copytree(crdld_dir / "image", images)
+    (images / "999.jpg").write_bytes(b"\xff\xd8 broken jpeg")
+    out = tmp_path / "d.csv"
+    assert main(["detect", "--images", str(images), "--detector", "exg", "--out", str(out)]) == 0
+    _, rows = _rows(out)
+    assert len(rows) == 9
+    broken = [r for r in rows if r[0] == "999.jpg"][0]
+    assert broken[1] == "0" and broken[2] == ""
+    assert "999.jpg" in capsys.readouterr().err
+
+
+def test_detect_missing_mask_is_invalid_row(crdld_dir, tmp_path):
+    masks = tmp_path / "masks"
+    shutil.copytree(crdld_dir / "label", masks)
+    (masks / "0.jpg").unlink()
+    out = tmp_path / "d.csv"
+    main(["detect", "--images", str(crdld_dir / "image"), "--masks", str(masks), "--out", str(out)])
+    _, rows = _rows(out)
+    assert len(rows) == 8 and [r[1] for r in rows if r[0] == "0.jpg"] == ["0"]
+
+
+def test_detect_with_missing_model_fails_clearly(crdld_dir, tmp_path, capsys):
+    rc = main(["detect", "--images", str(crdld_dir / "image"), "--model", str(tmp_path / "no.onnx"),
+               "--out", str(tmp_path / "d.csv")])
+    assert rc == 2 and "no.onnx" in capsys.readouterr().err
+
+
+def test_detect_unet_default_model(crdld_dir, tmp_path):
+    out = tmp_path / "d.csv"
+    assert main(["detect", "--images", str(crdld_dir / "image"), "--out", str(out)]) == 0
+    _, rows = _rows(out)
+    assert sum(r[1] == "1" for r in rows) >= 7
+
+
+def test_evaluate_on_label_masks(crdld_dir, tmp_path, capsys):
+    out = tmp_path / "eval"
+    assert main(["evaluate", "--dataset", str(crdld_dir), "--masks", str(crdld_dir / "label"),
+                 "--images-per-class", "2", "--out", str(out)]) == 0
+    printed = capsys.readouterr().out
+    assert '"eps_paper"' in printed
+    assert (out / "report.md").exists() and (out / "per_image.csv").exists()
+
+
+def test_bench_scan_prints_figures(capsys, tmp_path):
+    assert main(["bench", "--stage", "scan", "--n", "50", "--json", str(tmp_path / "b.json")]) == 0
+    assert "median" in capsys.readouterr().out
+    assert "scan_ms" in (tmp_path / "b.json").read_text()
+
+
+def test_console_entry_point_help():
+    r = subprocess.run([sys.executable, "-m", "croprow_ros1.cli", "--help"], capture_output=True, text=True)
+    assert r.returncode == 0
+    for cmd in ("detect", "evaluate", "bench", "train", "export"):
+        assert cmd in r.stdout
