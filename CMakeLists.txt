@@ -32,7 +32,10 @@ catkin_package(
 
 # pybind11 module croprow_visp_servo (ViSP image-based visual servoing), built into
 # ${CATKIN_DEVEL_PREFIX}/${CATKIN_GLOBAL_PYTHON_DESTINATION} and installed beside it.
+# catkin_lint cannot see the target that pybind11_add_module() defines in there.
+#catkin_lint: ignore undefined_target
 include(cmake/visp_servo.cmake)
+#catkin_lint: report undefined_target
 
 catkin_install_python(
   PROGRAMS

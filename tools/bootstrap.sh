@@ -87,6 +87,9 @@ mv -f "$VENV/bin/croprow.new" "$VENV/bin/croprow"
 mkdir -p .ws/src .ws/ros_home
 [ "$(readlink .ws/src/croprow_ros1 2>/dev/null || true)" = "../.." ] || ln -sfn ../.. .ws/src/croprow_ros1
 export ROS_HOME="$REPO/.ws/ros_home"
+# catkin_lint reads .catkin_lint from each ROS_PACKAGE_PATH entry (.ws/src once the devel space
+# is sourced): the checkout folder may be named anything, the package is croprow_ros1.
+printf '[croprow_ros1]\npackage_path_name = ignore\n' > .ws/src/.catkin_lint
 # The node relays in devel/ run with PYTHON_EXECUTABLE: the venv's python (= /usr/bin/python3
 # plus the venv's numpy/opencv/onnxruntime; Debian's python3 has no numpy here).
 log "catkin_make (-j2)"

@@ -60,7 +60,7 @@ class RowDetectorParams:
                          band_end=self.eor_band_end, reset_after=self.eor_reset_after)
 
     @classmethod
-    def from_dict(cls, values: dict) -> 'RowDetectorParams':
+    def from_dict(cls, values: dict) -> RowDetectorParams:
         """Build from a {name: value} dict (e.g. rospy.get_param('~')), type-checked."""
         kwargs = {}
         for f in fields(cls):
@@ -123,7 +123,7 @@ def mask_to_bgr(mask: np.ndarray) -> np.ndarray:
     if m.size and float(np.nanmax(m)) <= 1.0:
         m = m * 255.0
     g = np.clip(np.nan_to_num(m), 0, 255).astype(np.uint8)
-    out = np.zeros(g.shape + (3,), np.uint8)
+    out = np.zeros((*g.shape, 3), np.uint8)
     out[..., 1] = g
     return out
 
@@ -135,17 +135,17 @@ def draw_overlay(bgr: np.ndarray, det: RowDetection, roi_scale: float = 0.2) -> 
     out = np.ascontiguousarray(bgr).copy()
     h, w = out.shape[:2]
     sx, sy = w / float(det.width or SCAN_SIZE), h / float(det.height or SCAN_SIZE)
-    thick = max(1, int(round(min(h, w) / 200)))
+    thick = max(1, round(min(h, w) / 200))
     band = roi_scale * (det.height or SCAN_SIZE) * sy
     n = min(int(det.shifts), 2)
     cv2.rectangle(out, (0, int(n * band)), (w - 1, int((n + 1) * band)), (0, 255, 255), thick)
     if det.valid:
-        a = (int(round(det.anchor_x * sx)), int(round(det.anchor_y * sy)))
-        b = (int(round(det.bottom_x * sx)), int(round(det.bottom_y * sy)))
+        a = (round(float(det.anchor_x) * sx), round(float(det.anchor_y) * sy))
+        b = (round(float(det.bottom_x) * sx), round(float(det.bottom_y) * sy))
         cv2.line(out, a, b, (0, 0, 255), 2 * thick, cv2.LINE_AA)
         cv2.circle(out, a, 3 * thick, (0, 0, 255), -1)
     if math.isfinite(det.eor_filtered):
-        y = int(round(det.eor_filtered * sy))
+        y = round(float(det.eor_filtered) * sy)
         cv2.line(out, (0, y), (w - 1, y), (255, 0, 255), thick)
     cv2.line(out, (w // 2, h - 1), (w // 2, h - 1 - 10 * thick), (255, 255, 255), thick)
     return out
@@ -156,8 +156,9 @@ class RowDetectorNode:
 
     def __init__(self):
         import rospy
-        from croprow_ros1.msg import CropRow
         from sensor_msgs.msg import Image
+
+        from croprow_ros1.msg import CropRow
 
         self._rospy = rospy
         values = rospy.get_param('~', {})
@@ -180,7 +181,7 @@ class RowDetectorNode:
         want_overlay = self.params.publish_overlay and self.overlay_pub.get_num_connections() > 0
         try:
             det, overlay = self.core.process(msg, want_overlay)
-        except Exception as exc:  # noqa: BLE001 - bad input must never kill the node
+        except Exception as exc:
             rospy.logwarn_throttle(self.params.warn_period,
                                    'row_detector: cannot use image (%s: %s)',
                                    type(exc).__name__, exc)
@@ -205,4 +206,4 @@ def main(argv=None):
     rospy.spin()
 
 
-__all__ = ['RowDetectorParams', 'RowDetector', 'RowDetectorNode', 'draw_overlay', 'main']
+__all__ = ['RowDetector', 'RowDetectorNode', 'RowDetectorParams', 'draw_overlay', 'main']

@@ -7,11 +7,14 @@ stamped start + lead_in + i * period (header stamp == bag time), plus one std_ms
 `start` so that /clock runs for `lead_in` seconds before the first image (stock test nodes such
 as publishtest wait for /clock before they subscribe).
 
-Before playing, the node waits until the image topic and the --wait-topics have the requested
-numbers of subscribers, so that no message is lost to a node that is still starting.
+rostest runs every <test> in a fresh launch of all the nodes, one test at a time, so the node
+must start the playback for whichever test node is running. It latches /clock at the bag's start
+time at once (stock test nodes such as publishtest wait for /clock before they subscribe), waits
+until the named nodes subscribe to their topics (--wait-node TOPIC=NODE: the detector is up) and
+the --wait topics have N subscribers (the test node is up), then plays the bag with /clock.
 
     play_fixture_bag.py --images DIR --topic /camera/color/image_raw \
-        --wait /camera/color/image_raw=2 --wait /crop_row=1
+        --wait-node /camera/color/image_raw=/row_detector --wait /crop_row=1
     play_fixture_bag.py --images DIR --write-only out.bag      # just write the bag
 """
 
@@ -41,7 +44,7 @@ def fixture_images(image_dir: str) -> list[Path]:
 
 
 def image_stamps_ns(count: int, period: float, lead_in: float, start_ns: int = START_NS) -> list[int]:
-    return [start_ns + int(round((lead_in + i * period) * 1e9)) for i in range(count)]
+    return [start_ns + round((lead_in + i * period) * 1e9) for i in range(count)]
 
 
 def write_bag(image_dir: str, bag_path: str, topic: str, period: float = 0.2,
@@ -77,20 +80,33 @@ def write_bag(image_dir: str, bag_path: str, topic: str, period: float = 0.2,
     return stamps
 
 
-def wait_for_subscribers(wanted: dict[str, int], timeout: float) -> None:
+def wait_for_subscribers(wanted: dict[str, int], nodes: dict[str, str], timeout: float) -> None:
+    """Block until each topic of `wanted` has N subscribers and each node of `nodes` subscribes."""
     import rosgraph
 
     master = rosgraph.Master('/play_fixture_bag')
     deadline = time.monotonic() + timeout
     while True:
         _, subs, _ = master.getSystemState()
-        counts = {topic: len(nodes) for topic, nodes in subs}
-        missing = {t: n for t, n in wanted.items() if counts.get(t, 0) < n}
+        by_topic = {topic: set(names) for topic, names in subs}
+        missing = {t: n for t, n in wanted.items() if len(by_topic.get(t, ())) < n}
+        missing.update({t: n for t, n in nodes.items() if n not in by_topic.get(t, ())})
         if not missing:
             return
         if time.monotonic() > deadline:
-            raise SystemExit(f'timed out waiting for subscribers: {missing} (have {counts})')
-        time.sleep(0.2)
+            raise SystemExit(f'timed out waiting for subscribers: {missing} (have {by_topic})')
+        time.sleep(0.1)
+
+
+def latch_start_clock():
+    """Latch /clock at the bag's start time so that sim time is non-zero before playback."""
+    import rospy
+    from rosgraph_msgs.msg import Clock
+
+    rospy.init_node('play_fixture_bag', disable_signals=True)
+    pub = rospy.Publisher('/clock', Clock, queue_size=1, latch=True)
+    pub.publish(Clock(clock=rospy.Time(START_NS // 10**9, START_NS % 10**9)))
+    return pub
 
 
 def main(argv=None) -> int:
@@ -102,6 +118,8 @@ def main(argv=None) -> int:
     ap.add_argument('--lead-in', type=float, default=2.0, help='clock time before the first image [s]')
     ap.add_argument('--wait', action='append', default=[], metavar='TOPIC=N',
                     help='wait until TOPIC has N subscribers before playing (repeatable)')
+    ap.add_argument('--wait-node', action='append', default=[], metavar='TOPIC=NODE',
+                    help='wait until NODE subscribes to TOPIC before playing (repeatable)')
     ap.add_argument('--wait-timeout', type=float, default=60.0, help='[s]')
     ap.add_argument('--delay', type=float, default=1.0, help='rosbag play -d: after advertising [s]')
     ap.add_argument('--write-only', metavar='BAG', help='write the bag to BAG and exit')
@@ -110,15 +128,15 @@ def main(argv=None) -> int:
     if args.write_only:
         write_bag(args.images, args.write_only, args.topic, args.period, args.lead_in)
         return 0
-    wanted = {}
-    for item in args.wait:
-        topic, _, n = item.rpartition('=')
-        wanted[topic] = int(n)
+    wanted = {t: int(n) for t, _, n in (w.rpartition('=') for w in args.wait)}
+    nodes = {t: n for t, _, n in (w.rpartition('=') for w in args.wait_node)}
     tmp = tempfile.mkdtemp(prefix='croprow_bag_')
     try:
         bag = os.path.join(tmp, 'fixtures.bag')
         write_bag(args.images, bag, args.topic, args.period, args.lead_in)
-        wait_for_subscribers(wanted, args.wait_timeout)
+        clock = latch_start_clock()
+        wait_for_subscribers(wanted, nodes, args.wait_timeout)
+        clock.unregister()  # rosbag play publishes /clock from here on, starting at START_NS
         cmd = ['rosbag', 'play', '--clock', '-d', str(args.delay), '--quiet', bag]
         print('play_fixture_bag:', ' '.join(cmd), flush=True)
         rc = subprocess.call(cmd)

@@ -9,11 +9,11 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 pytest.importorskip('sensor_msgs.msg')
-from sensor_msgs.msg import Image  # noqa: E402
-from std_msgs.msg import Header  # noqa: E402
+from sensor_msgs.msg import Image
+from std_msgs.msg import Header
 
-from croprow_ros1.detection import RowDetection  # noqa: E402
-from croprow_ros1.ros_image import (  # noqa: E402
+from croprow_ros1.detection import RowDetection
+from croprow_ros1.ros_image import (
     SUPPORTED_ENCODINGS,
     detection_to_msg,
     image_to_numpy,
@@ -90,13 +90,13 @@ def test_to_bgr8_channel_orders():
     bgr = _array('bgr8')
     np.testing.assert_array_equal(to_bgr8(_msg(bgr, 'bgr8')), bgr)
     np.testing.assert_array_equal(to_bgr8(_msg(bgr[:, :, ::-1], 'rgb8')), bgr)
-    alpha = np.full(bgr.shape[:2] + (1,), 7, np.uint8)
+    alpha = np.full((*bgr.shape[:2], 1), 7, np.uint8)
     np.testing.assert_array_equal(to_bgr8(_msg(np.concatenate([bgr, alpha], 2), 'bgra8')), bgr)
     rgba = np.concatenate([bgr[:, :, ::-1], alpha], 2)
     np.testing.assert_array_equal(to_bgr8(_msg(rgba, 'rgba8')), bgr)
     mono = _array('mono8')
     out = to_bgr8(_msg(mono, 'mono8'))
-    assert out.shape == mono.shape + (3,)
+    assert out.shape == (*mono.shape, 3)
     np.testing.assert_array_equal(out[:, :, 1], mono)
     m16 = _array('mono16')
     np.testing.assert_array_equal(to_bgr8(_msg(m16, 'mono16'))[:, :, 0], (m16 >> 8).astype(np.uint8))
