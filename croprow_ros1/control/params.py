@@ -70,7 +70,7 @@ class CameraIntrinsics:
 
     @classmethod
     def from_camera_info(cls, k, width: int, height: int, scan_size: int = SCAN_SIZE
-                         ) -> "CameraIntrinsics":
+                         ) -> CameraIntrinsics:
         """Intrinsics of a ``camera_info`` (row-major 3x3 ``K``, image ``width`` x ``height``)
         scaled to the ``scan_size`` square scan space (the full image resized, as cv2.resize
         does: pixel centres map by u' = (u + 0.5) * s - 0.5)."""
@@ -84,7 +84,7 @@ class CameraIntrinsics:
                    cy=(k[5] + 0.5) * sy - 0.5, width=scan_size, height=scan_size)
 
     @classmethod
-    def d435i_640x480(cls) -> "CameraIntrinsics":
+    def d435i_640x480(cls) -> CameraIntrinsics:
         """Nominal RealSense D435i colour intrinsics at 640x480 (fx = fy = 610 px), scaled."""
         return cls.from_camera_info([610.0, 0, 319.5, 0, 610.0, 239.5, 0, 0, 1], 640, 480)
 
@@ -146,7 +146,7 @@ class IbvsParams:
     """
 
     v: float = 0.5             # [m/s] imposed forward speed, [0, max_v]
-    gain: float = 1.2          # [1/s] feature error convergence rate lambda, (0, 20]
+    gain: float = 2.0          # [1/s] feature error convergence rate lambda, (0, 20]
     w_x: float = 1.0           # [-] weight of the X (lateral image position) error, >= 0
     w_theta: float = 0.1       # [-] weight of the theta (line angle) error, >= 0
     y_ref: float = float(SCAN_SIZE - 1)  # [px] scan-space row of the X feature (P_r's row)
@@ -163,7 +163,7 @@ class IbvsParams:
             raise ValueError("w_x and w_theta must not both be zero")
         _check_range("y_ref", self.y_ref, 0.0, 4.0 * self.camera.height)
 
-    def with_camera(self, camera: CameraIntrinsics) -> "IbvsParams":
+    def with_camera(self, camera: CameraIntrinsics) -> IbvsParams:
         """The same parameters with the intrinsics of a new ``camera_info``."""
         return replace(self, camera=camera)
 
@@ -186,13 +186,17 @@ class StateMachineParams:
 
     rate_hz: float = 20.0          # [Hz] output rate of the command, [10, 1000] (Husky: 0.25 s timeout)
     row_timeout: float = 0.3       # [s] no CropRow for longer -> SAFE_STOP, (0, 5]
-    follow_timeout: float = 0.3    # [s] no follow twist for longer -> SAFE_STOP (external follow only)
+    follow_timeout: float = 0.5    # [s] no follow twist for longer -> SAFE_STOP (external follow
+    #                                only: on_follow; the last one is held up to this age), (0, 5]
     invalid_grace: float = 0.5     # [s] invalid rows for longer -> SAFE_STOP (while FOLLOWING), [0, 10]
     min_confidence: float = 0.0    # [-] a row counts as good when valid and confidence >= this, [0, 1]
     acquire_frames: int = 3        # [frames] consecutive good rows to start FOLLOWING, >= 1
     recover_frames: int = 2        # [frames] consecutive good rows to leave SAFE_STOP, >= 1
     eor_band: tuple[float, float] = (0.4 * SCAN_SIZE, 0.6 * SCAN_SIZE)  # [px] [2h, 3h], h = 0.2*512
     exit_confirm_frames: int = 1   # [frames] consecutive in-band filtered EORs to start EXITING
+    eor_omega_window: float = 1.0  # [s] omega_EOR = mean follow omega over this window, [0, 10]
+    #                                (0: the last follow command, as the paper; 1 s measured
+    #                                better under detection noise, docs/control.md)
     exit: ExitParams = field(default_factory=ExitParams)
     limits: RobotLimits = field(default_factory=RobotLimits)
 
@@ -202,6 +206,7 @@ class StateMachineParams:
         _check_range("follow_timeout", self.follow_timeout, 0.0, 5.0, lo_open=True)
         _check_range("invalid_grace", self.invalid_grace, 0.0, 10.0)
         _check_range("min_confidence", self.min_confidence, 0.0, 1.0)
+        _check_range("eor_omega_window", self.eor_omega_window, 0.0, 10.0)
         for name in ("acquire_frames", "recover_frames", "exit_confirm_frames"):
             value = getattr(self, name)
             if isinstance(value, bool) or int(value) != value or value < 1:

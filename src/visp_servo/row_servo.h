@@ -28,7 +28,7 @@ struct IbvsParams {
   // forward offset from the rotation centre [m]
   double height = 1.0, tilt = 0.6108652381980153, forward = 0.4;
   double v = 0.5;          // imposed forward speed [m/s]
-  double gain = 1.2;       // feature convergence rate lambda [1/s]
+  double gain = 2.0;       // feature convergence rate lambda [1/s]
   double w_x = 1.0;        // weight of the X error [-]
   double w_theta = 0.1;    // weight of the theta error [-]
   double y_ref = 511.0;    // image row of the X feature, scan space [px]

@@ -1,0 +1,67 @@
+"""Parameter validation and camera_info scaling of croprow_ros1.control."""
+
+import math
+
+import pytest
+
+from croprow_ros1.control import (
+    CameraIntrinsics,
+    CameraMounting,
+    ExitParams,
+    IbvsParams,
+    PLawParams,
+    RobotLimits,
+    StateMachineParams,
+)
+
+
+@pytest.mark.parametrize("make", [
+    lambda: RobotLimits(max_v=0.0),
+    lambda: RobotLimits(max_v=1.5),            # above the Husky's cap
+    lambda: RobotLimits(max_omega=math.nan),
+    lambda: CameraIntrinsics(fx=-1.0),
+    lambda: CameraIntrinsics(cx=math.inf),
+    lambda: CameraMounting(tilt=0.0),
+    lambda: CameraMounting(tilt=math.pi / 2),
+    lambda: CameraMounting(height=0.0),
+    lambda: PLawParams(alpha=0.5),            # positive: the loop would diverge
+    lambda: PLawParams(w_theta=0.0, w_offset=0.0),
+    lambda: PLawParams(v=2.0),
+    lambda: PLawParams(v="fast"),
+    lambda: IbvsParams(gain=0.0),
+    lambda: IbvsParams(w_x=-1.0),
+    lambda: IbvsParams(w_x=0.0, w_theta=0.0),
+    lambda: ExitParams(duration=0.0),
+    lambda: ExitParams(decay=-0.1),
+    lambda: StateMachineParams(rate_hz=5.0),   # below 10 Hz: the Husky would stop
+    lambda: StateMachineParams(row_timeout=0.0),
+    lambda: StateMachineParams(acquire_frames=0),
+    lambda: StateMachineParams(acquire_frames=1.5),
+    lambda: StateMachineParams(eor_band=(300.0, 200.0)),
+    lambda: StateMachineParams(eor_band=(1.0,)),
+])
+def test_bad_parameters_raise(make):
+    with pytest.raises(ValueError):
+        make()
+
+
+def test_defaults_are_valid_and_documented_values():
+    sm = StateMachineParams()
+    assert sm.row_timeout == 0.3 and sm.rate_hz >= 10.0
+    assert sm.eor_band == pytest.approx((2 * 102.4, 3 * 102.4))
+    assert ExitParams().decay == 0.01 and ExitParams().duration == 20.0
+    lim = RobotLimits()
+    assert (lim.max_v, lim.max_omega) == (1.0, 2.0)
+
+
+def test_camera_info_scaled_to_scan_space():
+    cam = CameraIntrinsics.from_camera_info([610, 0, 319.5, 0, 610, 239.5, 0, 0, 1], 640, 480)
+    assert cam.fx == pytest.approx(610 * 512 / 640)
+    assert cam.fy == pytest.approx(610 * 512 / 480)
+    # the image centre stays the scan centre (pixel-centre convention of cv2.resize)
+    assert cam.cx == pytest.approx(255.5) and cam.cy == pytest.approx(255.5)
+    assert (cam.width, cam.height) == (512, 512)
+    with pytest.raises(ValueError):
+        CameraIntrinsics.from_camera_info([1, 2, 3], 640, 480)
+    with pytest.raises(ValueError):
+        CameraIntrinsics.from_camera_info([0, 0, 0, 0, 0, 0, 0, 0, 1], 640, 480)
