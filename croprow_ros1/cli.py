@@ -170,6 +170,12 @@ def _cmd_pseudo(a) -> int:
     return 0
 
 
+def _cmd_simulate(a) -> int:
+    from .control import sim
+
+    return sim.main(a.sim_args)
+
+
 def build_parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="croprow", description=__doc__)
     sub = ap.add_subparsers(dest="command", required=True)
@@ -233,6 +239,11 @@ def build_parser() -> argparse.ArgumentParser:
     q.add_argument("--out", required=True, help="output folder (image/, label/)")
     q.add_argument("--threads", type=int, default=2)
     q.set_defaults(func=_cmd_pseudo)
+
+    s = sub.add_parser("simulate", help="closed-loop row following and exit trials (unicycle + camera model)",
+                       add_help=False)
+    s.add_argument("sim_args", nargs=argparse.REMAINDER, help="options of croprow_ros1.control.sim")
+    s.set_defaults(func=_cmd_simulate)
 
     e = sub.add_parser("export", help="export a checkpoint (model.pt) to ONNX")
     e.add_argument("--model", required=True, help="model.pt written by train")

@@ -28,6 +28,7 @@ class PseudoLabelParams:
     threshold: float = 0.5          # probability -> line pixel
     line_width: int = 8             # drawn label width at 512 [px] (CRDLD v1 style)
     min_lines: int = 2
+    min_line_length: float = 60.0   # shorter fragments are ignored [px at 512]
     min_explained: float = 0.8      # share of mask pixels within the drawn lines
     min_confidence: float = 0.5     # triangle-scan confidence on the averaged mask
     max_flip_theta_deg: float = 1.5  # scan of the mirrored prediction vs the original
@@ -47,15 +48,22 @@ def pseudo_label(prob: np.ndarray, prob_flipped_back: np.ndarray, p: PseudoLabel
     if not det.valid or det.confidence < p.min_confidence:
         return None, "low confidence"
     binary = (mean >= p.threshold).astype(np.uint8)
-    lines = extract_lines(binary)
+    lines = [ln for ln in extract_lines(binary) if ln.length >= p.min_line_length and ln.dy > 0.3]
     if len(lines) < p.min_lines:
         return None, "too few lines"
-    label = np.zeros((SCAN_SIZE, SCAN_SIZE), np.uint8)
+    fragments = np.zeros((SCAN_SIZE, SCAN_SIZE), np.uint8)
     for ln in lines:
-        cv2.line(label, (round(ln.x0), round(ln.y0)), (round(ln.x1), round(ln.y1)), 255, p.line_width)
-    explained = float((binary & (label > 0)).sum()) / max(int(binary.sum()), 1)
+        cv2.line(fragments, (round(ln.x0), round(ln.y0)), (round(ln.x1), round(ln.y1)), 1, p.line_width)
+    explained = float((binary & fragments).sum()) / max(int(binary.sum()), 1)
     if explained < p.min_explained:
         return None, "mask not explained by straight lines"
+    # Hand labels run each row from where the rows start (far end) to the image border: extend
+    # the fragments the network found the same way.
+    y_top = min(ln.y0 for ln in lines)
+    label = np.zeros((SCAN_SIZE, SCAN_SIZE), np.uint8)
+    for ln in lines:
+        cv2.line(label, (round(ln.x_at(y_top)), round(y_top)), (round(ln.x_at(SCAN_SIZE - 1)), SCAN_SIZE - 1),
+                 255, p.line_width)
     return label, "ok"
 
 
