@@ -20,7 +20,7 @@ def _fmt(v: float) -> str:
 def _scan_params(a):
     from .scan import ScanParams
 
-    return ScanParams(refine_px=a.refine_px)
+    return ScanParams(refine_px=a.refine_px, anchor_peaks=a.anchor_peaks)
 
 
 def _perception(a):
@@ -142,7 +142,7 @@ def _cmd_train(a) -> int:
                       lr=a.lr, dice_weight=a.dice_weight, seed=a.seed, threads=a.threads,
                       max_minutes=a.max_minutes, init=a.init,
                       model=UNetConfig(base_width=a.width, depth=a.depth, input_size=a.input_size,
-                                       stem_stride=a.stem_stride))
+                                       stem_stride=a.stem_stride, stem_kernel=a.stem_kernel))
     result = train(cfg, resume=a.resume)
     out = Path(a.out)
     if (out / "model.pt").exists() and not a.no_export:
@@ -188,6 +188,8 @@ def build_parser() -> argparse.ArgumentParser:
         p.add_argument("--threads", type=int, default=2, help="inference threads")
         p.add_argument("--refine-px", type=float, default=0.0,
                        help="refit the scanned row to mask pixels within this band [px]; 0: paper's scan")
+        p.add_argument("--anchor-peaks", type=int, default=1,
+                       help="scan from this many anchor peaks, keep the row nearest the centre (1: paper)")
 
     d = sub.add_parser("detect", help="detect the central crop row in a folder of images")
     d.add_argument("--images", required=True, type=Path)
@@ -225,6 +227,7 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("--depth", type=int, default=4)
     t.add_argument("--input-size", type=int, default=256)
     t.add_argument("--stem-stride", type=int, default=2, choices=(1, 2))
+    t.add_argument("--stem-kernel", type=int, default=4, choices=(3, 4))
     t.add_argument("--seed", type=int, default=0)
     t.add_argument("--threads", type=int, default=2)
     t.add_argument("--max-minutes", type=float, default=0.0, help="stop after this wall time")

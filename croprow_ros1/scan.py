@@ -31,6 +31,12 @@ class ScanParams:
                                      # reaching half the band's max row sum)
     refine_px: float = 0.0           # >0: refit the row to mask pixels within this band [px]
     binarize: float | None = None    # threshold a probability mask first (None: scan as given)
+    anchor_peaks: int = 1            # 1: the paper's single anchor (argmax); k > 1: line-scan from
+                                     # the k strongest column-sum peaks and keep, among the lines
+                                     # scoring >= peak_score_ratio of the best, the one whose
+                                     # bottom point is nearest W/2 (the central row's definition)
+    peak_min_distance: int = 12      # peaks closer than this are one peak [px]
+    peak_score_ratio: float = 0.6    # [0, 1]
 
     def __post_init__(self):
         if not 0.0 < self.roi_scale <= 1.0 / 3.0:
@@ -43,6 +49,8 @@ class ScanParams:
             raise ValueError(f"max_shifts must be 0, 1 or 2, got {self.max_shifts}")
         if self.eor_method not in ("argmax", "edge"):
             raise ValueError(f"eor_method must be 'argmax' or 'edge', got {self.eor_method!r}")
+        if self.anchor_peaks < 1 or self.peak_min_distance < 1 or not 0 < self.peak_score_ratio <= 1:
+            raise ValueError("need anchor_peaks >= 1, peak_min_distance >= 1, 0 < peak_score_ratio <= 1")
         if self.refine_px < 0:
             raise ValueError(f"refine_px must be >= 0, got {self.refine_px}")
         if self.fallback_anchor is not None and not 0 <= self.fallback_anchor < SCAN_SIZE:
@@ -124,6 +132,19 @@ def _plateau_argmax(values: np.ndarray) -> float:
     return 0.5 * (first + last)
 
 
+def _peaks(values: np.ndarray, k: int, min_distance: int, floor: float) -> list[float]:
+    """Up to k plateau-centred local maxima >= floor, strongest first, >= min_distance apart."""
+    order = np.argsort(-values, kind="stable")
+    chosen: list[float] = []
+    for i in order[: 8 * k + 8]:
+        if values[i] < floor or len(chosen) == k:
+            break
+        if all(abs(i - c) >= min_distance for c in chosen):
+            lo, hi = max(0, i - min_distance), min(len(values), i + min_distance + 1)
+            chosen.append(float(lo + _plateau_argmax(values[lo:hi])))
+    return chosen
+
+
 def _candidate_range(ax: float) -> tuple[int, int]:
     """Bottom-edge candidates [B, C] of the triangle ROI (paper Eq. 4)."""
     H = SCAN_SIZE
@@ -164,6 +185,16 @@ def _refine(mask: np.ndarray, ax: float, bx: float, half_width: float) -> tuple[
     return ax, bx
 
 
+def _line_scan(m: np.ndarray, anchor: float) -> tuple[float, float, float, float]:
+    """Best bottom point P_r for an anchor: (A.x, P_r.x, line sum, confidence in [0, 1])."""
+    lo, hi = _candidate_range(anchor)
+    cand = np.arange(lo, hi + 1, dtype=np.int32)
+    sums = _line_sums(m, round(anchor), cand)
+    line_score = float(sums.max())
+    confidence = float(np.clip((line_score - float(np.median(sums))) / SCAN_SIZE * 4.0, 0.0, 1.0))
+    return anchor, float(lo + _plateau_argmax(sums)), line_score, confidence
+
+
 def triangle_scan(mask: np.ndarray, params: ScanParams | None = None) -> RowDetection:
     """Find the central crop row in a mask: anchor scan, line scan and (if shifted) EOR scan."""
     p = params or ScanParams()
@@ -173,32 +204,34 @@ def triangle_scan(mask: np.ndarray, params: ScanParams | None = None) -> RowDete
     h = p.band_height
     x0, x1 = round(p.anchor_x_min * SCAN_SIZE), round(p.anchor_x_max * SCAN_SIZE)
 
-    shifts, anchor, anchor_score = 0, None, 0.0
+    shifts, anchors, anchor_score = 0, [], 0.0
     for n in range(p.max_shifts + 1):
         col = m[n * h:(n + 1) * h, x0:x1].sum(axis=0)
         anchor_score = float(col.max())
         shifts = n
         if anchor_score >= p.anchor_threshold and anchor_score > 0:
-            anchor = float(x0 + _plateau_argmax(col))
+            if p.anchor_peaks == 1:
+                anchors = [float(x0 + _plateau_argmax(col))]
+            else:
+                floor = max(p.anchor_threshold, 1e-6)
+                anchors = [x0 + a for a in _peaks(col, p.anchor_peaks, p.peak_min_distance, floor)]
             break
-    if anchor is None:
+    if not anchors:
         shifts = SHIFTS_ALL_FAILED
         if p.fallback_anchor is None:
             det = RowDetection.invalid(shifts=shifts, anchor_score=anchor_score)
             det.eor_raw = eor_scan(m, shifts, p)
             return det
-        anchor = float(p.fallback_anchor)
+        anchors = [float(p.fallback_anchor)]
 
-    lo, hi = _candidate_range(anchor)
-    cand = np.arange(lo, hi + 1, dtype=np.int32)
-    sums = _line_sums(m, round(anchor), cand)
-    line_score = float(sums.max())
-    confidence = float(np.clip((line_score - float(np.median(sums))) / SCAN_SIZE * 4.0, 0.0, 1.0))
+    lines = [_line_scan(m, a) for a in anchors]  # (top, bottom, line score, confidence)
+    best_score = max(ln[2] for ln in lines)
+    strong = [ln for ln in lines if ln[2] >= p.peak_score_ratio * best_score]
+    top, bottom, line_score, confidence = min(strong, key=lambda ln: abs(ln[1] - SCAN_SIZE / 2))
     if shifts == SHIFTS_ALL_FAILED:
         confidence *= 0.5
     eor_raw = eor_scan(m, shifts, p) if shifts >= 1 else math.nan
 
-    top, bottom = anchor, float(lo + _plateau_argmax(sums))
     if p.refine_px > 0:
         refined = _refine(m, top, bottom, p.refine_px)
         if refined is not None:

@@ -1,38 +1,47 @@
 """Row detector node: camera image (or crop-row mask) -> croprow_ros1/CropRow + overlay image.
 
-Subscribes ``image`` (sensor_msgs/Image, detector ``exg``) or ``crop_row_mask`` (mono8,
-detector ``mask``); publishes ``crop_row`` (croprow_ros1/CropRow) and ``overlay`` (bgr8) with the
-input header. The algorithms live in the library (``croprow_ros1.baseline_exg``,
-``croprow_ros1.scan``, ``croprow_ros1.eor``); this module only converts messages.
+Detector ``exg`` (excess-green baseline) and ``unet`` (U-Net segmentation in-process + triangle
+scan) read ``image``; ``mask`` reads ``crop_row_mask`` (mono8 from segmentation_node). Publishes
+``crop_row`` (croprow_ros1/CropRow, end-of-row filtered) and ``overlay`` (bgr8, 512 x 512) with the
+input header; service ``~reset`` (std_srvs/Empty) clears the end-of-row filter between rows. The
+algorithms live in the library (``croprow_ros1.perception.RowPerception``, ``croprow_ros1.scan``,
+``croprow_ros1.eor``, ``croprow_ros1.overlay``); this module only converts messages.
 """
 
 from __future__ import annotations
 
 import math
 import sys
-from dataclasses import dataclass, fields
+import threading
+from dataclasses import dataclass
 
 import numpy as np
 
 from croprow_ros1 import SCAN_SIZE
 from croprow_ros1.detection import RowDetection
-from croprow_ros1.eor import EndOfRowFilter, EorParams
+from croprow_ros1.eor import EorParams
+from croprow_ros1.nodes import _params
+from croprow_ros1.overlay import draw_overlay
 from croprow_ros1.ros_image import detection_to_msg, numpy_to_image, to_bgr8, to_mask
 
-DETECTORS = ('exg', 'mask')
+DETECTORS = ('exg', 'unet', 'mask')
+BACKENDS = ('onnx', 'torch')
 
 
 @dataclass(frozen=True)
 class RowDetectorParams:
     """Private (~) parameters of row_detector_node. Units in brackets."""
 
-    detector: str = 'exg'            # 'exg' (excess-green baseline on `image`) or 'mask'
+    detector: str = 'exg'            # 'exg' or 'unet' (on `image`), 'mask' (on `crop_row_mask`)
+    model: str = ''                  # unet: model file or folder; '' = the shipped model
+    backend: str = 'onnx'            # unet: 'onnx' or 'torch'
+    threads: int = 2                 # unet: inference threads, 1..64
     queue_size: int = 1              # input subscriber queue [messages], >= 1
     publish_overlay: bool = True     # publish the `overlay` debug image
     warn_period: float = 5.0         # minimum period of repeated warnings [s], > 0
-    anchor_threshold: float = 40.0   # mask detector: min best anchor column sum [mask px], >= 0
-    roi_scale: float = 0.2           # mask detector: anchor ROI height s [fraction of H], (0, 1/3]
-    max_shifts: int = 2              # mask detector: anchor ROI shifts n_max, 0..2
+    anchor_threshold: float = 40.0   # unet/mask: min best anchor column sum [mask px], >= 0
+    roi_scale: float = 0.2           # unet/mask: anchor ROI height s [fraction of H], (0, 1/3]
+    max_shifts: int = 2              # unet/mask: anchor ROI shifts n_max, 0..2
     eor_alpha: float = 0.8           # EOR complementary filter weight of the old value, [0, 1)
     eor_band_start: float = 0.4      # exit band start [fraction of H], [0, 1)
     eor_band_end: float = 0.6        # exit band end [fraction of H], (band_start, 1]
@@ -41,13 +50,22 @@ class RowDetectorParams:
     def __post_init__(self):
         if self.detector not in DETECTORS:
             raise ValueError(f"~detector must be one of {DETECTORS}, got {self.detector!r}")
+        if self.backend not in BACKENDS:
+            raise ValueError(f"~backend must be one of {BACKENDS}, got {self.backend!r}")
+        if not 1 <= self.threads <= 64:
+            raise ValueError(f"~threads must be in 1..64, got {self.threads}")
         if self.queue_size < 1:
             raise ValueError(f"~queue_size must be >= 1, got {self.queue_size}")
         if not (self.warn_period > 0 and math.isfinite(self.warn_period)):
             raise ValueError(f"~warn_period must be a finite number > 0, got {self.warn_period}")
-        # The library dataclasses validate the rest (and name the offending field).
-        self.scan_params()
-        self.eor_params()
+        # The library dataclasses validate the rest; name the parameter in their message.
+        for make, names in ((self.scan_params, 'roi_scale/anchor_threshold/max_shifts'),
+                            (self.eor_params, 'eor_alpha/eor_band_start/eor_band_end/'
+                                              'eor_reset_after')):
+            try:
+                make()
+            except ValueError as exc:
+                raise ValueError(f"~{names}: {exc}") from None
 
     def scan_params(self):
         from croprow_ros1.scan import ScanParams
@@ -59,129 +77,107 @@ class RowDetectorParams:
         return EorParams(alpha=self.eor_alpha, band_start=self.eor_band_start,
                          band_end=self.eor_band_end, reset_after=self.eor_reset_after)
 
+    def perception_config(self):
+        from croprow_ros1.perception import PerceptionConfig
+
+        # 'mask' runs only the scan: a perception without a segmenter ('exg' loads none).
+        return PerceptionConfig(detector='unet' if self.detector == 'unet' else 'exg',
+                                model=self.model or None, backend=self.backend,
+                                threads=self.threads, scan=self.scan_params())
+
+    @property
+    def input_topic(self) -> str:
+        return 'crop_row_mask' if self.detector == 'mask' else 'image'
+
     @classmethod
     def from_dict(cls, values: dict) -> RowDetectorParams:
         """Build from a {name: value} dict (e.g. rospy.get_param('~')), type-checked."""
-        kwargs = {}
-        for f in fields(cls):
-            if f.name not in values:
-                continue
-            value, kind = values[f.name], type(f.default)
-            if kind is bool:
-                if not isinstance(value, bool):
-                    raise ValueError(f"~{f.name} must be a bool, got {value!r}")
-            elif kind is int:
-                if isinstance(value, bool) or not isinstance(value, int):
-                    raise ValueError(f"~{f.name} must be an integer, got {value!r}")
-            elif kind is float:
-                if isinstance(value, bool) or not isinstance(value, (int, float)):
-                    raise ValueError(f"~{f.name} must be a number, got {value!r}")
-                value = float(value)
-            elif kind is str and not isinstance(value, str):
-                raise ValueError(f"~{f.name} must be a string, got {value!r}")
-            kwargs[f.name] = value
-        return cls(**kwargs)
+        return _params.from_dict(cls, values)
 
 
 class RowDetector:
     """ROS-free core of the node: one input message in, (RowDetection, overlay bgr array) out."""
 
-    def __init__(self, params: RowDetectorParams):
+    def __init__(self, params: RowDetectorParams, perception=None):
+        from croprow_ros1.perception import RowPerception
+
         self.params = params
-        self.eor = EndOfRowFilter(params.eor_params())
-        self._scan_params = params.scan_params() if params.detector == 'mask' else None
-        if params.detector == 'exg':
-            from croprow_ros1.baseline_exg import detect_exg
+        self._scan_params = params.scan_params()
+        self.perception = perception or RowPerception(params.perception_config(),
+                                                      params.eor_params())
+        self._lock = threading.Lock()
 
-            self._detect = detect_exg
-        else:
-            from croprow_ros1.scan import triangle_scan
+    @property
+    def eor(self):
+        return self.perception.eor
 
-            self._detect = lambda mask: triangle_scan(mask, self._scan_params)
+    def reset(self) -> None:
+        """Forget the end-of-row state (between rows)."""
+        with self._lock:
+            self.perception.reset()
 
     def process(self, msg, want_overlay: bool = True):
-        """Return (RowDetection, overlay or None); raises ValueError on an unusable message."""
-        if self.params.detector == 'exg':
-            image = to_bgr8(msg)
-            base = image
-        else:
-            image = to_mask(msg)
+        """Return (RowDetection, overlay or None); raises ValueError on an unusable message.
+
+        The detection's ``eor_filtered``/``eor_detected`` come from the end-of-row filter; the
+        overlay is 512 x 512 bgr8 (croprow_ros1.overlay.draw_overlay)."""
+        from croprow_ros1.scan import prepare_mask
+
+        if self.params.detector == 'mask':
+            mask = prepare_mask(to_mask(msg))
             base = None
-        det = self._detect(image)
-        self.eor.update(det)
+            with self._lock:
+                det = self.perception.process_mask(mask)
+        else:
+            base = to_bgr8(msg)
+            with self._lock:
+                mask, det = self.perception.process(base)
         overlay = None
         if want_overlay:
             if base is None:
-                base = mask_to_bgr(image)
-            overlay = draw_overlay(base, det, self.params.roi_scale)
+                base = np.zeros((SCAN_SIZE, SCAN_SIZE, 3), np.uint8)
+            overlay = draw_overlay(base, mask, det, self._scan_params)
         return det, overlay
 
 
-def mask_to_bgr(mask: np.ndarray) -> np.ndarray:
-    """Green tint of a mask (uint8 0..255 or float 0..1) as a bgr8 image."""
-    m = np.asarray(mask, dtype=np.float32)
-    if m.size and float(np.nanmax(m)) <= 1.0:
-        m = m * 255.0
-    g = np.clip(np.nan_to_num(m), 0, 255).astype(np.uint8)
-    out = np.zeros((*g.shape, 3), np.uint8)
-    out[..., 1] = g
-    return out
-
-
-def draw_overlay(bgr: np.ndarray, det: RowDetection, roi_scale: float = 0.2) -> np.ndarray:
-    """Draw the detected row (red), anchor ROI (yellow) and filtered EOR (magenta) on a copy."""
-    import cv2
-
-    out = np.ascontiguousarray(bgr).copy()
-    h, w = out.shape[:2]
-    sx, sy = w / float(det.width or SCAN_SIZE), h / float(det.height or SCAN_SIZE)
-    thick = max(1, round(min(h, w) / 200))
-    band = roi_scale * (det.height or SCAN_SIZE) * sy
-    n = min(int(det.shifts), 2)
-    cv2.rectangle(out, (0, int(n * band)), (w - 1, int((n + 1) * band)), (0, 255, 255), thick)
-    if det.valid:
-        a = (round(float(det.anchor_x) * sx), round(float(det.anchor_y) * sy))
-        b = (round(float(det.bottom_x) * sx), round(float(det.bottom_y) * sy))
-        cv2.line(out, a, b, (0, 0, 255), 2 * thick, cv2.LINE_AA)
-        cv2.circle(out, a, 3 * thick, (0, 0, 255), -1)
-    if math.isfinite(det.eor_filtered):
-        y = round(float(det.eor_filtered) * sy)
-        cv2.line(out, (0, y), (w - 1, y), (255, 0, 255), thick)
-    cv2.line(out, (w // 2, h - 1), (w // 2, h - 1 - 10 * thick), (255, 255, 255), thick)
-    return out
-
-
 class RowDetectorNode:
-    """The rospy driver: parameters, subscriber, publishers."""
+    """The rospy driver: parameters, subscriber, publishers, ~reset service."""
 
     def __init__(self):
         import rospy
         from sensor_msgs.msg import Image
+        from std_srvs.srv import Empty
 
         from croprow_ros1.msg import CropRow
 
         self._rospy = rospy
-        values = rospy.get_param('~', {})
-        known = {f.name for f in fields(RowDetectorParams)}
-        for name in sorted(set(values) - known):
-            rospy.logwarn('row_detector: unknown parameter ~%s ignored (known: %s)',
-                          name, ', '.join(sorted(known)))
-        self.params = RowDetectorParams.from_dict(values)
-        self.core = RowDetector(self.params)
+        self.params = _params.load(RowDetectorParams, rospy, 'row_detector')
+        self.core = RowDetector(self.params)  # loads the model (unet) before subscribing
         self.row_pub = rospy.Publisher('crop_row', CropRow, queue_size=10)
         self.overlay_pub = rospy.Publisher('overlay', Image, queue_size=2)
-        topic = 'image' if self.params.detector == 'exg' else 'crop_row_mask'
+        self.reset_srv = rospy.Service('~reset', Empty, self.on_reset)
+        topic = self.params.input_topic
         self.sub = rospy.Subscriber(topic, Image, self.callback, queue_size=self.params.queue_size,
                                     buff_size=2 ** 24)
-        rospy.loginfo('row_detector: detector=%s, input %s', self.params.detector,
-                      rospy.resolve_name(topic))
+        from croprow_ros1.perception import model_description
+
+        rospy.loginfo('row_detector: detector=%s (%s), input %s', self.params.detector,
+                      model_description(self.core.perception) if self.params.detector != 'mask'
+                      else 'triangle scan', rospy.resolve_name(topic))
+
+    def on_reset(self, _req):
+        from std_srvs.srv import EmptyResponse
+
+        self.core.reset()
+        self._rospy.loginfo('row_detector: end-of-row filter reset')
+        return EmptyResponse()
 
     def callback(self, msg):
         rospy = self._rospy
         want_overlay = self.params.publish_overlay and self.overlay_pub.get_num_connections() > 0
         try:
             det, overlay = self.core.process(msg, want_overlay)
-        except Exception as exc:
+        except Exception as exc:  # a bad frame must not kill the node: invalid row instead
             rospy.logwarn_throttle(self.params.warn_period,
                                    'row_detector: cannot use image (%s: %s)',
                                    type(exc).__name__, exc)
@@ -200,7 +196,7 @@ def main(argv=None):
     rospy.init_node('row_detector', argv=argv)
     try:
         RowDetectorNode()
-    except (ValueError, ImportError) as exc:
+    except (ValueError, ImportError, FileNotFoundError, OSError) as exc:
         rospy.logfatal('row_detector: %s', exc)
         sys.exit(1)
     rospy.spin()

@@ -30,7 +30,8 @@ def load_checkpoint(path: str | Path) -> tuple[UNet, dict]:
         raise FileNotFoundError(f"model checkpoint not found: {path}")
     try:
         ck = torch.load(path, map_location="cpu", weights_only=False)
-        model = UNet(UNetConfig(**ck["config"]))
+        config = {"stem_kernel": 3, **ck["config"]}  # checkpoints from before stem_kernel existed
+        model = UNet(UNetConfig(**config))
         model.load_state_dict(ck["model"])
     except Exception as exc:  # corrupt file, wrong format, mismatched weights
         raise ValueError(f"cannot load model checkpoint {path}: {exc}") from exc

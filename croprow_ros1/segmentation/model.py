@@ -21,9 +21,12 @@ class UNetConfig:
     depth: int = 4           # number of down-sampling steps after the stem
     input_size: int = 256    # square network input [px]
     stem_stride: int = 2     # 1: full-resolution output; 2: output at input_size / 2
+    stem_kernel: int = 4     # strided stem kernel: 4 keeps output pixel centres on the input's
+                             # (a 3x3 stride-2 stem shifts the output grid by half an input pixel)
 
     def __post_init__(self):
-        if self.base_width < 2 or self.depth < 1 or self.stem_stride not in (1, 2):
+        if (self.base_width < 2 or self.depth < 1 or self.stem_stride not in (1, 2)
+                or self.stem_kernel not in (3, 4)):
             raise ValueError(f"invalid UNetConfig {self}")
         if self.input_size % (self.stem_stride * 2 ** self.depth):
             raise ValueError(f"input_size {self.input_size} must be divisible by "
@@ -53,7 +56,7 @@ class UNet(nn.Module):
         widths = [min(cfg.base_width * 2 ** i, cfg.base_width * 8) for i in range(cfg.depth + 1)]
         if cfg.stem_stride == 2:
             self.stem = nn.Sequential(
-                nn.Conv2d(3, widths[0], 3, stride=2, padding=1, bias=False),
+                nn.Conv2d(3, widths[0], cfg.stem_kernel, stride=2, padding=1, bias=False),
                 nn.BatchNorm2d(widths[0]), nn.ReLU(inplace=True), _block(widths[0], widths[0]))
         else:
             self.stem = _block(3, widths[0])

@@ -29,10 +29,11 @@ class PseudoLabelParams:
     line_width: int = 8             # drawn label width at 512 [px] (CRDLD v1 style)
     min_lines: int = 2
     min_line_length: float = 60.0   # shorter fragments are ignored [px at 512]
+    duplicate_px: float = 14.0      # lines this close at both ends are one row [px]
     min_explained: float = 0.8      # share of mask pixels within the drawn lines
     min_confidence: float = 0.5     # triangle-scan confidence on the averaged mask
-    max_flip_theta_deg: float = 1.5  # scan of the mirrored prediction vs the original
-    max_flip_offset_px: float = 5.0
+    max_flip_theta_deg: float = 2.5  # scan of the mirrored prediction vs the original
+    max_flip_offset_px: float = 10.0
 
 
 def pseudo_label(prob: np.ndarray, prob_flipped_back: np.ndarray, p: PseudoLabelParams):
@@ -60,8 +61,13 @@ def pseudo_label(prob: np.ndarray, prob_flipped_back: np.ndarray, p: PseudoLabel
     # Hand labels run each row from where the rows start (far end) to the image border: extend
     # the fragments the network found the same way.
     y_top = min(ln.y0 for ln in lines)
+    rows: list = []  # one line per row: a thick predicted row can yield parallel duplicates
+    for ln in sorted(lines, key=lambda q: -q.length):
+        if all(abs(ln.x_at(y_top) - r.x_at(y_top)) > p.duplicate_px
+               or abs(ln.bottom_x - r.bottom_x) > p.duplicate_px for r in rows):
+            rows.append(ln)
     label = np.zeros((SCAN_SIZE, SCAN_SIZE), np.uint8)
-    for ln in lines:
+    for ln in rows:
         cv2.line(label, (round(ln.x_at(y_top)), round(y_top)), (round(ln.x_at(SCAN_SIZE - 1)), SCAN_SIZE - 1),
                  255, p.line_width)
     return label, "ok"

@@ -1,0 +1,114 @@
+"""Segmentation node: camera image -> crop-row mask (U-Net).
+
+Subscribes ``image`` (sensor_msgs/Image: rgb8, bgr8, bgra8, rgba8, mono8, ...), publishes
+``crop_row_mask`` (sensor_msgs/Image mono8, 512 x 512, probability * 255, the input's header).
+The network runs in the library (``croprow_ros1.segmentation.infer.load_segmenter``); this
+module only converts messages.
+"""
+
+from __future__ import annotations
+
+import sys
+from dataclasses import dataclass
+
+import numpy as np
+
+from croprow_ros1 import SCAN_SIZE
+from croprow_ros1.nodes import _params
+from croprow_ros1.ros_image import numpy_to_image, to_bgr8
+
+BACKENDS = ('onnx', 'torch')
+
+
+@dataclass(frozen=True)
+class SegmentationParams:
+    """Private (~) parameters of segmentation_node. Units in brackets."""
+
+    model: str = ''          # model file (.onnx for onnx, model.pt for torch) or folder; '' = shipped
+    backend: str = 'onnx'    # 'onnx' (ONNX Runtime, CPU) or 'torch' (needs torch + model.pt)
+    threads: int = 2         # inference threads [threads], 1..64
+    queue_size: int = 1      # input queue [messages], >= 1; 1 = newest frame only
+    warn_period: float = 5.0  # minimum period of repeated warnings [s], > 0
+
+    def __post_init__(self):
+        _params.require(self.backend in BACKENDS,
+                        f"~backend must be one of {BACKENDS}, got {self.backend!r}")
+        _params.require(1 <= self.threads <= 64, f"~threads must be in 1..64, got {self.threads}")
+        _params.require(self.queue_size >= 1, f"~queue_size must be >= 1, got {self.queue_size}")
+        _params.in_range('warn_period', self.warn_period, 0.0, lo_open=True)
+
+    @classmethod
+    def from_dict(cls, values: dict) -> SegmentationParams:
+        return _params.from_dict(cls, values)
+
+
+def probability_to_mono8(prob: np.ndarray) -> np.ndarray:
+    """512x512 uint8 image of a probability mask (NaN -> 0, clipped to [0, 1], * 255 rounded)."""
+    p = np.nan_to_num(np.asarray(prob, dtype=np.float32), nan=0.0, posinf=1.0, neginf=0.0)
+    if p.shape != (SCAN_SIZE, SCAN_SIZE):
+        import cv2
+
+        p = cv2.resize(p, (SCAN_SIZE, SCAN_SIZE), interpolation=cv2.INTER_LINEAR)
+    return np.rint(np.clip(p, 0.0, 1.0) * 255.0).astype(np.uint8)
+
+
+class Segmentation:
+    """ROS-free core of the node: one sensor_msgs/Image in, a 512x512 mono8 array out."""
+
+    def __init__(self, params: SegmentationParams, segmenter=None):
+        self.params = params
+        if segmenter is None:
+            from croprow_ros1.segmentation.infer import load_segmenter
+
+            segmenter = load_segmenter(params.model or None, params.backend, params.threads)
+        self.segmenter = segmenter
+
+    def process(self, msg) -> np.ndarray:
+        """Raises ValueError on an unusable message."""
+        return probability_to_mono8(self.segmenter(to_bgr8(msg)))
+
+
+class SegmentationNode:
+    """The rospy driver: parameters, model, subscriber, publisher."""
+
+    def __init__(self):
+        import rospy
+        from sensor_msgs.msg import Image
+
+        self._rospy = rospy
+        self.params = _params.load(SegmentationParams, rospy, 'segmentation')
+        self.core = Segmentation(self.params)  # load the model before subscribing
+        seg = self.core.segmenter
+        self.pub = rospy.Publisher('crop_row_mask', Image, queue_size=2)
+        self.sub = rospy.Subscriber('image', Image, self.callback,
+                                    queue_size=self.params.queue_size, buff_size=2 ** 24)
+        rospy.loginfo('segmentation: %s model %s (input %s px, %d threads); %s -> %s',
+                      seg.backend, seg.path, seg.input_size, self.params.threads,
+                      rospy.resolve_name('image'), rospy.resolve_name('crop_row_mask'))
+
+    def callback(self, msg):
+        rospy = self._rospy
+        try:
+            mask = self.core.process(msg)
+        except Exception as exc:  # a bad frame must not kill the node
+            rospy.logwarn_throttle(self.params.warn_period,
+                                   'segmentation: cannot use image (%s: %s); publishing an '
+                                   'empty mask', type(exc).__name__, exc)
+            mask = np.zeros((SCAN_SIZE, SCAN_SIZE), np.uint8)
+        self.pub.publish(numpy_to_image(mask, 'mono8', msg.header))
+
+
+def main(argv=None):
+    import rospy
+
+    rospy.init_node('segmentation', argv=argv)
+    try:
+        SegmentationNode()
+    except (ValueError, ImportError, FileNotFoundError, OSError) as exc:
+        rospy.logfatal('segmentation: %s', exc)
+        sys.exit(1)
+    rospy.spin()
+
+
+__all__ = ['Segmentation', 'SegmentationNode', 'SegmentationParams', 'main',
+           'probability_to_mono8']
