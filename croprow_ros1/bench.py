@@ -6,27 +6,32 @@ import os
 import time
 from pathlib import Path
 
-import cv2
 import numpy as np
 
-from . import SCAN_SIZE
 from .scan import ScanParams, triangle_scan
+from .synthetic import draw_rows, noisy_sequence_mask
 
 
 def synthetic_masks(n: int = 16, seed: int = 0) -> list[np.ndarray]:
-    """512x512 0/1 masks with converging rows; a third of them end inside the anchor bands."""
+    """512x512 0/1 masks with converging rows; two thirds of them end inside the anchor bands."""
     rng = np.random.default_rng(seed)
-    masks = []
-    for i in range(n):
-        m = np.zeros((SCAN_SIZE, SCAN_SIZE), np.uint8)
-        vx = rng.uniform(200, 312)
-        top = [0, 120, 230][i % 3]
-        for bottom in np.arange(-400, 900, 180) + rng.uniform(-40, 40):
-            t = top / SCAN_SIZE
-            x_top = vx + (bottom - vx) * t
-            cv2.line(m, (int(x_top), top), (int(bottom), SCAN_SIZE - 1), 1, 6)
-        masks.append(m)
-    return masks
+    return [draw_rows(rng.uniform(220, 290), rng.uniform(220, 290), rng.uniform(150, 230),
+                      rng.uniform(-400, -150), y_end=[0, 120, 230][i % 3]) for i in range(n)]
+
+
+def eor_accuracy(n: int = 300, seed: int = 0) -> dict:
+    """End-of-row error [px] of both EOR methods on noisy synthetic masks whose rows end at a known row."""
+    rng = np.random.default_rng(seed)
+    errors: dict[str, list[float]] = {"argmax": [], "edge": []}
+    for _ in range(n):
+        y_end = int(rng.uniform(66, 300))
+        m = noisy_sequence_mask(rng, y_end)
+        for method, errs in errors.items():
+            det = triangle_scan(m, ScanParams(eor_method=method))
+            if det.shifts >= 1:
+                errs.append(abs(det.eor_raw - y_end))
+    return {k: {"n": len(v), "median_px": float(np.median(v)), "p95_px": float(np.percentile(v, 95)),
+                "max_px": float(np.max(v))} for k, v in errors.items()}
 
 
 def _timed(fn, items, n: int, warmup: int = 10) -> np.ndarray:

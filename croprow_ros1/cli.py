@@ -116,7 +116,12 @@ def _cmd_evaluate(a) -> int:
 def _cmd_bench(a) -> int:
     from . import bench
 
-    if a.stage == "scan":
+    if a.stage == "eor":
+        res = bench.eor_accuracy(n=a.n)
+        for method, r in res.items():
+            print(f"EOR {method:6s}: median {r['median_px']:.1f} px, p95 {r['p95_px']:.1f} px, "
+                  f"max {r['max_px']:.1f} px over {r['n']} synthetic masks")
+    elif a.stage == "scan":
         res = bench.bench_scan(n=a.n)
         print(f"triangle scan + EOR scan on 512x512 masks: median {res['scan_ms']:.3f} ms "
               f"(p90 {res['scan_ms_p90']:.3f} ms, {res['n']} runs)")
@@ -206,7 +211,8 @@ def build_parser() -> argparse.ArgumentParser:
     v.set_defaults(func=_cmd_evaluate)
 
     b = sub.add_parser("bench", help="benchmark the scan or the whole perception")
-    b.add_argument("--stage", choices=("scan", "all"), default="all")
+    b.add_argument("--stage", choices=("scan", "eor", "all"), default="all",
+                   help="scan: scan timing; eor: end-of-row accuracy of both EOR methods; all: perception")
     b.add_argument("--images", type=Path, help="images for the perception benchmark")
     b.add_argument("--n", type=int, default=200, help="timed frames (after warm-up)")
     b.add_argument("--model", help="model folder or .onnx; default: shipped")

@@ -27,8 +27,9 @@ class ScanParams:
     max_shifts: int = 2              # n_max: anchor ROI shifts down by h at most this often
     fallback_anchor: float | None = 277.0  # A when every band fails [px]; None: report invalid
     min_confidence: float = 0.02     # below: no row structure in the mask, valid = False [0, 1]
-    eor_method: str = "argmax"       # "argmax" (paper: row of max row sum) or "edge" (first row
-                                     # reaching half the band's max row sum)
+    eor_method: str = "edge"         # "edge" (first row reaching half the band's max row sum;
+                                     # measured better: `croprow bench --stage eor`) or "argmax"
+                                     # (paper: the row of the largest row sum)
     refine_px: float = 0.0           # >0: refit the row to mask pixels within this band [px]
     binarize: float | None = None    # threshold a probability mask first (None: scan as given)
     anchor_peaks: int = 1            # 1: the paper's single anchor (argmax); k > 1: line-scan from

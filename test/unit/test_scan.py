@@ -11,23 +11,9 @@ from hypothesis import strategies as st
 from croprow_ros1.detection import RowDetection
 from croprow_ros1.eor import EndOfRowFilter, EorParams
 from croprow_ros1.scan import SHIFTS_ALL_FAILED, ScanParams, prepare_mask, triangle_scan
+from croprow_ros1.synthetic import draw_rows
 
 H = 512
-
-
-def draw_rows(bottom_c: float, top_c: float, spacing: float, vp_y: float, y_end: int = 0,
-              width: int = 6) -> np.ndarray:
-    """Rows converging to a vanishing point; the central row runs (top_c, 0) -> (bottom_c, 511)."""
-    m = np.zeros((H, H), np.uint8)
-    # vanishing point on the central row's extension above the image
-    a = (bottom_c - top_c) / (H - 1)
-    vx = top_c + a * vp_y
-    for k in range(-4, 5):
-        b = bottom_c + k * spacing
-        # line through (vx, vp_y) and (b, 511): x at y_end
-        x_end = vx + (b - vx) * (y_end - vp_y) / (H - 1 - vp_y)
-        cv2.line(m, (round(x_end), y_end), (round(b), H - 1), 1, width)
-    return m
 
 
 @settings(max_examples=60, deadline=None)
