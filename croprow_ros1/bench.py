@@ -79,3 +79,40 @@ def bench_perception(images: str | Path, n: int = 200, model=None, threads: int 
             "total_fps": float(1.0 / np.median(t_total)), "total_ms": float(np.median(t_total) * 1e3),
             "n": n, "threads": threads, "backend": backend, "input_size": seg.input_size,
             "model": str(seg.path), "nproc": os.cpu_count()}
+
+
+#: (base width, input size, stem stride) of the architectures `croprow bench --stage arch` times.
+ARCHITECTURES = ((16, 256, 1), (8, 256, 1), (24, 256, 2), (16, 256, 2), (12, 256, 2), (8, 256, 2),
+                 (16, 192, 2), (16, 320, 2))
+
+
+def bench_architectures(n: int = 100, threads: int = 2, archs=ARCHITECTURES) -> list[dict]:
+    """ONNX Runtime frames/s of untrained U-Nets (speed does not depend on the weights; needs torch)."""
+    import tempfile
+    import warnings
+
+    import onnxruntime as ort
+    import torch
+
+    from .segmentation.model import UNet, UNetConfig, count_parameters
+
+    rows = []
+    with tempfile.TemporaryDirectory() as tmp:
+        for width, size, stride in archs:
+            cfg = UNetConfig(base_width=width, input_size=size, stem_stride=stride)
+            model = UNet(cfg).eval()
+            path = f"{tmp}/m.onnx"
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                torch.onnx.export(model, torch.zeros(1, 3, size, size), path, opset_version=17, dynamo=False)
+            so = ort.SessionOptions()
+            so.intra_op_num_threads, so.inter_op_num_threads = threads, 1
+            sess = ort.InferenceSession(path, so, providers=["CPUExecutionProvider"])
+            name = sess.get_inputs()[0].name
+            x = np.random.default_rng(0).standard_normal((1, 3, size, size)).astype(np.float32)
+            ts = _timed(lambda feed, s=sess: s.run(None, feed), [{name: x}], n)
+            rows.append({"base_width": width, "input_size": size, "stem_stride": stride,
+                         "output_size": cfg.output_size, "parameters": count_parameters(model),
+                         "segmentation_ms": float(np.median(ts) * 1e3),
+                         "segmentation_fps": float(1 / np.median(ts))})
+    return rows

@@ -121,6 +121,12 @@ def _cmd_bench(a) -> int:
         for method, r in res.items():
             print(f"EOR {method:6s}: median {r['median_px']:.1f} px, p95 {r['p95_px']:.1f} px, "
                   f"max {r['max_px']:.1f} px over {r['n']} synthetic masks")
+    elif a.stage == "arch":
+        res = bench.bench_architectures(n=a.n, threads=a.threads)
+        print("width | input | stem stride | output | parameters | ms | frames/s")
+        for r in res:
+            print(f"{r['base_width']} | {r['input_size']} | {r['stem_stride']} | {r['output_size']} | "
+                  f"{r['parameters'] / 1e6:.2f} M | {r['segmentation_ms']:.2f} | {r['segmentation_fps']:.0f}")
     elif a.stage == "scan":
         res = bench.bench_scan(n=a.n)
         print(f"triangle scan + EOR scan on 512x512 masks: median {res['scan_ms']:.3f} ms "
@@ -211,8 +217,9 @@ def build_parser() -> argparse.ArgumentParser:
     v.set_defaults(func=_cmd_evaluate)
 
     b = sub.add_parser("bench", help="benchmark the scan or the whole perception")
-    b.add_argument("--stage", choices=("scan", "eor", "all"), default="all",
-                   help="scan: scan timing; eor: end-of-row accuracy of both EOR methods; all: perception")
+    b.add_argument("--stage", choices=("scan", "eor", "arch", "all"), default="all",
+                   help="scan: scan timing; eor: end-of-row accuracy of both EOR methods; "
+                        "arch: U-Net architectures' inference speed; all: the whole perception")
     b.add_argument("--images", type=Path, help="images for the perception benchmark")
     b.add_argument("--n", type=int, default=200, help="timed frames (after warm-up)")
     b.add_argument("--model", help="model folder or .onnx; default: shipped")

@@ -12,9 +12,11 @@
   ``heatmap_{sugar_beet,maize}_{eps_paper,eps_fixed}.png``, ``variations.png``
 - ``report.md``: tables of all of the above plus the worst images.
 
-Scoring rules. A class's ``eps_paper`` uses the largest errors within that class (the SPEC's
-"set being scored"); ``eps_paper_global`` scores the class with the largest errors of the whole
-set, so classes are comparable. A variation's score is the mean of the scores of the classes
+Scoring rules. The set being scored is the whole dataset: a class's (and a crop's) ``eps_paper``
+uses the largest errors of the whole set, so classes are comparable and add up to the overall
+score, as the paper's per-class and per-variation tables do (their values sit around the
+overall score). ``eps_paper_local`` scores a class with its own largest errors instead (with 10
+images per class this puts a class's worst image at 0 and so reads far lower). A variation's score is the mean of the scores of the classes
 that carry its letter (class 50 "d e f" counts for d, e and f); a crop's ``class_mean`` is the
 mean over its classes, its other numbers pool its images. Failures (no detection, a
 detector exception, an unreadable image) are scored as the maximum error, never skipped.
@@ -220,7 +222,7 @@ def evaluate_dataset(dataset_dir: str | Path, detect_fn: Callable[[Path], RowDet
                 continue
             t, p = errs(sel)
             s = summarize(t, p)
-            s["eps_paper_global"] = eps(t, p, gtm, gpm)
+            s["eps_paper_local"], s["eps_paper"] = s["eps_paper"], eps(t, p, gtm, gpm)
             by_class[cid] = s
             per_class_rows.append({"class": cid, "crop": classes[cid].crop,
                                    "categories": classes[cid].label, **_round(s)})
@@ -231,7 +233,7 @@ def evaluate_dataset(dataset_dir: str | Path, detect_fn: Callable[[Path], RowDet
             entry = {"name": VARIATIONS[v], "n_classes": len(cl),
                      "n_images": int(sum(by_class[c]["n"] for c in cl)),
                      "eps_paper": _mean(by_class[c]["eps_paper"] for c in cl),
-                     "eps_paper_global": _mean(by_class[c]["eps_paper_global"] for c in cl),
+                     "eps_paper_local": _mean(by_class[c]["eps_paper_local"] for c in cl),
                      "eps_fixed": _mean(by_class[c]["eps_fixed"] for c in cl),
                      "failures": _mean(by_class[c]["failures"] for c in cl),
                      "paper_eps": PAPER_EPS_VARIATION[v]}
@@ -245,6 +247,7 @@ def evaluate_dataset(dataset_dir: str | Path, detect_fn: Callable[[Path], RowDet
                 continue
             t, p = errs(sel)
             s = summarize(t, p)
+            s["eps_paper_local"], s["eps_paper"] = s["eps_paper"], eps(t, p, gtm, gpm)
             cl = [c for c in by_class if classes[c].crop == crop]
             s["class_mean_eps_paper"] = _mean(by_class[c]["eps_paper"] for c in cl)
             s["class_mean_eps_fixed"] = _mean(by_class[c]["eps_fixed"] for c in cl)
@@ -347,11 +350,11 @@ def _report(summary: dict, rows: list[dict], per_class_rows: list[dict]) -> str:
          f"Paper (U-Net + triangle scan, CRDLD v2.1 test): {PAPER_EPS_OVERALL} overall.", ""]
     if "per_variation" in summary:
         L += ["## Per field variation (mean of class scores)", "",
-              "| id | variation | classes | images | eps_paper | eps_paper_global | eps_fixed "
+              "| id | variation | classes | images | eps_paper | eps_paper_local | eps_fixed "
               "| failures | paper |", "|---|---|---|---|---|---|---|---|---|"]
         for v, e in summary["per_variation"].items():
             L.append(f"| {v} | {e['name']} | {e['n_classes']} | {e['n_images']} "
-                     f"| {_fmt(e['eps_paper'], True)} | {_fmt(e['eps_paper_global'], True)} "
+                     f"| {_fmt(e['eps_paper'], True)} | {_fmt(e['eps_paper_local'], True)} "
                      f"| {_fmt(e['eps_fixed'], True)} | {_fmt(e['failures'], True, 1)} "
                      f"| {e['paper_eps']:.2f} |")
         L += ["", "## Per crop", "",
@@ -362,11 +365,11 @@ def _report(summary: dict, rows: list[dict], per_class_rows: list[dict]) -> str:
                      f"| {_fmt(s['class_mean_eps_paper'], True)} | {_fmt(s['eps_fixed'], True)} "
                      f"| {_fmt(s['failures'], True, 1)} | {s['paper_eps']} |")
         L += ["", "## Per data class", "",
-              "| class | crop | categories | n | eps_paper | eps_paper_global | eps_fixed "
+              "| class | crop | categories | n | eps_paper | eps_paper_local | eps_fixed "
               "| failures | dtheta median | dP median |", "|---|---|---|---|---|---|---|---|---|---|"]
         for r in per_class_rows:
             L.append(f"| {r['class']} | {r['crop']} | {r['categories']} | {r['n']} "
-                     f"| {_fmt(r['eps_paper'], True)} | {_fmt(r['eps_paper_global'], True)} "
+                     f"| {_fmt(r['eps_paper'], True)} | {_fmt(r['eps_paper_local'], True)} "
                      f"| {_fmt(r['eps_fixed'], True)} | {_fmt(r['failures'], True, 1)} "
                      f"| {_fmt(r['theta_median'])} | {_fmt(r['offset_median'], nd=1)} |")
         L += ["", "Plots: " + ", ".join(f"[{p}]({p})" for p in summary.get("plots", [])), ""]

@@ -52,6 +52,9 @@ def test_end_to_end_with_classes(tmp_path):
     assert by["88.jpg"]["crop"] == "maize" and by["123.jpg"]["class"] == ""
     summary = json.loads((out / "summary.json").read_text())
     assert summary["overall"]["eps_paper"] == pytest.approx(s["overall"]["eps_paper"])
+    # classes are scored with the whole set's largest errors (>= their own): never below local
+    for c in summary["per_class"].values():
+        assert c["eps_paper"] >= c["eps_paper_local"] - 1e-12
     assert set(summary["per_class"]) == {"1", "9", "22", "45"}
     assert summary["per_variation"]["d"]["n_classes"] == 2  # classes 9 (b d), 22 (d f)
     assert summary["per_variation"]["e"]["n_classes"] == 0
