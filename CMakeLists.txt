@@ -39,11 +39,14 @@ include(cmake/visp_servo.cmake)
 
 catkin_install_python(
   PROGRAMS
+    scripts/controller_node
     scripts/row_detector_node
+    scripts/row_state_machine_node
+    scripts/segmentation_node
   DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION}
 )
 
-install(DIRECTORY config launch
+install(DIRECTORY config launch rviz
   DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION}
 )
 

@@ -23,7 +23,7 @@ pytest_rc=$?
 echo "== rostest (catkin_make run_tests)"
 (cd .ws && catkin_make run_tests -j2) > "$RESULTS/run_tests.log" 2>&1
 make_rc=$?
-grep -E "^\[ROSTEST\]|^(SUMMARY|RESULT|FAILURE|ERROR)|^ \* |FAILURE!|FAIL:|ERROR:" \
+grep -E "\[FATAL\]|^\[ROSTEST\]|^(SUMMARY|RESULT|FAILURE|ERROR)|^ \* |FAILURE!|FAIL:|ERROR:" \
   "$RESULTS/run_tests.log" || true
 catkin_test_results "$REPO/.ws/build/test_results" > "$RESULTS/catkin_test_results.txt" 2>&1
 ctr_rc=$?

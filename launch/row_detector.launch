@@ -8,8 +8,11 @@
   <arg name="image" default="/camera/color/image_raw"/>
   <!-- crop-row mask topic (mono8) used when detector:=mask -->
   <arg name="mask" default="crop_row_mask"/>
-  <!-- exg (excess-green baseline on the image) or mask (triangle scan on the mask) -->
+  <!-- exg (excess-green baseline on the image), unet (U-Net in-process + triangle scan on the
+       image) or mask (triangle scan on the mask of segmentation_node) -->
   <arg name="detector" default="exg"/>
+  <!-- unet: model file (.onnx) or folder; "" = the shipped models/unet16/model.onnx -->
+  <arg name="model" default=""/>
   <!-- parameter file; every key is documented in it -->
   <arg name="config" default="$(find croprow_ros1)/config/row_detector.yaml"/>
   <!-- input queue [messages]: 1 keeps the newest frame; larger for lossless bag replay -->
@@ -20,6 +23,7 @@
     <node pkg="croprow_ros1" type="row_detector_node" name="row_detector" output="$(arg output)">
       <rosparam command="load" file="$(arg config)"/>
       <param name="detector" value="$(arg detector)"/>
+      <param name="model" value="$(arg model)"/>
       <param name="queue_size" value="$(arg queue_size)"/>
       <remap from="image" to="$(arg image)"/>
       <remap from="crop_row_mask" to="$(arg mask)"/>

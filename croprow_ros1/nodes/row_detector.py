@@ -23,6 +23,7 @@ from croprow_ros1.eor import EorParams
 from croprow_ros1.nodes import _params
 from croprow_ros1.overlay import draw_overlay
 from croprow_ros1.ros_image import detection_to_msg, numpy_to_image, to_bgr8, to_mask
+from croprow_ros1.scan import ScanParams
 
 DETECTORS = ('exg', 'unet', 'mask')
 BACKENDS = ('onnx', 'torch')
@@ -42,6 +43,9 @@ class RowDetectorParams:
     anchor_threshold: float = 40.0   # unet/mask: min best anchor column sum [mask px], >= 0
     roi_scale: float = 0.2           # unet/mask: anchor ROI height s [fraction of H], (0, 1/3]
     max_shifts: int = 2              # unet/mask: anchor ROI shifts n_max, 0..2
+    eor_method: str = ScanParams.eor_method  # unet/mask: end-of-row row: 'edge' or 'argmax' (paper)
+    anchor_peaks: int = ScanParams.anchor_peaks  # unet/mask: 1 = paper's argmax anchor; k > 1:
+    #                                  the central line among the k strongest anchor peaks
     eor_alpha: float = 0.8           # EOR complementary filter weight of the old value, [0, 1)
     eor_band_start: float = 0.4      # exit band start [fraction of H], [0, 1)
     eor_band_end: float = 0.6        # exit band end [fraction of H], (band_start, 1]
@@ -59,7 +63,8 @@ class RowDetectorParams:
         if not (self.warn_period > 0 and math.isfinite(self.warn_period)):
             raise ValueError(f"~warn_period must be a finite number > 0, got {self.warn_period}")
         # The library dataclasses validate the rest; name the parameter in their message.
-        for make, names in ((self.scan_params, 'roi_scale/anchor_threshold/max_shifts'),
+        for make, names in ((self.scan_params,
+                             'roi_scale/anchor_threshold/max_shifts/eor_method/anchor_peaks'),
                             (self.eor_params, 'eor_alpha/eor_band_start/eor_band_end/'
                                               'eor_reset_after')):
             try:
@@ -67,11 +72,10 @@ class RowDetectorParams:
             except ValueError as exc:
                 raise ValueError(f"~{names}: {exc}") from None
 
-    def scan_params(self):
-        from croprow_ros1.scan import ScanParams
-
+    def scan_params(self) -> ScanParams:
         return ScanParams(roi_scale=self.roi_scale, anchor_threshold=self.anchor_threshold,
-                          max_shifts=self.max_shifts)
+                          max_shifts=self.max_shifts, eor_method=self.eor_method,
+                          anchor_peaks=self.anchor_peaks)
 
     def eor_params(self) -> EorParams:
         return EorParams(alpha=self.eor_alpha, band_start=self.eor_band_start,

@@ -3,9 +3,12 @@
 
 The bag is generated at test time into a temporary directory with the `rosbags` library (no
 binary bag is committed): one sensor_msgs/Image (bgr8) per image of --images, in name order,
-stamped start + lead_in + i * period (header stamp == bag time), plus one std_msgs/String at
-`start` so that /clock runs for `lead_in` seconds before the first image (stock test nodes such
-as publishtest wait for /clock before they subscribe).
+stamped start + lead_in + i * period (header stamp == bag time), optionally a
+sensor_msgs/CameraInfo with the same stamp before each image (--camera-info TOPIC: a D435i-like
+pinhole scaled to the image size), plus one std_msgs/String at `start` so that /clock runs for
+`lead_in` seconds before the first image (stock test nodes such as publishtest wait for /clock
+before they subscribe) and one `tail` seconds after the last image, so that /clock keeps running
+while the pipeline's watchdog sees its input go stale (and hztest measures in sim time).
 
 rostest runs every <test> in a fresh launch of all the nodes, one test at a time, so the node
 must start the playback for whichever test node is running. It latches /clock at the bag's start
@@ -47,10 +50,19 @@ def image_stamps_ns(count: int, period: float, lead_in: float, start_ns: int = S
     return [start_ns + round((lead_in + i * period) * 1e9) for i in range(count)]
 
 
+def camera_matrix(width: int, height: int) -> list[float]:
+    """Row-major K of a RealSense D435i-like colour camera: fx = fy = 610 px at 640 px width,
+    scaled to the image width, principal point at the image centre."""
+    f = 610.0 * width / 640.0  # square pixels
+    return [f, 0.0, (width - 1) / 2.0, 0.0, f, (height - 1) / 2.0, 0.0, 0.0, 1.0]
+
+
 def write_bag(image_dir: str, bag_path: str, topic: str, period: float = 0.2,
-              lead_in: float = 2.0, frame_id: str = 'camera_color_optical_frame') -> list[int]:
+              lead_in: float = 2.0, frame_id: str = 'camera_color_optical_frame',
+              camera_info: str | None = None, tail: float = 0.0) -> list[int]:
     """Write the bag; return the image stamps [ns]."""
     import cv2
+    import numpy as np
     from rosbags.rosbag1 import Writer
     from rosbags.typesys import Stores, get_typestore
 
@@ -59,6 +71,8 @@ def write_bag(image_dir: str, bag_path: str, topic: str, period: float = 0.2,
     Header = ts.types['std_msgs/msg/Header']
     Time = ts.types['builtin_interfaces/msg/Time']
     String = ts.types['std_msgs/msg/String']
+    CameraInfo = ts.types['sensor_msgs/msg/CameraInfo']
+    Roi = ts.types['sensor_msgs/msg/RegionOfInterest']
     files = fixture_images(image_dir)
     if not files:
         raise SystemExit(f'no images in {image_dir}')
@@ -66,6 +80,8 @@ def write_bag(image_dir: str, bag_path: str, topic: str, period: float = 0.2,
     with Writer(bag_path) as writer:
         start = writer.add_connection('/croprow_test/bag_start', String.__msgtype__, typestore=ts)
         writer.write(start, START_NS, ts.serialize_ros1(String(data='start'), String.__msgtype__))
+        info_conn = (writer.add_connection(camera_info, CameraInfo.__msgtype__, typestore=ts)
+                     if camera_info else None)
         conn = writer.add_connection(topic, Image.__msgtype__, typestore=ts)
         for seq, (path, t_ns) in enumerate(zip(files, stamps)):
             bgr = cv2.imread(str(path), cv2.IMREAD_COLOR)
@@ -74,9 +90,21 @@ def write_bag(image_dir: str, bag_path: str, topic: str, period: float = 0.2,
             h, w = bgr.shape[:2]
             header = Header(seq=seq, stamp=Time(sec=t_ns // 10**9, nanosec=t_ns % 10**9),
                             frame_id=frame_id)
+            if info_conn is not None:
+                k = camera_matrix(w, h)
+                p = [k[0], 0.0, k[2], 0.0, 0.0, k[4], k[5], 0.0, 0.0, 0.0, 1.0, 0.0]
+                info = CameraInfo(
+                    header=header, height=h, width=w, distortion_model='plumb_bob',
+                    D=np.zeros(5), K=np.array(k), R=np.eye(3).reshape(-1), P=np.array(p),
+                    binning_x=0, binning_y=0,
+                    roi=Roi(x_offset=0, y_offset=0, height=0, width=0, do_rectify=False))
+                writer.write(info_conn, t_ns, ts.serialize_ros1(info, CameraInfo.__msgtype__))
             msg = Image(header=header, height=h, width=w, encoding='bgr8', is_bigendian=0,
                         step=w * 3, data=bgr.reshape(-1))
             writer.write(conn, t_ns, ts.serialize_ros1(msg, Image.__msgtype__))
+        if tail > 0:
+            end_ns = stamps[-1] + round(tail * 1e9)
+            writer.write(start, end_ns, ts.serialize_ros1(String(data='end'), String.__msgtype__))
     return stamps
 
 
@@ -116,6 +144,8 @@ def main(argv=None) -> int:
     ap.add_argument('--topic', default='/camera/color/image_raw')
     ap.add_argument('--period', type=float, default=0.2, help='time between images [s]')
     ap.add_argument('--lead-in', type=float, default=2.0, help='clock time before the first image [s]')
+    ap.add_argument('--tail', type=float, default=0.0, help='clock time after the last image [s]')
+    ap.add_argument('--camera-info', metavar='TOPIC', help='also write a CameraInfo per image')
     ap.add_argument('--wait', action='append', default=[], metavar='TOPIC=N',
                     help='wait until TOPIC has N subscribers before playing (repeatable)')
     ap.add_argument('--wait-node', action='append', default=[], metavar='TOPIC=NODE',
@@ -126,24 +156,38 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
 
     if args.write_only:
-        write_bag(args.images, args.write_only, args.topic, args.period, args.lead_in)
+        write_bag(args.images, args.write_only, args.topic, args.period, args.lead_in,
+                  camera_info=args.camera_info, tail=args.tail)
         return 0
     wanted = {t: int(n) for t, _, n in (w.rpartition('=') for w in args.wait)}
     nodes = {t: n for t, _, n in (w.rpartition('=') for w in args.wait_node)}
     tmp = tempfile.mkdtemp(prefix='croprow_bag_')
     try:
         bag = os.path.join(tmp, 'fixtures.bag')
-        write_bag(args.images, bag, args.topic, args.period, args.lead_in)
+        write_bag(args.images, bag, args.topic, args.period, args.lead_in,
+                  camera_info=args.camera_info, tail=args.tail)
         clock = latch_start_clock()
         wait_for_subscribers(wanted, nodes, args.wait_timeout)
         clock.unregister()  # rosbag play publishes /clock from here on, starting at START_NS
         cmd = ['rosbag', 'play', '--clock', '-d', str(args.delay), '--quiet', bag]
         print('play_fixture_bag:', ' '.join(cmd), flush=True)
-        rc = subprocess.call(cmd)
+        player = subprocess.Popen(cmd)
+        try:
+            rc = player.wait()
+        except KeyboardInterrupt:  # roslaunch shuts the test down before the bag's end
+            player.terminate()
+            try:
+                player.wait(timeout=5)
+            except subprocess.TimeoutExpired:
+                player.kill()
+            rc = 0
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
     return rc
 
 
 if __name__ == '__main__':
-    sys.exit(main())
+    try:
+        sys.exit(main())
+    except KeyboardInterrupt:  # roslaunch ends the test while the player still waits
+        sys.exit(1)

@@ -8,6 +8,7 @@ import pytest
 
 pytest.importorskip('sensor_msgs.msg')
 import cv2
+from node_helpers import tiny_onnx_model
 
 from croprow_ros1.nodes.row_detector import (
     RowDetector,
@@ -19,6 +20,11 @@ from croprow_ros1.ros_image import numpy_to_image
 FIXTURES = Path(__file__).resolve().parents[1] / 'fixtures' / 'crdld'
 
 
+@pytest.fixture(scope='module')
+def tiny_model(tmp_path_factory):
+    return tiny_onnx_model(tmp_path_factory.mktemp('tiny_det'))
+
+
 def test_defaults_are_valid():
     p = RowDetectorParams()
     assert p.detector == 'exg' and p.queue_size == 1
@@ -26,6 +32,9 @@ def test_defaults_are_valid():
 
 @pytest.mark.parametrize('values, match', [
     ({'detector': 'unet-but-typo'}, 'detector'),
+    ({'backend': 'tensorrt'}, 'backend'),
+    ({'threads': 0}, 'threads'),
+    ({'model': None}, 'string'),
     ({'queue_size': 0}, 'queue_size'),
     ({'queue_size': 1.5}, 'integer'),
     ({'publish_overlay': 'yes'}, 'bool'),
@@ -33,6 +42,8 @@ def test_defaults_are_valid():
     ({'anchor_threshold': 'high'}, 'number'),
     ({'roi_scale': 0.5}, 'roi_scale'),
     ({'max_shifts': 3}, 'max_shifts'),
+    ({'eor_method': 'median'}, 'eor_method'),
+    ({'anchor_peaks': 0}, 'anchor_peaks'),
     ({'eor_alpha': 1.0}, 'alpha'),
     ({'eor_band_start': 0.7, 'eor_band_end': 0.6}, 'band'),
 ])
@@ -69,7 +80,7 @@ def test_mask_detector_on_label():
     det, overlay = RowDetector(RowDetectorParams(detector='mask')).process(
         numpy_to_image(label, 'mono8'))
     assert det.valid and abs(det.theta_deg) < 20
-    assert overlay.shape == (*label.shape, 3)
+    assert overlay.shape == (512, 512, 3) and overlay.any()
 
 
 def test_mask_detector_rejects_colour_image():
@@ -82,5 +93,52 @@ def test_draw_overlay_on_invalid_detection():
     from croprow_ros1.detection import RowDetection
 
     img = np.zeros((480, 640, 3), np.uint8)
-    out = draw_overlay(img, RowDetection.invalid(shifts=3))
-    assert out.shape == img.shape and not np.shares_memory(out, img)
+    out = draw_overlay(img, None, RowDetection.invalid(shifts=3))
+    assert out.shape == (512, 512, 3) and not np.shares_memory(out, img)
+
+
+def test_unet_detector_segments_in_process(tiny_model):
+    params = RowDetectorParams(detector='unet', model=str(tiny_model), threads=1)
+    core = RowDetector(params)
+    assert core.perception.segmenter is not None and params.input_topic == 'image'
+    bgr = cv2.imread(str(sorted((FIXTURES / 'image').glob('*.jpg'))[-1]))
+    det, overlay = core.process(numpy_to_image(bgr, 'bgr8'))
+    assert (det.width, det.height) == (512, 512)
+    assert overlay.shape == (512, 512, 3) and overlay.dtype == np.uint8
+    for name in ('theta_rad', 'offset_px', 'anchor_x', 'bottom_x'):
+        assert math.isfinite(getattr(det, name)) or not det.valid
+
+
+def test_unet_detector_missing_model_fails_fast(tmp_path):
+    with pytest.raises(FileNotFoundError, match=r'missing\.onnx'):
+        RowDetector(RowDetectorParams(detector='unet', model=str(tmp_path / 'missing.onnx')))
+
+
+def test_mask_mode_filters_end_of_row_and_reset_clears_it():
+    # rows ending at y = 150 in the image: the anchor band [0, 102) is empty -> n >= 1
+    mask = np.zeros((512, 512), np.uint8)
+    for x in (180, 256, 332):
+        cv2.line(mask, (x, 150), (x + (x - 256) // 2, 511), 255, 6)
+    core = RowDetector(RowDetectorParams(detector='mask'))
+    msg = numpy_to_image(mask, 'mono8')
+    dets = [core.process(msg, want_overlay=False)[0] for _ in range(3)]
+    assert all(d.shifts >= 1 for d in dets)
+    assert all(math.isfinite(d.eor_filtered) for d in dets)
+    assert core.eor.value == pytest.approx(dets[-1].eor_filtered)
+    core.reset()
+    assert math.isnan(core.eor.value)
+
+
+def test_mask_mode_accepts_probability_masks():
+    label = cv2.imread(str(FIXTURES / 'label' / '0.jpg'), cv2.IMREAD_GRAYSCALE)
+    a, _ = RowDetector(RowDetectorParams(detector='mask')).process(
+        numpy_to_image(label, 'mono8'), want_overlay=False)
+    b, _ = RowDetector(RowDetectorParams(detector='mask')).process(
+        numpy_to_image(label.astype(np.float32) / 255.0, '32FC1'), want_overlay=False)
+    assert a.valid and b.valid and a.bottom_x == pytest.approx(b.bottom_x, abs=2)
+
+
+def test_empty_mask_gives_invalid_row_not_nan():
+    det, overlay = RowDetector(RowDetectorParams(detector='mask')).process(
+        numpy_to_image(np.zeros((64, 64), np.uint8), 'mono8'))
+    assert not det.valid and overlay.shape == (512, 512, 3)

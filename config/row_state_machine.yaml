@@ -1,0 +1,36 @@
+# row_state_machine_node private parameters (loaded into ~). Units in brackets.
+# Husky: husky_velocity_controller stops after 0.25 s without a command and twist_mux inputs time
+# out after 0.5 s, so cmd_vel is published at `rate` (>= 10 Hz) in every state.
+
+# Publication rate of cmd_vel and row_state (ROS time; sim time under /use_sim_time). [Hz, 10 .. 1000]
+rate: 20.0
+# Watchdog: no crop_row for longer -> SAFE_STOP (zero twist). [s, (0, 5]]
+row_timeout: 0.3
+# Watchdog while FOLLOWING: no cmd_vel_follow for longer -> SAFE_STOP. [s, (0, 5]]
+follow_timeout: 0.5
+# Watchdog while FOLLOWING: only invalid rows for longer -> SAFE_STOP. [s, 0 .. 10]
+invalid_grace: 0.5
+# A row counts as good when valid and its confidence is at least this. [dimensionless, 0 .. 1]
+min_confidence: 0.0
+# Consecutive good rows to go WAITING -> FOLLOWING. [frames, >= 1]
+acquire_frames: 3
+# Consecutive good rows to go SAFE_STOP -> FOLLOWING. [frames, >= 1]
+recover_frames: 2
+# Consecutive rows with the filtered end of row in the exit band to start EXITING. [frames, >= 1]
+exit_confirm_frames: 1
+# Exit band [start, end] of the filtered end of row; [0.4, 0.6] = [2h, 3h]. [fraction of H = 512 px]
+eor_band_start: 0.4
+eor_band_end: 0.6
+# omega_EOR = mean follow omega over this window before the exit (0: the last command, as the
+# paper; averaging cuts the exit's heading error under detection noise, docs/control.md). [s, 0 .. 10]
+eor_omega_window: 1.0
+# Exit manoeuvre omega(t) = omega_EOR * exp(-exit_decay * t), v unchanged, HALTED after exit_duration.
+exit_decay: 0.01      # [1/s, 0 .. 10]
+exit_duration: 20.0   # T_e [s, (0, 600]]
+# Velocity limits of cmd_vel (Husky caps).
+max_v: 1.0       # [m/s, (0, 1.0]]
+max_omega: 2.0   # [rad/s, (0, 2.0]]
+# crop_row / cmd_vel_follow subscriber queues. [messages, >= 1]
+queue_size: 10
+# Minimum period between repeated warnings. [s, > 0]
+warn_period: 5.0

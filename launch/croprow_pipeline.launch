@@ -1,0 +1,68 @@
+<?xml version="1.0"?>
+<!-- The whole crop-row pipeline:
+       image -> segmentation (U-Net) -> crop_row_mask -> row_detector (triangle scan, EOR filter)
+       -> crop_row (+ overlay) -> controller (ViSP IBVS or P law) -> cmd_vel_follow
+       -> row_state_machine (FOLLOWING / EXITING / HALTED, watchdog) -> cmd_vel
+     Husky with the stock RealSense driver, straight to the velocity controller:
+       roslaunch croprow_ros1 croprow_pipeline.launch image:=/realsense/color/image_raw \
+         camera_info:=/realsense/color/camera_info cmd_vel:=/husky_velocity_controller/cmd_vel
+     (the default cmd_vel:=/cmd_vel feeds twist_mux, where the joystick keeps precedence). -->
+<launch>
+  <!-- namespace of the four nodes and of their relative topics (crop_row_mask, crop_row, overlay,
+       cmd_vel_follow, row_state) -->
+  <arg name="ns" default="/"/>
+  <!-- colour camera (sensor_msgs/Image) and its sensor_msgs/CameraInfo -->
+  <arg name="image" default="/camera/color/image_raw"/>
+  <arg name="camera_info" default="/camera/color/camera_info"/>
+  <!-- robot twist output: /cmd_vel (twist_mux input) or /husky_velocity_controller/cmd_vel -->
+  <arg name="cmd_vel" default="/cmd_vel"/>
+  <!-- steering law: ibvs (ViSP visual servoing) or p (the paper's P law) -->
+  <arg name="law" default="ibvs"/>
+  <!-- segmentation model (.onnx for backend onnx, model.pt or a folder for torch) -->
+  <arg name="model" default="$(find croprow_ros1)/models/unet16/model.onnx"/>
+  <arg name="backend" default="onnx"/>
+  <!-- inference threads [threads] -->
+  <arg name="threads" default="2"/>
+  <!-- image / mask queues [messages]: 1 keeps the newest frame; larger for lossless bag replay -->
+  <arg name="queue_size" default="1"/>
+  <!-- parameter files (every key documented in them) -->
+  <arg name="segmentation_config" default="$(find croprow_ros1)/config/segmentation.yaml"/>
+  <arg name="detector_config" default="$(find croprow_ros1)/config/row_detector.yaml"/>
+  <arg name="controller_config" default="$(find croprow_ros1)/config/controller.yaml"/>
+  <arg name="state_machine_config" default="$(find croprow_ros1)/config/row_state_machine.yaml"/>
+  <arg name="output" default="screen"/>
+  <!-- true: roslaunch stops everything when a node dies (the rostests use it to fail fast) -->
+  <arg name="required" default="false"/>
+
+  <group ns="$(arg ns)">
+    <node pkg="croprow_ros1" type="segmentation_node" name="segmentation" output="$(arg output)"
+          required="$(arg required)">
+      <rosparam command="load" file="$(arg segmentation_config)"/>
+      <param name="model" value="$(arg model)"/>
+      <param name="backend" value="$(arg backend)"/>
+      <param name="threads" value="$(arg threads)"/>
+      <param name="queue_size" value="$(arg queue_size)"/>
+      <remap from="image" to="$(arg image)"/>
+    </node>
+
+    <node pkg="croprow_ros1" type="row_detector_node" name="row_detector" output="$(arg output)"
+          required="$(arg required)">
+      <rosparam command="load" file="$(arg detector_config)"/>
+      <param name="detector" value="mask"/>
+      <param name="queue_size" value="$(arg queue_size)"/>
+    </node>
+
+    <node pkg="croprow_ros1" type="controller_node" name="controller" output="$(arg output)"
+          required="$(arg required)">
+      <rosparam command="load" file="$(arg controller_config)"/>
+      <param name="law" value="$(arg law)"/>
+      <remap from="camera_info" to="$(arg camera_info)"/>
+    </node>
+
+    <node pkg="croprow_ros1" type="row_state_machine_node" name="row_state_machine"
+          output="$(arg output)" required="$(arg required)">
+      <rosparam command="load" file="$(arg state_machine_config)"/>
+      <remap from="cmd_vel" to="$(arg cmd_vel)"/>
+    </node>
+  </group>
+</launch>

@@ -1,0 +1,138 @@
+"""ROS-free parts of controller_node: parameters, camera_info scaling, both laws, bad input."""
+
+import math
+
+import pytest
+
+pytest.importorskip('geometry_msgs.msg')
+
+from croprow_ros1.detection import RowDetection
+from croprow_ros1.nodes.controller import ControllerParams, RowController, twist_to_msg
+from croprow_ros1.ros_image import detection_to_msg, msg_to_detection
+
+D435I_K = [610.0, 0.0, 319.5, 0.0, 610.0, 239.5, 0.0, 0.0, 1.0]
+ROW_RIGHT = RowDetection.from_points(280.0, 0.0, 330.0, 511.0, confidence=0.6)
+
+
+def ibvs():
+    return pytest.importorskip('croprow_visp_servo')
+
+
+def test_defaults():
+    p = ControllerParams()
+    assert p.law == 'ibvs' and p.v == 0.5 and (p.max_v, p.max_omega) == (1.0, 2.0)
+
+
+def test_defaults_match_the_library():
+    from croprow_ros1.control import IbvsParams, PLawParams
+
+    p = ControllerParams()
+    assert p.law_params('p') == PLawParams()
+    lib = IbvsParams()
+    ours = p.law_params('ibvs')
+    assert ours.mounting.tilt == pytest.approx(lib.mounting.tilt)
+    assert ours.__class__(**{**ours.__dict__, 'mounting': lib.mounting}) == lib
+
+
+@pytest.mark.parametrize('values, match', [
+    ({'law': 'pid'}, 'law'),
+    ({'v': 1.5}, '~v'),
+    ({'v': 'fast'}, 'number'),
+    ({'max_v': 2.0}, 'max_v'),
+    ({'max_omega': 0.0}, 'max_omega'),
+    ({'p_alpha': 1.0}, 'p_alpha'),
+    ({'p_w_offset': -1.0}, 'p_w_offset'),
+    ({'ibvs_gain': 0.0}, 'ibvs_gain'),
+    ({'camera_tilt_deg': 90.0}, 'camera_tilt_deg'),
+    ({'camera_height': 0.0}, 'camera_height'),
+    ({'wait_for_camera_info': 1}, 'bool'),
+    ({'queue_size': 0}, 'queue_size'),
+])
+def test_bad_parameters_fail_fast(values, match):
+    with pytest.raises(ValueError, match=match):
+        ControllerParams.from_dict(values)
+
+
+def test_p_law_steers_towards_the_row():
+    core = RowController(ControllerParams(law='p'))
+    twist = core.compute(ROW_RIGHT)
+    assert twist.v == 0.5 and twist.omega < 0  # row to the right: turn right (REP-103)
+    left = core.compute(RowDetection.from_points(232.0, 0.0, 182.0, 511.0, confidence=0.6))
+    assert left.omega == pytest.approx(-twist.omega)
+
+
+def test_p_law_ignores_camera_info():
+    core = RowController(ControllerParams(law='p'))
+    assert core.compute(ROW_RIGHT) is not None  # no camera_info needed
+    assert core.set_camera_info(D435I_K, 640, 480) and core.camera.fx == pytest.approx(488.0)
+
+
+def test_invalid_rows_publish_nothing_or_zero():
+    det = RowDetection.invalid()
+    assert RowController(ControllerParams(law='p')).compute(det) is None
+    zero = RowController(ControllerParams(law='p', publish_on_invalid=True)).compute(det)
+    assert tuple(zero) == (0.0, 0.0)
+    assert RowController(ControllerParams(law='p')).compute(None) is None
+
+
+def test_nan_fields_never_reach_the_twist():
+    msg = detection_to_msg(ROW_RIGHT)
+    msg.heading_error_rad = float('nan')
+    msg.anchor_x = float('nan')
+    det = msg_to_detection(msg)
+    for law in ('p', 'ibvs') if _have_visp() else ('p',):
+        core = RowController(ControllerParams(law=law, wait_for_camera_info=False,
+                                              publish_on_invalid=True))
+        twist = core.compute(det)
+        assert all(math.isfinite(x) for x in twist) and tuple(twist) == (0.0, 0.0)
+
+
+def _have_visp():
+    try:
+        import croprow_visp_servo  # noqa: F401
+    except ImportError:
+        return False
+    return True
+
+
+def test_ibvs_waits_for_camera_info_then_steers():
+    ibvs()
+    core = RowController(ControllerParams())
+    assert core.compute(ROW_RIGHT) is None and 'camera_info' in core.last_problem
+    assert core.set_camera_info(D435I_K, 640, 480)
+    assert not core.set_camera_info(D435I_K, 640, 480)  # unchanged
+    cam = core.camera
+    assert (cam.fx, cam.fy) == pytest.approx((488.0, 610.0 * 512 / 480))
+    assert (cam.cx, cam.cy) == pytest.approx((255.5, 255.5))
+    twist = core.compute(ROW_RIGHT)
+    assert twist.v == 0.5 and twist.omega < 0 and abs(twist.omega) <= 2.0
+
+
+def test_ibvs_without_waiting_uses_nominal_intrinsics():
+    ibvs()
+    core = RowController(ControllerParams(wait_for_camera_info=False))
+    assert core.compute(ROW_RIGHT).omega < 0
+
+
+def test_bad_camera_info_is_rejected_and_the_old_one_kept():
+    ibvs()
+    core = RowController(ControllerParams())
+    core.set_camera_info(D435I_K, 640, 480)
+    before = core.camera
+    with pytest.raises(ValueError):
+        core.set_camera_info([0.0] * 9, 640, 480)
+    with pytest.raises(ValueError):
+        core.set_camera_info(D435I_K, 0, 0)
+    with pytest.raises(ValueError):
+        core.set_camera_info(D435I_K[:4], 640, 480)
+    assert core.camera == before and core.compute(ROW_RIGHT) is not None
+
+
+def test_omega_is_clamped_to_the_limits():
+    core = RowController(ControllerParams(law='p', p_alpha=-100.0, max_omega=0.5))
+    assert core.compute(ROW_RIGHT).omega == pytest.approx(-0.5)
+
+
+def test_twist_to_msg():
+    msg = twist_to_msg(RowController(ControllerParams(law='p')).compute(ROW_RIGHT))
+    assert msg.linear.x == 0.5 and msg.angular.z < 0 and msg.linear.y == 0 and msg.angular.x == 0

@@ -1,0 +1,75 @@
+"""config/*.yaml and the launch files agree with the nodes' parameter dataclasses."""
+
+import xml.etree.ElementTree as ET
+from dataclasses import fields
+from pathlib import Path
+
+import pytest
+import yaml
+
+pytest.importorskip('sensor_msgs.msg')
+
+from croprow_ros1.nodes.controller import ControllerParams
+from croprow_ros1.nodes.row_detector import RowDetectorParams
+from croprow_ros1.nodes.row_state_machine import RowStateMachineParams
+from croprow_ros1.nodes.segmentation import SegmentationParams
+
+ROOT = Path(__file__).resolve().parents[2]
+CONFIGS = {
+    'segmentation.yaml': SegmentationParams,
+    'row_detector.yaml': RowDetectorParams,
+    'controller.yaml': ControllerParams,
+    'row_state_machine.yaml': RowStateMachineParams,
+}
+SCRIPTS = {'segmentation_node', 'row_detector_node', 'controller_node', 'row_state_machine_node'}
+
+
+@pytest.mark.parametrize('name', sorted(CONFIGS))
+def test_config_has_every_parameter_and_is_valid(name):
+    cls = CONFIGS[name]
+    values = yaml.safe_load((ROOT / 'config' / name).read_text())
+    assert set(values) == {f.name for f in fields(cls)}, name
+    params = cls.from_dict(values)
+    assert params == cls(), f'{name} and the dataclass defaults differ'
+
+
+@pytest.mark.parametrize('name', sorted(CONFIGS))
+def test_every_config_key_is_commented_with_a_unit(name):
+    lines = (ROOT / 'config' / name).read_text().splitlines()
+    for i, line in enumerate(lines):
+        if line and not line.startswith((' ', '#')) and ':' in line:
+            block = [line] + [lines[j] for j in range(max(0, i - 3), i)]
+            assert any('[' in b and ']' in b for b in block), f'{name}: no unit for {line!r}'
+
+
+def test_test_config_keys_are_known():
+    values = yaml.safe_load((ROOT / 'test/rostest/pipeline_state_machine.yaml').read_text())
+    RowStateMachineParams.from_dict(values)
+    assert set(values) <= {f.name for f in fields(RowStateMachineParams)}
+
+
+def test_scripts_are_two_line_wrappers():
+    for name in SCRIPTS:
+        path = ROOT / 'scripts' / name
+        text = path.read_text()
+        assert text.startswith('#!/usr/bin/env python3') and 'main()' in text
+        assert path.stat().st_mode & 0o111, f'{name} is not executable'
+    cmake = (ROOT / 'CMakeLists.txt').read_text()
+    assert all(f'scripts/{n}' in cmake for n in SCRIPTS)
+
+
+def test_pipeline_launch_runs_the_four_nodes_with_the_args():
+    root = ET.parse(ROOT / 'launch' / 'croprow_pipeline.launch').getroot()
+    args = {a.get('name'): a.get('default') for a in root.iter('arg')}
+    assert args['image'] == '/camera/color/image_raw' and args['cmd_vel'] == '/cmd_vel'
+    assert {'ns', 'camera_info', 'law', 'model'} <= set(args)
+    nodes = {n.get('type'): n for n in root.iter('node')}
+    assert set(nodes) == SCRIPTS
+    for node in nodes.values():
+        for rosparam in node.iter('rosparam'):
+            cfg = rosparam.get('file')
+            assert cfg.startswith('$(arg ')
+            default = args[cfg[len('$(arg '):-1]]
+            assert (ROOT / default.replace('$(find croprow_ros1)/', '')).is_file()
+    sm = nodes['row_state_machine_node']
+    assert {r.get('from'): r.get('to') for r in sm.iter('remap')} == {'cmd_vel': '$(arg cmd_vel)'}

@@ -1,0 +1,131 @@
+"""ROS-free parts of row_state_machine_node: parameters, ticks, watchdog, reset, bad input."""
+
+import math
+
+import pytest
+
+pytest.importorskip('geometry_msgs.msg')
+from geometry_msgs.msg import Twist
+
+from croprow_ros1.detection import RowDetection
+from croprow_ros1.nodes.row_state_machine import RowStateMachineDriver, RowStateMachineParams
+from croprow_ros1.ros_image import detection_to_msg
+
+GOOD = detection_to_msg(RowDetection.from_points(250.0, 0.0, 270.0, 511.0, confidence=0.7))
+BAD = detection_to_msg(RowDetection.invalid())
+
+
+def follow(v=0.5, omega=-0.2):
+    t = Twist()
+    t.linear.x, t.angular.z = v, omega
+    return t
+
+
+def test_defaults_match_the_library():
+    from croprow_ros1.control import StateMachineParams
+
+    p = RowStateMachineParams()
+    m = p.machine_params()
+    lib = StateMachineParams()
+    assert m == lib.__class__(**{**lib.__dict__, 'eor_band': m.eor_band})
+    assert m.eor_band == pytest.approx(lib.eor_band)
+    assert m.rate_hz == p.rate == 20.0 and m.eor_band == pytest.approx((204.8, 307.2))
+    assert (m.limits.max_v, m.limits.max_omega) == (1.0, 2.0)
+
+
+@pytest.mark.parametrize('values, match', [
+    ({'rate': 5.0}, '~rate'),
+    ({'rate': 'fast'}, 'number'),
+    ({'row_timeout': 0.0}, 'row_timeout'),
+    ({'acquire_frames': 0}, 'acquire_frames'),
+    ({'acquire_frames': 2.5}, 'integer'),
+    ({'eor_band_start': 0.7}, 'eor_band_end'),
+    ({'exit_duration': 0.0}, 'exit_duration'),
+    ({'exit_decay': -1.0}, 'exit_decay'),
+    ({'max_v': 1.5}, 'max_v'),
+    ({'queue_size': 0}, 'queue_size'),
+])
+def test_bad_parameters_fail_fast(values, match):
+    with pytest.raises(ValueError, match=match):
+        RowStateMachineParams.from_dict(values)
+
+
+def run(driver, t0, t1, rows=True, follows=True, dt=0.05, row_period=0.1, msg=GOOD):
+    """Simulate [t0, t1): rows every row_period (and a follow twist after each), ticks every dt."""
+    ticks, t, next_row = [], t0, t0
+    while t < t1 - 1e-9:
+        if rows and t >= next_row - 1e-9:
+            driver.on_row(msg, t)
+            if follows:
+                driver.on_follow(follow(), t + 0.01)
+            next_row += row_period
+        ticks.append(driver.tick(t + 0.02))
+        t += dt
+    return ticks
+
+
+def test_follows_then_stops_when_rows_go_stale():
+    d = RowStateMachineDriver(RowStateMachineParams())
+    assert d.tick(0.0).state == 'WAITING'
+    ticks = run(d, 0.0, 2.0)
+    assert ticks[-1].state == 'FOLLOWING'
+    assert (ticks[-1].v, ticks[-1].omega) == pytest.approx((0.5, -0.2))
+    assert ticks[-1].time_in_state > 1.0
+    stale = run(d, 2.0, 3.0, rows=False)
+    assert stale[-1].state == 'SAFE_STOP' and (stale[-1].v, stale[-1].omega) == (0.0, 0.0)
+    assert 'crop_row' in stale[-1].reason
+    assert 0.5 < stale[-1].time_in_state < 0.9  # since last row + row_timeout (~2.2 s)
+    again = run(d, 3.0, 4.0)
+    assert again[-1].state == 'FOLLOWING'
+
+
+def test_no_follow_twist_is_a_safe_stop():
+    d = RowStateMachineDriver(RowStateMachineParams())
+    ticks = run(d, 0.0, 2.0, follows=False)
+    stops = [t for t in ticks if t.state == 'SAFE_STOP']
+    assert stops and 'follow' in stops[0].reason
+    assert all((t.v, t.omega) == (0.0, 0.0) for t in ticks)
+
+
+def test_invalid_rows_stop_after_the_grace_time():
+    d = RowStateMachineDriver(RowStateMachineParams())
+    run(d, 0.0, 1.0)
+    ticks = run(d, 1.0, 2.0, msg=BAD)
+    assert ticks[-1].state == 'SAFE_STOP' and (ticks[-1].v, ticks[-1].omega) == (0.0, 0.0)
+
+
+def test_nan_follow_twist_and_garbage_messages_give_zero():
+    d = RowStateMachineDriver(RowStateMachineParams())
+    run(d, 0.0, 1.0)
+    d.on_follow(follow(float('nan'), 0.3), 1.0)
+    tick = d.tick(1.01)
+    assert (tick.v, tick.omega) == (0.0, 0.0)
+    d.on_follow(object(), 1.02)   # not a Twist at all
+    d.on_row(object(), 1.03)      # not a CropRow: counts as an invalid row
+    tick = d.tick(1.04)
+    assert all(math.isfinite(x) for x in (tick.v, tick.omega, tick.time_in_state))
+
+
+def test_twists_are_clamped():
+    d = RowStateMachineDriver(RowStateMachineParams(max_v=0.3, max_omega=0.1))
+    run(d, 0.0, 1.0)
+    d.on_follow(follow(0.9, -5.0), 1.0)
+    tick = d.tick(1.01)
+    assert (tick.v, tick.omega) == pytest.approx((0.3, -0.1))
+
+
+def test_end_of_row_exit_then_reset_for_the_next_row():
+    d = RowStateMachineDriver(RowStateMachineParams(exit_duration=1.0, row_timeout=5.0))
+    run(d, 0.0, 1.0)
+    eor = RowDetection.from_points(250.0, 204.0, 270.0, 511.0, confidence=0.7, shifts=2,
+                                   eor_raw=250.0)
+    eor.eor_filtered, eor.eor_detected = 250.0, True
+    d.on_row(detection_to_msg(eor), 1.0)
+    tick = d.tick(1.05)
+    assert tick.state == 'EXITING' and tick.v == pytest.approx(0.5)
+    assert tick.omega == pytest.approx(-0.2 * math.exp(-0.01 * 0.05), rel=1e-3)
+    assert d.tick(2.1).state == 'HALTED'
+    d.reset(2.2)
+    tick = d.tick(2.25)
+    assert tick.state == 'WAITING' and (tick.v, tick.omega) == (0.0, 0.0)
+    assert tick.reason == 'reset service'
