@@ -30,6 +30,9 @@ eor_method: edge
 # Anchor candidates: 1 = the paper's argmax column; k > 1 = line-scan from the k strongest
 # column-sum peaks and keep the line whose bottom point is nearest the image centre. [count, >= 1]
 anchor_peaks: 1
+# Refit the scanned row to the mask pixels within this band (weighted least squares); measured
+# better on network masks (docs/perception.md); 0 = the paper's scan. [px, >= 0]
+refine_px: 4.0
 
 # End-of-row complementary filter EOR_k = a*EOR_(k-1) + (1-a)*EOR_new:
 # Weight a of the previous value. [dimensionless, [0, 1)]

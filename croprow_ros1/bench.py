@@ -64,15 +64,18 @@ def bench_perception(images: str | Path, n: int = 200, model=None, threads: int 
     paths = list_images(images)
     if not paths:
         raise FileNotFoundError(f"no images in {images}")
+    from .perception import PerceptionConfig
+
+    scan = PerceptionConfig().scan  # the scan settings the U-Net perception runs with
     seg = load_segmenter(model, backend, threads)
     frames = [read_color(p) for p in paths[: min(len(paths), 64)]]
     inputs = [preprocess(f, seg.input_size) for f in frames]
     t_seg = _timed(seg.infer, inputs, n)
     masks = [postprocess(seg.infer(x)) for x in inputs[:16]]
-    t_scan = _timed(triangle_scan, masks, n)
+    t_scan = _timed(lambda m: triangle_scan(m, scan), masks, n)
 
     def whole(path):
-        triangle_scan(seg(read_color(path)))
+        triangle_scan(seg(read_color(path)), scan)
 
     t_total = _timed(whole, paths, n)
     return {"segmentation_fps": float(1.0 / np.median(t_seg)), "scan_ms": float(np.median(t_scan) * 1e3),

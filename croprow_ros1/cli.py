@@ -18,9 +18,12 @@ def _fmt(v: float) -> str:
 
 
 def _scan_params(a):
+    """Scan settings: the paper's scan on mask files, the measured refit on network masks."""
+    from .perception import UNET_REFINE_PX
     from .scan import ScanParams
 
-    return ScanParams(refine_px=a.refine_px, anchor_peaks=a.anchor_peaks)
+    refine = a.refine_px if a.refine_px is not None else (0.0 if a.masks is not None else UNET_REFINE_PX)
+    return ScanParams(refine_px=refine, anchor_peaks=a.anchor_peaks)
 
 
 def _perception(a):
@@ -174,7 +177,8 @@ def _cmd_export(a) -> int:
 def _cmd_pseudo(a) -> int:
     from .segmentation.pseudo import make_pseudo_labels
 
-    reasons = make_pseudo_labels(a.images, a.model, a.out, threads=a.threads)
+    reasons = make_pseudo_labels(a.images, a.model, a.out, threads=a.threads,
+                                 oversample_min_stem=a.oversample_min_stem, oversample=a.oversample)
     kept = reasons.get("ok", 0)
     print(f"kept {kept} of {sum(reasons.values())} images -> {a.out}; " +
           ", ".join(f"{k}: {v}" for k, v in sorted(reasons.items())))
@@ -197,8 +201,9 @@ def build_parser() -> argparse.ArgumentParser:
         p.add_argument("--model", help="model folder, .onnx or (torch backend) model.pt; default: shipped")
         p.add_argument("--backend", choices=("onnx", "torch"), default="onnx")
         p.add_argument("--threads", type=int, default=2, help="inference threads")
-        p.add_argument("--refine-px", type=float, default=0.0,
-                       help="refit the scanned row to mask pixels within this band [px]; 0: paper's scan")
+        p.add_argument("--refine-px", type=float, default=None,
+                       help="refit the scanned row to mask pixels within this band [px]; 0: the paper's "
+                            "scan; default: 4 on network masks, 0 on --masks files")
         p.add_argument("--anchor-peaks", type=int, default=1,
                        help="scan from this many anchor peaks, keep the row nearest the centre (1: paper)")
 
@@ -254,6 +259,8 @@ def build_parser() -> argparse.ArgumentParser:
     q.add_argument("--model", help="model folder or .onnx; default: shipped")
     q.add_argument("--out", required=True, help="output folder (image/, label/)")
     q.add_argument("--threads", type=int, default=2)
+    q.add_argument("--oversample-min-stem", type=int, help="write kept images with stem >= this ...")
+    q.add_argument("--oversample", type=int, default=1, help="... this many times (e.g. v2 maize: 1075, 4)")
     q.set_defaults(func=_cmd_pseudo)
 
     s = sub.add_parser("simulate", help="closed-loop row following and exit trials (unicycle + camera model)",

@@ -16,8 +16,9 @@ Scoring rules. The set being scored is the whole dataset: a class's (and a crop'
 uses the largest errors of the whole set, so classes are comparable and add up to the overall
 score, as the paper's per-class and per-variation tables do (their values sit around the
 overall score). ``eps_paper_local`` scores a class with its own largest errors instead (with 10
-images per class this puts a class's worst image at 0 and so reads far lower). A variation's score is the mean of the scores of the classes
-that carry its letter (class 50 "d e f" counts for d, e and f); a crop's ``class_mean`` is the
+images per class this puts a class's worst image at 0 and so reads far lower).
+A variation's score is the mean of the scores of the classes that carry its letter (class 50
+"d e f" counts for d, e and f); a crop's ``class_mean`` is the
 mean over its classes, its other numbers pool its images. Failures (no detection, a
 detector exception, an unreadable image) are scored as the maximum error, never skipped.
 

@@ -13,6 +13,12 @@ from .scan import ScanParams, prepare_mask, triangle_scan
 
 DETECTORS = ("unet", "exg")
 
+#: Row refit band for network masks [px]. Measured on CRDLD v1 val with the shipped model
+#: (docs/perception.md): eps_paper 94.67 % vs 94.05 % for the paper's scan, median errors
+#: 0.85 deg / 5.6 px vs 0.86 deg / 6.1 px, eps_fixed equal. Masks given as files (ground truth)
+#: are read by the paper's scan unless asked otherwise.
+UNET_REFINE_PX = 4.0
+
 
 @dataclass
 class PerceptionConfig:
@@ -22,7 +28,7 @@ class PerceptionConfig:
     model: str | None = None          # model folder or file; None: the shipped model
     backend: str = "onnx"             # "onnx" (default) or "torch"
     threads: int = 2                  # inference threads
-    scan: ScanParams = field(default_factory=ScanParams)
+    scan: ScanParams = field(default_factory=lambda: ScanParams(refine_px=UNET_REFINE_PX))
 
     def __post_init__(self):
         if self.detector not in DETECTORS:

@@ -22,6 +22,7 @@ from croprow_ros1.detection import RowDetection
 from croprow_ros1.eor import EorParams
 from croprow_ros1.nodes import _params
 from croprow_ros1.overlay import draw_overlay
+from croprow_ros1.perception import UNET_REFINE_PX
 from croprow_ros1.ros_image import detection_to_msg, numpy_to_image, to_bgr8, to_mask
 from croprow_ros1.scan import ScanParams
 
@@ -46,6 +47,8 @@ class RowDetectorParams:
     eor_method: str = ScanParams.eor_method  # unet/mask: end-of-row row: 'edge' or 'argmax' (paper)
     anchor_peaks: int = ScanParams.anchor_peaks  # unet/mask: 1 = paper's argmax anchor; k > 1:
     #                                  the central line among the k strongest anchor peaks
+    refine_px: float = UNET_REFINE_PX  # unet/mask: refit the row within this band [px], >= 0;
+    #                                  0 = the paper's scan
     eor_alpha: float = 0.8           # EOR complementary filter weight of the old value, [0, 1)
     eor_band_start: float = 0.4      # exit band start [fraction of H], [0, 1)
     eor_band_end: float = 0.6        # exit band end [fraction of H], (band_start, 1]
@@ -64,7 +67,8 @@ class RowDetectorParams:
             raise ValueError(f"~warn_period must be a finite number > 0, got {self.warn_period}")
         # The library dataclasses validate the rest; name the parameter in their message.
         for make, names in ((self.scan_params,
-                             'roi_scale/anchor_threshold/max_shifts/eor_method/anchor_peaks'),
+                             'roi_scale/anchor_threshold/max_shifts/eor_method/anchor_peaks/'
+                             'refine_px'),
                             (self.eor_params, 'eor_alpha/eor_band_start/eor_band_end/'
                                               'eor_reset_after')):
             try:
@@ -75,7 +79,7 @@ class RowDetectorParams:
     def scan_params(self) -> ScanParams:
         return ScanParams(roi_scale=self.roi_scale, anchor_threshold=self.anchor_threshold,
                           max_shifts=self.max_shifts, eor_method=self.eor_method,
-                          anchor_peaks=self.anchor_peaks)
+                          anchor_peaks=self.anchor_peaks, refine_px=self.refine_px)
 
     def eor_params(self) -> EorParams:
         return EorParams(alpha=self.eor_alpha, band_start=self.eor_band_start,

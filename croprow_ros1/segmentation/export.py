@@ -23,6 +23,23 @@ class _WithSigmoid(torch.nn.Module):
         return torch.sigmoid(self.net(x))
 
 
+#: Parameters smaller than this are set to 0. Weight decay leaves many weights denormal
+#: (< 1.2e-38), and denormal arithmetic made the trained network 3x slower on the CPU.
+DENORMAL_FLUSH = 1e-20
+
+
+def flush_denormals(model: torch.nn.Module) -> int:
+    """Zero the parameters and buffers below DENORMAL_FLUSH in magnitude; return their count."""
+    n = 0
+    with torch.no_grad():
+        for t in [*model.parameters(), *model.buffers()]:
+            if t.is_floating_point():
+                tiny = (t.abs() < DENORMAL_FLUSH) & (t != 0)
+                n += int(tiny.sum())
+                t[tiny] = 0.0
+    return n
+
+
 def load_checkpoint(path: str | Path) -> tuple[UNet, dict]:
     """Load a model.pt written by training; raise ValueError naming the problem when it is unusable."""
     path = Path(path)
@@ -35,6 +52,7 @@ def load_checkpoint(path: str | Path) -> tuple[UNet, dict]:
         model.load_state_dict(ck["model"])
     except Exception as exc:  # corrupt file, wrong format, mismatched weights
         raise ValueError(f"cannot load model checkpoint {path}: {exc}") from exc
+    flush_denormals(model)
     return model.eval(), ck
 
 

@@ -74,8 +74,13 @@ def pseudo_label(prob: np.ndarray, prob_flipped_back: np.ndarray, p: PseudoLabel
 
 
 def make_pseudo_labels(images: str | Path, model: str | Path | None, out: str | Path,
-                       params: PseudoLabelParams | None = None, threads: int = 2) -> dict:
-    """Write a CRDLD-layout folder (image/, label/) of the trusted pseudo-labelled images."""
+                       params: PseudoLabelParams | None = None, threads: int = 2,
+                       oversample_min_stem: int | None = None, oversample: int = 1) -> dict:
+    """Write a CRDLD-layout folder (image/, label/) of the trusted pseudo-labelled images.
+
+    Kept images whose numeric stem is >= ``oversample_min_stem`` are written ``oversample`` times
+    (stems ``N``, ``N_m1``, ...): CRDLD v2's few maize frames (stems 1075+) weigh more that way.
+    """
     p = params or PseudoLabelParams()
     seg = load_segmenter(model, "onnx", threads)
     out = Path(out)
@@ -89,6 +94,11 @@ def make_pseudo_labels(images: str | Path, model: str | Path | None, out: str | 
         label, why = pseudo_label(prob, np.ascontiguousarray(prob_flip), p)
         reasons[why] = reasons.get(why, 0) + 1
         if label is not None:
-            shutil.copyfile(path, out / "image" / path.name)
-            cv2.imwrite(str(out / "label" / f"{path.stem}.png"), label)
+            heavy = (oversample_min_stem is not None and path.stem.isdigit()
+                     and int(path.stem) >= oversample_min_stem)
+            copies = max(1, oversample) if heavy else 1
+            for r in range(copies):
+                stem = path.stem if r == 0 else f"{path.stem}_m{r}"
+                shutil.copyfile(path, out / "image" / f"{stem}{path.suffix}")
+                cv2.imwrite(str(out / "label" / f"{stem}.png"), label)
     return reasons

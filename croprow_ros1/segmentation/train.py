@@ -118,6 +118,7 @@ def train(cfg: TrainConfig, resume: bool = False, log=print) -> dict:
     out = Path(cfg.out)
     out.mkdir(parents=True, exist_ok=True)
     torch.set_num_threads(cfg.threads)
+    torch.set_flush_denormal(True)  # weight decay drives weights denormal: slow CPU arithmetic
     seed_everything(cfg.seed)
     model = UNet(cfg.model)
     opt = torch.optim.Adam(model.parameters(), lr=cfg.lr, weight_decay=cfg.weight_decay)

@@ -41,7 +41,7 @@ def test_detect_keeps_bad_images_as_invalid_rows(crdld_dir, tmp_path, capsys):
     assert main(["detect", "--images", str(images), "--detector", "exg", "--out", str(out)]) == 0
     _, rows = _rows(out)
     assert len(rows) == 9
-    broken = [r for r in rows if r[0] == "999.jpg"][0]
+    broken = next(r for r in rows if r[0] == "999.jpg")
     assert broken[1] == "0" and broken[2] == ""
     assert "999.jpg" in capsys.readouterr().err
 
