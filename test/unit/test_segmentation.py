@@ -7,7 +7,6 @@ import torch
 from croprow_ros1.ground_truth import central_row_from_label
 from croprow_ros1.imageio import list_images, read_color, read_gray
 from croprow_ros1.metric import row_errors
-from croprow_ros1.scan import triangle_scan
 from croprow_ros1.segmentation.export import export_onnx
 from croprow_ros1.segmentation.infer import DEFAULT_MODEL, OnnxSegmenter, TorchSegmenter, load_segmenter
 from croprow_ros1.segmentation.model import UNet, UNetConfig
@@ -106,15 +105,19 @@ def test_missing_and_corrupt_models(tmp_path):
 
 
 def test_shipped_model_finds_central_row(crdld_dir):
-    """The committed model + triangle scan on real CRDLD fixtures: near the label's central row."""
+    """The committed model through the default perception on real CRDLD fixtures (which include
+    hard frames: 0, 201 and 249 are among the 10 % worst of v1 val): near the label's central row."""
+    from croprow_ros1.perception import RowPerception
+
     assert DEFAULT_MODEL.exists(), f"shipped model missing: {DEFAULT_MODEL}"
-    seg = load_segmenter()
+    perception = RowPerception()
     errors = []
     for path in list_images(crdld_dir / "image"):
         gt = central_row_from_label(read_gray(crdld_dir / "label" / path.name))
-        det = triangle_scan(seg(read_color(path)))
+        _, det = perception.detect_image(read_color(path))
         errors.append(row_errors(det, gt))
     dth, dp = np.array(errors).T
     assert np.isfinite(dth).all(), "the shipped model missed a row on a fixture image"
-    assert np.median(dth) < 2.0 and np.median(dp) < 8.0
-    assert (dp < 25).mean() >= 0.75
+    assert dth.max() < 5.0 and dp.max() < 40.0
+    assert np.median(dth) < 1.5 and np.median(dp) < 15.0
+    assert (dp < 12).sum() >= 4
