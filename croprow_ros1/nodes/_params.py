@@ -9,6 +9,7 @@ No rospy import here: the node classes pass their ``rospy`` module in.
 from __future__ import annotations
 
 import math
+import sys
 from dataclasses import fields
 
 
@@ -83,3 +84,17 @@ def load(cls, rospy, node: str):
 def describe(params) -> str:
     """One line 'a=1, b=x' of a parameter dataclass, for the start-up log."""
     return ', '.join(f'{f.name}={getattr(params, f.name)!r}' for f in fields(params))
+
+
+def run_node(name: str, make_node, argv=None) -> None:
+    """init_node, build the node and spin; a bad parameter or a missing model or module is fatal
+    with its message (fail fast) instead of a traceback."""
+    import rospy
+
+    rospy.init_node(name, argv=argv)
+    try:
+        make_node()
+    except (ValueError, ImportError, OSError) as exc:  # OSError covers FileNotFoundError
+        rospy.logfatal('%s: %s', name, exc)
+        sys.exit(1)
+    rospy.spin()

@@ -10,7 +10,6 @@ only converts messages. Every published twist is finite and within ``~max_v``/``
 from __future__ import annotations
 
 import math
-import sys
 import threading
 from dataclasses import dataclass
 
@@ -208,15 +207,7 @@ class ControllerNode:
 
 
 def main(argv=None):
-    import rospy
-
-    rospy.init_node('controller', argv=argv)
-    try:
-        ControllerNode()
-    except (ValueError, ImportError) as exc:
-        rospy.logfatal('controller: %s', exc)
-        sys.exit(1)
-    rospy.spin()
+    _params.run_node('controller', ControllerNode, argv)
 
 
 __all__ = ['ControllerNode', 'ControllerParams', 'RowController', 'main', 'twist_to_msg']

@@ -11,7 +11,6 @@ algorithms live in the library (``croprow_ros1.perception.RowPerception``, ``cro
 from __future__ import annotations
 
 import math
-import sys
 import threading
 from dataclasses import dataclass
 
@@ -199,15 +198,7 @@ class RowDetectorNode:
 
 
 def main(argv=None):
-    import rospy
-
-    rospy.init_node('row_detector', argv=argv)
-    try:
-        RowDetectorNode()
-    except (ValueError, ImportError, FileNotFoundError, OSError) as exc:
-        rospy.logfatal('row_detector: %s', exc)
-        sys.exit(1)
-    rospy.spin()
+    _params.run_node('row_detector', RowDetectorNode, argv)
 
 
 __all__ = ['RowDetector', 'RowDetectorNode', 'RowDetectorParams', 'draw_overlay', 'main']

@@ -11,7 +11,6 @@ The logic is ``croprow_ros1.control.RowStateMachine``; this module only converts
 from __future__ import annotations
 
 import math
-import sys
 import threading
 from dataclasses import dataclass
 
@@ -217,15 +216,7 @@ class RowStateMachineNode:
 
 
 def main(argv=None):
-    import rospy
-
-    rospy.init_node('row_state_machine', argv=argv)
-    try:
-        RowStateMachineNode()
-    except (ValueError, ImportError) as exc:
-        rospy.logfatal('row_state_machine: %s', exc)
-        sys.exit(1)
-    rospy.spin()
+    _params.run_node('row_state_machine', RowStateMachineNode, argv)
 
 
 __all__ = ['RowStateMachineDriver', 'RowStateMachineNode', 'RowStateMachineParams', 'Tick',

@@ -8,7 +8,6 @@ module only converts messages.
 
 from __future__ import annotations
 
-import sys
 from dataclasses import dataclass
 
 import numpy as np
@@ -99,15 +98,7 @@ class SegmentationNode:
 
 
 def main(argv=None):
-    import rospy
-
-    rospy.init_node('segmentation', argv=argv)
-    try:
-        SegmentationNode()
-    except (ValueError, ImportError, FileNotFoundError, OSError) as exc:
-        rospy.logfatal('segmentation: %s', exc)
-        sys.exit(1)
-    rospy.spin()
+    _params.run_node('segmentation', SegmentationNode, argv)
 
 
 __all__ = ['Segmentation', 'SegmentationNode', 'SegmentationParams', 'main',
