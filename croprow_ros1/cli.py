@@ -44,7 +44,8 @@ def _perception(a):
 
 def _detect_fn(a, perception):
     """image path -> (mask or None, RowDetection); with --masks, the scan reads the mask files."""
-    from .imageio import binary_label, find_by_stem, read_color, read_gray
+    from .ground_truth import binarize_label
+    from .imageio import find_by_stem, read_color, read_gray
     from .scan import triangle_scan
 
     scan = _scan_params(a)
@@ -54,7 +55,7 @@ def _detect_fn(a, perception):
             mpath = find_by_stem(a.masks, path.stem)
             if mpath is None:
                 raise FileNotFoundError(f"no mask for {path.name} in {a.masks}")
-            mask = binary_label(read_gray(mpath), 512)
+            mask = binarize_label(read_gray(mpath))
             return mask, triangle_scan(mask, scan)
         return perception.detect_image(read_color(path))
 

@@ -43,10 +43,3 @@ def find_by_stem(folder: str | Path, stem: str) -> Path | None:
             return p
     return None
 
-
-def binary_label(label: np.ndarray, size: int) -> np.ndarray:
-    """CRDLD label (any size, JPEG-grey edges) -> size x size 0/1 uint8, nearest neighbour, > 127."""
-    g = label if label.ndim == 2 else label[..., 0]
-    if g.shape != (size, size):
-        g = cv2.resize(g, (size, size), interpolation=cv2.INTER_NEAREST)
-    return (g > 127).astype(np.uint8)

@@ -9,8 +9,8 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from .. import SCAN_SIZE
-from ..imageio import binary_label, find_by_stem, list_images, read_color, read_gray
+from ..ground_truth import binarize_label
+from ..imageio import find_by_stem, list_images, read_color, read_gray
 from .preprocess import resize_rgb
 
 
@@ -44,7 +44,7 @@ def load_crdld(folders: list[str | Path], size: int, progress=None) -> CachedSet
     it = progress(pairs, desc="loading") if progress else pairs
     for i, (img_path, lab_path) in enumerate(it):
         images[i] = resize_rgb(read_color(img_path), size)
-        lab512 = binary_label(read_gray(lab_path), SCAN_SIZE).astype(np.float32)
+        lab512 = binarize_label(read_gray(lab_path)).astype(np.float32)
         labels[i] = np.rint(cv2.resize(lab512, (size, size), interpolation=cv2.INTER_AREA) * 255)
     return CachedSet(images, labels, [f"{p.parent.parent.name}/{p.stem}" for p, _ in pairs])
 
