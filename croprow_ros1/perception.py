@@ -47,14 +47,6 @@ class RowPerception:
             self.segmenter = load_segmenter(cfg.model, cfg.backend, cfg.threads)
         self.eor = EndOfRowFilter(eor)
 
-    def segment(self, bgr: np.ndarray) -> np.ndarray:
-        """512x512 float32 crop-row mask of a BGR image (probabilities, or the ExG plant mask)."""
-        if self.segmenter is not None:
-            return self.segmenter(bgr)
-        from .baseline_exg import exg_mask
-
-        return prepare_mask(exg_mask(bgr))
-
     def detect_image(self, bgr: np.ndarray) -> tuple[np.ndarray, RowDetection]:
         """One frame, no sequence state: (mask, detection)."""
         if self.segmenter is None:

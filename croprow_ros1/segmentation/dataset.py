@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -141,6 +140,3 @@ def batches(n: int, batch_size: int, rng: np.random.Generator):
     for i in range(0, n, batch_size):
         yield order[i:i + batch_size]
 
-
-def steps_per_epoch(n: int, batch_size: int) -> int:
-    return math.ceil(n / batch_size)

@@ -14,7 +14,6 @@ import math
 import os
 import sys
 import threading
-import time
 import unittest
 
 import rospy
@@ -22,6 +21,7 @@ import rostest
 from croprow_ros1.msg import CropRow, RowState
 from geometry_msgs.msg import Twist
 from sensor_msgs.msg import Image
+from wall_wait import wait_until
 
 
 class PipelineBagTest(unittest.TestCase):
@@ -45,16 +45,10 @@ class PipelineBagTest(unittest.TestCase):
         rospy.Subscriber(get('~cmd_vel_topic', '/cmd_vel'), Twist, cls._on_cmd, queue_size=1000)
         rospy.Subscriber(get('~row_state_topic', '/row_state'), RowState, cls._on_state,
                          queue_size=1000)
-        # Wall-clock waits: with /use_sim_time the ROS clock stands still until the bag plays.
-        deadline = time.monotonic() + timeout
-        while time.monotonic() < deadline and not rospy.is_shutdown():
-            with cls.lock:
-                done = (len(cls.image_stamps) >= cls.expected and len(cls.rows) >= cls.expected
-                        and cls._stopped_after_rows() is not None)
-            if done:
-                break
-            time.sleep(0.1)
-        time.sleep(1.0)  # more zero twists (and late duplicates) would show up here
+        # the settle second also collects more zero twists after the stop
+        wait_until(cls.lock, lambda: len(cls.image_stamps) >= cls.expected
+                   and len(cls.rows) >= cls.expected and cls._stopped_after_rows() is not None,
+                   timeout)
 
     @classmethod
     def _on_image(cls, msg):

@@ -10,13 +10,13 @@ import math
 import os
 import sys
 import threading
-import time
 import unittest
 
 import rospy
 import rostest
 from croprow_ros1.msg import CropRow
 from sensor_msgs.msg import Image
+from wall_wait import wait_until
 
 FLOAT_FIELDS = ('anchor_x', 'anchor_y', 'bottom_x', 'bottom_y', 'heading_error_rad',
                 'heading_error_deg', 'lateral_offset_px', 'lateral_offset_norm',
@@ -38,15 +38,8 @@ class RowDetectorBagTest(unittest.TestCase):
         cls.image_stamps, cls.rows = [], []
         rospy.Subscriber(cls.image_topic, Image, cls._on_image, queue_size=100, buff_size=2 ** 24)
         rospy.Subscriber(cls.row_topic, CropRow, cls._on_row, queue_size=100)
-        # Wall-clock waits: with /use_sim_time the ROS clock stands still until the bag plays.
-        deadline = time.monotonic() + timeout
-        while time.monotonic() < deadline and not rospy.is_shutdown():
-            with cls.lock:
-                done = len(cls.image_stamps) >= cls.expected and len(cls.rows) >= cls.expected
-            if done:
-                break
-            time.sleep(0.1)
-        time.sleep(1.0)  # late duplicates would show up here
+        wait_until(cls.lock, lambda: len(cls.image_stamps) >= cls.expected
+                   and len(cls.rows) >= cls.expected, timeout)
 
     @classmethod
     def _on_image(cls, msg):
