@@ -6,7 +6,7 @@ setup_args = generate_distutils_setup(
     # croprow_ros1, croprow_ros1.nodes and every other subpackage (segmentation, control, ...).
     packages=find_packages(where='.', include=['croprow_ros1', 'croprow_ros1.*']),
     package_dir={'': '.'},
-    package_data={'croprow_ros1': ['data/*.csv']},
+    package_data={'croprow_ros1.evaluation': ['data/*.csv']},
 )
 
 setup(**setup_args)

@@ -19,8 +19,8 @@ def _fmt(v: float) -> str:
 
 def _scan_params(a):
     """Scan settings: the paper's scan on mask files, the measured refit on network masks."""
-    from .perception import UNET_REFINE_PX
-    from .scan import ScanParams
+    from .perception.pipeline import UNET_REFINE_PX
+    from .perception.scan import ScanParams
 
     refine = a.refine_px if a.refine_px is not None else (0.0 if a.masks is not None else UNET_REFINE_PX)
     return ScanParams(refine_px=refine, anchor_peaks=a.anchor_peaks)
@@ -28,7 +28,7 @@ def _scan_params(a):
 
 def _perception(a):
     """The RowPerception for --detector, or None when --masks replaces the segmentation."""
-    from .perception import PerceptionConfig, RowPerception
+    from .perception.pipeline import PerceptionConfig, RowPerception
 
     if a.masks is not None:
         return None
@@ -44,9 +44,9 @@ def _perception(a):
 
 def _detect_fn(a, perception):
     """image path -> (mask or None, RowDetection); with --masks, the scan reads the mask files."""
-    from .ground_truth import binarize_label
-    from .imageio import find_by_stem, read_color, read_gray
-    from .scan import triangle_scan
+    from .evaluation.ground_truth import binarize_label
+    from .perception.imageio import find_by_stem, read_color, read_gray
+    from .perception.scan import triangle_scan
 
     scan = _scan_params(a)
 
@@ -63,9 +63,9 @@ def _detect_fn(a, perception):
 
 
 def _cmd_detect(a) -> int:
-    from .detection import RowDetection
-    from .imageio import list_images, read_color
-    from .overlay import draw_overlay
+    from .perception.detection import RowDetection
+    from .perception.imageio import list_images, read_color
+    from .perception.overlay import draw_overlay
 
     images = list_images(a.images)
     if not images:
@@ -105,7 +105,7 @@ def _cmd_detect(a) -> int:
 
 
 def _cmd_evaluate(a) -> int:
-    from .evaluation import evaluate_dataset
+    from .evaluation.report import evaluate_dataset
 
     perception = _perception(a)
     detect = _detect_fn(a, perception)
@@ -118,7 +118,7 @@ def _cmd_evaluate(a) -> int:
 
 
 def _cmd_bench(a) -> int:
-    from . import bench
+    from .evaluation import bench
 
     if a.stage == "eor":
         res = bench.eor_accuracy(n=a.n)

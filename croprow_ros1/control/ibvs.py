@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 from dataclasses import replace
 
-from ..detection import RowDetection
+from ..perception.detection import RowDetection
 from .params import CameraIntrinsics, IbvsParams
 from .twist import ZERO, Twist, safe_twist
 

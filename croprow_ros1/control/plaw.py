@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 
-from ..detection import RowDetection
+from ..perception.detection import RowDetection
 from .params import PLawParams
 from .twist import ZERO, Twist, safe_twist
 

@@ -5,7 +5,7 @@ starts at (0, d0) with heading psi0. Every frame the row is projected through th
 (mounting and scan-space intrinsics) and cut at the anchor ROI's top edge and the image bottom to
 give A and P_r, as the triangle scan reports them, with optional pixel noise. Near the row's end
 the anchor ROI shifts (n = 1, 2) and the end's image row is reported as ``eor_raw`` and filtered
-by ``croprow_ros1.eor.EndOfRowFilter``. Commands are applied with a delay of ``delay_frames``
+by ``croprow_ros1.perception.eor.EndOfRowFilter``. Commands are applied with a delay of ``delay_frames``
 frames and integrated exactly (constant-twist arcs).
 
 ``python -m croprow_ros1.control.sim`` prints the benchmark table of docs/control.md.
@@ -22,8 +22,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .. import SCAN_SIZE
-from ..detection import RowDetection
-from ..eor import EndOfRowFilter
+from ..perception.detection import RowDetection
+from ..perception.eor import EndOfRowFilter
 from .geometry import camera_points, project, row_line_pixels
 from .params import CameraIntrinsics, CameraMounting, StateMachineParams
 from .state_machine import RowState, RowStateMachine

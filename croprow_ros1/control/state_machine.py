@@ -28,7 +28,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from ..detection import RowDetection
+from ..perception.detection import RowDetection
 from .exit import ExitManoeuvre
 from .params import StateMachineParams
 from .twist import ZERO, Twist, safe_twist

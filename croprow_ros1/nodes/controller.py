@@ -190,7 +190,7 @@ class ControllerNode:
                                          'controller: unusable camera_info ignored (%s)', exc)
 
     def on_row(self, msg):
-        from croprow_ros1.ros_image import msg_to_detection
+        from croprow_ros1.nodes.ros_image import msg_to_detection
 
         rospy = self._rospy
         try:

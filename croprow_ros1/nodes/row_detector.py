@@ -4,8 +4,8 @@ Detector ``exg`` (excess-green baseline) and ``unet`` (U-Net segmentation in-pro
 scan) read ``image``; ``mask`` reads ``crop_row_mask`` (mono8 from segmentation_node). Publishes
 ``crop_row`` (croprow_ros1/CropRow, end-of-row filtered) and ``overlay`` (bgr8, 512 x 512) with the
 input header; service ``~reset`` (std_srvs/Empty) clears the end-of-row filter between rows. The
-algorithms live in the library (``croprow_ros1.perception.RowPerception``, ``croprow_ros1.scan``,
-``croprow_ros1.eor``, ``croprow_ros1.overlay``); this module only converts messages.
+algorithms live in the library (``croprow_ros1.perception``: ``pipeline.RowPerception``, ``scan``,
+``eor``, ``overlay``); this module only converts messages.
 """
 
 from __future__ import annotations
@@ -17,13 +17,13 @@ from dataclasses import dataclass
 import numpy as np
 
 from croprow_ros1 import SCAN_SIZE
-from croprow_ros1.detection import RowDetection
-from croprow_ros1.eor import EorParams
 from croprow_ros1.nodes import _params
-from croprow_ros1.overlay import draw_overlay
-from croprow_ros1.perception import UNET_REFINE_PX
-from croprow_ros1.ros_image import detection_to_msg, numpy_to_image, to_bgr8, to_mask
-from croprow_ros1.scan import ScanParams
+from croprow_ros1.nodes.ros_image import detection_to_msg, numpy_to_image, to_bgr8, to_mask
+from croprow_ros1.perception.detection import RowDetection
+from croprow_ros1.perception.eor import EorParams
+from croprow_ros1.perception.overlay import draw_overlay
+from croprow_ros1.perception.pipeline import UNET_REFINE_PX
+from croprow_ros1.perception.scan import ScanParams
 
 DETECTORS = ('exg', 'unet', 'mask')
 BACKENDS = ('onnx', 'torch')
@@ -85,7 +85,7 @@ class RowDetectorParams:
                          band_end=self.eor_band_end, reset_after=self.eor_reset_after)
 
     def perception_config(self):
-        from croprow_ros1.perception import PerceptionConfig
+        from croprow_ros1.perception.pipeline import PerceptionConfig
 
         # 'mask' runs only the scan: a perception without a segmenter ('exg' loads none).
         return PerceptionConfig(detector='unet' if self.detector == 'unet' else 'exg',
@@ -106,7 +106,7 @@ class RowDetector:
     """ROS-free core of the node: one input message in, (RowDetection, overlay bgr array) out."""
 
     def __init__(self, params: RowDetectorParams, perception=None):
-        from croprow_ros1.perception import RowPerception
+        from croprow_ros1.perception.pipeline import RowPerception
 
         self.params = params
         self._scan_params = params.scan_params()
@@ -127,8 +127,8 @@ class RowDetector:
         """Return (RowDetection, overlay or None); raises ValueError on an unusable message.
 
         The detection's ``eor_filtered``/``eor_detected`` come from the end-of-row filter; the
-        overlay is 512 x 512 bgr8 (croprow_ros1.overlay.draw_overlay)."""
-        from croprow_ros1.scan import prepare_mask
+        overlay is 512 x 512 bgr8 (croprow_ros1.perception.overlay.draw_overlay)."""
+        from croprow_ros1.perception.scan import prepare_mask
 
         if self.params.detector == 'mask':
             mask = prepare_mask(to_mask(msg))
@@ -166,7 +166,7 @@ class RowDetectorNode:
         topic = self.params.input_topic
         self.sub = rospy.Subscriber(topic, Image, self.callback, queue_size=self.params.queue_size,
                                     buff_size=2 ** 24)
-        from croprow_ros1.perception import model_description
+        from croprow_ros1.perception.pipeline import model_description
 
         rospy.loginfo('row_detector: detector=%s (%s), input %s', self.params.detector,
                       model_description(self.core.perception) if self.params.detector != 'mask'

@@ -96,7 +96,7 @@ class RowStateMachineDriver:
 
     def on_row(self, msg, now: float) -> None:
         """A CropRow arrived (an undecodable one counts as an invalid row)."""
-        from croprow_ros1.ros_image import msg_to_detection
+        from croprow_ros1.nodes.ros_image import msg_to_detection
 
         try:
             det = msg_to_detection(msg)

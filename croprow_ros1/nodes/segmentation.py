@@ -14,7 +14,7 @@ import numpy as np
 
 from croprow_ros1 import SCAN_SIZE
 from croprow_ros1.nodes import _params
-from croprow_ros1.ros_image import numpy_to_image, to_bgr8
+from croprow_ros1.nodes.ros_image import numpy_to_image, to_bgr8
 
 BACKENDS = ('onnx', 'torch')
 

@@ -8,8 +8,8 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from ..ground_truth import binarize_label
-from ..imageio import find_by_stem, list_images, read_color, read_gray
+from ..evaluation.ground_truth import binarize_label
+from ..perception.imageio import find_by_stem, list_images, read_color, read_gray
 from .preprocess import resize_rgb
 
 

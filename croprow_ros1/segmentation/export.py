@@ -8,10 +8,8 @@ from pathlib import Path
 
 import torch
 
+from .metadata import CONFIG_KEY
 from .model import UNet, UNetConfig
-
-#: ONNX metadata key holding the UNetConfig as JSON (read by the ONNX Runtime backend).
-CONFIG_KEY = "croprow_unet_config"
 
 
 class _WithSigmoid(torch.nn.Module):

@@ -25,7 +25,7 @@ class OnnxSegmenter:
     def __init__(self, path: str | Path = DEFAULT_MODEL, threads: int = 2):
         import onnxruntime as ort
 
-        from .export import CONFIG_KEY
+        from .metadata import CONFIG_KEY
 
         path = Path(path)
         if not path.is_file():

@@ -17,9 +17,9 @@ import numpy as np
 from tqdm import tqdm
 
 from .. import SCAN_SIZE
-from ..ground_truth import extract_lines
-from ..imageio import list_images, read_color
-from ..scan import triangle_scan
+from ..evaluation.ground_truth import extract_lines
+from ..perception.imageio import list_images, read_color
+from ..perception.scan import triangle_scan
 from .infer import load_segmenter
 
 

@@ -19,10 +19,10 @@ import torch
 import torch.nn.functional as F
 from tqdm import tqdm
 
-from ..ground_truth import LabelError, central_row_from_label
-from ..imageio import find_by_stem, list_images, read_gray
-from ..metric import row_errors, summarize
-from ..scan import ScanParams, triangle_scan
+from ..evaluation.ground_truth import LabelError, central_row_from_label
+from ..evaluation.metric import row_errors, summarize
+from ..perception.imageio import find_by_stem, list_images, read_gray
+from ..perception.scan import ScanParams, triangle_scan
 from .dataset import AugmentParams, augment, batches, load_crdld, target_at
 from .model import UNet, UNetConfig, count_parameters
 from .preprocess import postprocess, to_tensor

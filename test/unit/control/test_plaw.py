@@ -7,7 +7,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from croprow_ros1.control import PaperPController, PLawParams, RobotLimits, safe_twist
-from croprow_ros1.detection import RowDetection
+from croprow_ros1.perception.detection import RowDetection
 
 any_float = st.floats(allow_nan=True, allow_infinity=True)
 

@@ -2,7 +2,7 @@
 
 from pathlib import Path
 
-FIXTURES = Path(__file__).resolve().parents[1] / 'fixtures' / 'crdld'
+FIXTURES = Path(__file__).resolve().parents[2] / 'fixtures' / 'crdld'
 
 
 def tiny_onnx_model(folder: Path) -> Path:

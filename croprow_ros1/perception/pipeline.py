@@ -42,7 +42,7 @@ class RowPerception:
         self.config = cfg = config or PerceptionConfig()
         self.segmenter = None
         if cfg.detector == "unet":
-            from .segmentation.infer import load_segmenter
+            from ..segmentation.infer import load_segmenter
 
             self.segmenter = load_segmenter(cfg.model, cfg.backend, cfg.threads)
         self.eor = EndOfRowFilter(eor)

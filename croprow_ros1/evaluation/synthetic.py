@@ -5,7 +5,7 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
-from . import SCAN_SIZE
+from .. import SCAN_SIZE
 
 
 def draw_rows(bottom_c: float, top_c: float, spacing: float, vp_y: float, y_end: int = 0,

@@ -10,14 +10,14 @@ pytest.importorskip('sensor_msgs.msg')
 import cv2
 from node_helpers import tiny_onnx_model
 
+from croprow_ros1.nodes.ros_image import numpy_to_image
 from croprow_ros1.nodes.row_detector import (
     RowDetector,
     RowDetectorParams,
     draw_overlay,
 )
-from croprow_ros1.ros_image import numpy_to_image
 
-FIXTURES = Path(__file__).resolve().parents[1] / 'fixtures' / 'crdld'
+FIXTURES = Path(__file__).resolve().parents[2] / 'fixtures' / 'crdld'
 
 
 @pytest.fixture(scope='module')
@@ -90,7 +90,7 @@ def test_mask_detector_rejects_colour_image():
 
 
 def test_draw_overlay_on_invalid_detection():
-    from croprow_ros1.detection import RowDetection
+    from croprow_ros1.perception.detection import RowDetection
 
     img = np.zeros((480, 640, 3), np.uint8)
     out = draw_overlay(img, None, RowDetection.invalid(shifts=3))

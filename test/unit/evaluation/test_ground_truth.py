@@ -7,7 +7,7 @@ import cv2
 import numpy as np
 import pytest
 
-from croprow_ros1.ground_truth import (
+from croprow_ros1.evaluation.ground_truth import (
     LabelError,
     binarize_label,
     central_row_from_label,
@@ -15,7 +15,7 @@ from croprow_ros1.ground_truth import (
     load_label,
 )
 
-FIX = Path(__file__).resolve().parents[1] / "fixtures" / "crdld"
+FIX = Path(__file__).resolve().parents[2] / "fixtures" / "crdld"
 
 # checked by eye on overlays (lines drawn over the label and the image): stem -> (theta, bottom x)
 EXPECTED = {

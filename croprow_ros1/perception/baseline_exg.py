@@ -28,7 +28,7 @@ from dataclasses import dataclass, field
 import cv2
 import numpy as np
 
-from . import SCAN_SIZE
+from .. import SCAN_SIZE
 from .detection import RowDetection
 
 __all__ = [

@@ -8,12 +8,12 @@ from pathlib import Path
 import cv2
 import pytest
 
-from croprow_ros1.baseline_exg import detect_exg
-from croprow_ros1.classes import class_of_index, get_class, load_classes
-from croprow_ros1.detection import RowDetection
-from croprow_ros1.evaluation import DatasetError, evaluate_dataset, heatmap_cells
+from croprow_ros1.evaluation.classes import class_of_index, get_class, load_classes
+from croprow_ros1.evaluation.report import DatasetError, evaluate_dataset, heatmap_cells
+from croprow_ros1.perception.baseline_exg import detect_exg
+from croprow_ros1.perception.detection import RowDetection
 
-FIX = Path(__file__).resolve().parents[1] / "fixtures" / "crdld"
+FIX = Path(__file__).resolve().parents[2] / "fixtures" / "crdld"
 
 
 def exg(path: Path) -> RowDetection:

@@ -8,10 +8,10 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from croprow_ros1.detection import RowDetection
-from croprow_ros1.eor import EndOfRowFilter, EorParams
-from croprow_ros1.scan import SHIFTS_ALL_FAILED, ScanParams, prepare_mask, triangle_scan
-from croprow_ros1.synthetic import draw_rows
+from croprow_ros1.evaluation.synthetic import draw_rows
+from croprow_ros1.perception.detection import RowDetection
+from croprow_ros1.perception.eor import EndOfRowFilter, EorParams
+from croprow_ros1.perception.scan import SHIFTS_ALL_FAILED, ScanParams, prepare_mask, triangle_scan
 
 H = 512
 

@@ -34,7 +34,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from . import SCAN_SIZE
+from .. import SCAN_SIZE
 
 __all__ = [
     "GTParams", "GroundTruthLine", "GroundTruthRow", "LabelError", "binarize_label",

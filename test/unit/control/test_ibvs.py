@@ -14,7 +14,7 @@ from hypothesis import strategies as st
 from croprow_ros1.control import CameraMounting, IbvsParams
 from croprow_ros1.control import geometry as g
 from croprow_ros1.control.params import CameraIntrinsics
-from croprow_ros1.detection import RowDetection
+from croprow_ros1.perception.detection import RowDetection
 
 
 def _visp():

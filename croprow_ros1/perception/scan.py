@@ -12,7 +12,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-from . import SCAN_SIZE
+from .. import SCAN_SIZE
 from .detection import RowDetection
 
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 from dataclasses import asdict, dataclass
 
-from . import SCAN_SIZE
+from .. import SCAN_SIZE
 
 
 @dataclass

@@ -7,7 +7,7 @@ import math
 import cv2
 import numpy as np
 
-from . import SCAN_SIZE
+from .. import SCAN_SIZE
 from .detection import RowDetection
 from .scan import SHIFTS_ALL_FAILED, ScanParams, _candidate_range
 

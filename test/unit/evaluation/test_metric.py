@@ -6,8 +6,8 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from croprow_ros1.detection import RowDetection
-from croprow_ros1.metric import eps, row_errors, summarize
+from croprow_ros1.evaluation.metric import eps, row_errors, summarize
+from croprow_ros1.perception.detection import RowDetection
 
 nan = math.nan
 

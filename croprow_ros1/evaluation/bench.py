@@ -8,7 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .scan import ScanParams, triangle_scan
+from ..perception.scan import ScanParams, triangle_scan
 from .synthetic import draw_rows, noisy_sequence_mask
 
 
@@ -57,14 +57,14 @@ def bench_scan(n: int = 500, params: ScanParams | None = None) -> dict:
 def bench_perception(images: str | Path, n: int = 200, model=None, threads: int = 2,
                      backend: str = "onnx") -> dict:
     """Frames/s of segmentation, of the scan, and of read + resize + infer + scan (steady state)."""
-    from .imageio import list_images, read_color
-    from .segmentation.infer import load_segmenter
-    from .segmentation.preprocess import postprocess, preprocess
+    from ..perception.imageio import list_images, read_color
+    from ..segmentation.infer import load_segmenter
+    from ..segmentation.preprocess import postprocess, preprocess
 
     paths = list_images(images)
     if not paths:
         raise FileNotFoundError(f"no images in {images}")
-    from .perception import PerceptionConfig
+    from ..perception.pipeline import PerceptionConfig
 
     scan = PerceptionConfig().scan  # the scan settings the U-Net perception runs with
     seg = load_segmenter(model, backend, threads)
@@ -97,7 +97,7 @@ def bench_architectures(n: int = 100, threads: int = 2, archs=ARCHITECTURES) -> 
     import onnxruntime as ort
     import torch
 
-    from .segmentation.model import UNet, UNetConfig, count_parameters
+    from ..segmentation.model import UNet, UNetConfig, count_parameters
 
     rows = []
     with tempfile.TemporaryDirectory() as tmp:

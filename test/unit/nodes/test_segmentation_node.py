@@ -7,12 +7,12 @@ pytest.importorskip('sensor_msgs.msg')
 import cv2
 from node_helpers import FIXTURES, tiny_onnx_model
 
+from croprow_ros1.nodes.ros_image import image_to_numpy, numpy_to_image
 from croprow_ros1.nodes.segmentation import (
     Segmentation,
     SegmentationParams,
     probability_to_mono8,
 )
-from croprow_ros1.ros_image import image_to_numpy, numpy_to_image
 
 
 @pytest.fixture(scope='module')

@@ -42,6 +42,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
+from ..perception.detection import RowDetection
 from .classes import (
     CROPS,
     PAPER_EPS_CROP,
@@ -52,7 +53,6 @@ from .classes import (
     class_of_index,
     load_classes,
 )
-from .detection import RowDetection
 from .ground_truth import LabelError, central_row_from_label, load_label
 from .metric import P_MAX_FIXED, THETA_MAX_FIXED, eps, row_errors, summarize
 

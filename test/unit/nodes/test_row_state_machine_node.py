@@ -7,9 +7,9 @@ import pytest
 pytest.importorskip('geometry_msgs.msg')
 from geometry_msgs.msg import Twist
 
-from croprow_ros1.detection import RowDetection
+from croprow_ros1.nodes.ros_image import detection_to_msg
 from croprow_ros1.nodes.row_state_machine import RowStateMachineDriver, RowStateMachineParams
-from croprow_ros1.ros_image import detection_to_msg
+from croprow_ros1.perception.detection import RowDetection
 
 GOOD = detection_to_msg(RowDetection.from_points(250.0, 0.0, 270.0, 511.0, confidence=0.7))
 BAD = detection_to_msg(RowDetection.invalid())

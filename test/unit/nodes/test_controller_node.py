@@ -6,9 +6,9 @@ import pytest
 
 pytest.importorskip('geometry_msgs.msg')
 
-from croprow_ros1.detection import RowDetection
 from croprow_ros1.nodes.controller import ControllerParams, RowController, twist_to_msg
-from croprow_ros1.ros_image import detection_to_msg, msg_to_detection
+from croprow_ros1.nodes.ros_image import detection_to_msg, msg_to_detection
+from croprow_ros1.perception.detection import RowDetection
 
 D435I_K = [610.0, 0.0, 319.5, 0.0, 610.0, 239.5, 0.0, 0.0, 1.0]
 ROW_RIGHT = RowDetection.from_points(280.0, 0.0, 330.0, 511.0, confidence=0.6)

@@ -6,12 +6,12 @@ import cv2
 import numpy as np
 import pytest
 
-from croprow_ros1.baseline_exg import ExGParams, detect_exg, exg_mask, plant_centres
-from croprow_ros1.detection import RowDetection
-from croprow_ros1.ground_truth import central_row_from_label, load_label
-from croprow_ros1.metric import row_errors
+from croprow_ros1.evaluation.ground_truth import central_row_from_label, load_label
+from croprow_ros1.evaluation.metric import row_errors
+from croprow_ros1.perception.baseline_exg import ExGParams, detect_exg, exg_mask, plant_centres
+from croprow_ros1.perception.detection import RowDetection
 
-FIX = Path(__file__).resolve().parents[1] / "fixtures" / "crdld"
+FIX = Path(__file__).resolve().parents[2] / "fixtures" / "crdld"
 STEMS = sorted(p.stem for p in (FIX / "image").glob("*.jpg"))
 
 

@@ -1,4 +1,4 @@
-"""sensor_msgs/Image <-> numpy (croprow_ros1.ros_image) and RowDetection -> CropRow."""
+"""sensor_msgs/Image <-> numpy (croprow_ros1.nodes.ros_image) and RowDetection -> CropRow."""
 
 import math
 import os
@@ -12,8 +12,7 @@ pytest.importorskip('sensor_msgs.msg')
 from sensor_msgs.msg import Image
 from std_msgs.msg import Header
 
-from croprow_ros1.detection import RowDetection
-from croprow_ros1.ros_image import (
+from croprow_ros1.nodes.ros_image import (
     SUPPORTED_ENCODINGS,
     detection_to_msg,
     image_to_numpy,
@@ -22,6 +21,7 @@ from croprow_ros1.ros_image import (
     to_bgr8,
     to_mask,
 )
+from croprow_ros1.perception.detection import RowDetection
 
 CHANNELS = {'mono8': 1, 'bgr8': 3, 'rgb8': 3, 'bgra8': 4, 'rgba8': 4, 'mono16': 1}
 

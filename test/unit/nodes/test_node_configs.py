@@ -14,7 +14,7 @@ from croprow_ros1.nodes.row_detector import RowDetectorParams
 from croprow_ros1.nodes.row_state_machine import RowStateMachineParams
 from croprow_ros1.nodes.segmentation import SegmentationParams
 
-ROOT = Path(__file__).resolve().parents[2]
+ROOT = Path(__file__).resolve().parents[3]
 CONFIGS = {
     'segmentation.yaml': SegmentationParams,
     'row_detector.yaml': RowDetectorParams,

@@ -4,9 +4,9 @@ import numpy as np
 import pytest
 import torch
 
-from croprow_ros1.ground_truth import central_row_from_label
-from croprow_ros1.imageio import list_images, read_color, read_gray
-from croprow_ros1.metric import row_errors
+from croprow_ros1.evaluation.ground_truth import central_row_from_label
+from croprow_ros1.evaluation.metric import row_errors
+from croprow_ros1.perception.imageio import list_images, read_color, read_gray
 from croprow_ros1.segmentation.export import export_onnx
 from croprow_ros1.segmentation.infer import DEFAULT_MODEL, OnnxSegmenter, TorchSegmenter, load_segmenter
 from croprow_ros1.segmentation.model import UNet, UNetConfig
@@ -107,7 +107,7 @@ def test_missing_and_corrupt_models(tmp_path):
 def test_shipped_model_finds_central_row(crdld_dir):
     """The committed model through the default perception on real CRDLD fixtures (which include
     hard frames: 0, 201 and 249 are among the 10 % worst of v1 val): near the label's central row."""
-    from croprow_ros1.perception import RowPerception
+    from croprow_ros1.perception.pipeline import RowPerception
 
     assert DEFAULT_MODEL.exists(), f"shipped model missing: {DEFAULT_MODEL}"
     perception = RowPerception()

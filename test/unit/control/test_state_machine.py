@@ -14,7 +14,7 @@ from croprow_ros1.control import (
     StateMachineParams,
     Twist,
 )
-from croprow_ros1.detection import RowDetection
+from croprow_ros1.perception.detection import RowDetection
 
 DT = 0.05  # 20 Hz
 FOLLOW = Twist(0.5, 0.2)

@@ -183,7 +183,7 @@ def detection_to_msg(det, header=None):
 
 def msg_to_detection(msg):
     """Inverse of :func:`detection_to_msg` (for tests and offline tools)."""
-    from croprow_ros1.detection import RowDetection
+    from croprow_ros1.perception.detection import RowDetection
 
     return RowDetection(
         valid=bool(msg.valid), anchor_x=msg.anchor_x, anchor_y=msg.anchor_y,
