@@ -16,7 +16,9 @@ export CROPROW_REQUIRE_VISP=1 CROPROW_REQUIRE_ROS=1 MPLBACKEND=Agg
 
 echo "== pytest test/unit"
 set +e
-"$REPO/.venv/bin/python" -P -m pytest test/unit -q -p no:cacheprovider \
+# -rs lists every skip with its reason; with CROPROW_REQUIRE_* set, a skip for a missing module
+# is a failure (test/unit/conftest.py)
+"$REPO/.venv/bin/python" -P -m pytest test/unit -q -rs -p no:cacheprovider \
   --junitxml="$RESULTS/pytest.xml" "$@"
 pytest_rc=$?
 
@@ -30,21 +32,23 @@ ctr_rc=$?
 cat "$RESULTS/catkin_test_results.txt"
 set -e
 
-read -r py_pass py_fail < <("$REPO/.venv/bin/python" - "$RESULTS/pytest.xml" <<'PY'
+read -r py_pass py_fail py_skip < <("$REPO/.venv/bin/python" - "$RESULTS/pytest.xml" <<'PY'
 import sys, xml.etree.ElementTree as ET
 try:
     root = ET.parse(sys.argv[1]).getroot()
 except (OSError, ET.ParseError):
-    print(0, 1)  # pytest did not even write its report: count it as one failure
+    print(0, 1, 0)  # pytest did not even write its report: count it as one failure
     sys.exit()
 suites = [root] if root.tag == 'testsuite' else root.findall('testsuite')
 n = {k: sum(int(s.get(k, 0)) for s in suites) for k in ('tests', 'failures', 'errors', 'skipped')}
-print(n['tests'] - n['failures'] - n['errors'] - n['skipped'], n['failures'] + n['errors'])
+print(n['tests'] - n['failures'] - n['errors'] - n['skipped'], n['failures'] + n['errors'],
+      n['skipped'])
 PY
 )
-read -r ros_pass ros_fail < <(
+read -r ros_pass ros_fail ros_skip < <(
   sed -n 's/^Summary: \([0-9]*\) tests, \([0-9]*\) errors, \([0-9]*\) failures, \([0-9]*\) skipped.*/\1 \2 \3 \4/p' \
-    "$RESULTS/catkin_test_results.txt" | awk 'END { if (NR == 0) print 0, 1; else print $1-$2-$3-$4, $2+$3 }')
+    "$RESULTS/catkin_test_results.txt" |
+    awk 'END { if (NR == 0) print 0, 1, 0; else print $1-$2-$3-$4, $2+$3, $4 }')
 
 # A build error in run_tests or a missing rostest result is a failure even without a count.
 [ "$make_rc" -ne 0 ] && [ "$ros_fail" -eq 0 ] && ros_fail=1
@@ -53,5 +57,6 @@ read -r ros_pass ros_fail < <(
 
 passed=$((py_pass + ros_pass))
 failed=$((py_fail + ros_fail))
+echo "skipped: $py_skip pytest, $ros_skip rostest (neither passed nor failed; reasons above)"
 echo "$passed passed, $failed failed"
 [ "$failed" -eq 0 ]

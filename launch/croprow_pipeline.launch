@@ -16,7 +16,7 @@
   <arg name="camera_info" default="/camera/color/camera_info"/>
   <!-- robot twist output: /cmd_vel (twist_mux input) or /husky_velocity_controller/cmd_vel -->
   <arg name="cmd_vel" default="/cmd_vel"/>
-  <!-- steering law: ibvs (ViSP visual servoing) or p (the paper's P law) -->
+  <!-- steering law: ibvs (ViSP visual servoing) or plaw (the paper's P law) -->
   <arg name="law" default="ibvs"/>
   <!-- segmentation model (.onnx for backend onnx, model.pt or a folder for torch) -->
   <arg name="model" default="$(find croprow_ros1)/models/unet16/model.onnx"/>

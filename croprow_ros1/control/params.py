@@ -1,7 +1,8 @@
 """Typed, validated parameters of the controllers, the exit manoeuvre and the row-end state machine.
 
 Every dataclass validates itself on construction and raises ``ValueError`` on a bad value (fail
-fast: a mistyped launch-file parameter must not reach the wheels). Units are in the comments.
+fast: a mistyped launch-file parameter must not reach the wheels). Each field's
+default, type, range, unit and description are its spec (``croprow_ros1.params.param``).
 Sign conventions follow ROS REP-103: base_link x forward, y left, z up; a positive angular velocity
 turns the robot to the left (counter-clockwise seen from above).
 """
@@ -9,64 +10,61 @@ turns the robot to the left (counter-clockwise seen from above).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 
 from .. import SCAN_SIZE
+from ..params import ParamError, check, check_range, param
 
-#: clearpath husky_velocity_controller caps (SPEC "Husky facts").
+#: clearpath husky_velocity_controller caps (docs/husky.md).
 HUSKY_MAX_V = 1.0       # [m/s]
 HUSKY_MAX_OMEGA = 2.0   # [rad/s]
+#: Default constant forward speed of both steering laws [m/s].
+FOLLOW_SPEED = 0.5
+
+#: Nominal RealSense D435i colour camera at 640x480 (docs/husky.md "Camera"): row-major K with
+#: fx = fy = 610 px and the principal point at the image centre. Used until a camera_info
+#: arrives and by the simulator and the test bags; the real intrinsics come from camera_info.
+D435I_WIDTH, D435I_HEIGHT = 640, 480
+D435I_FOCAL_PX = 610.0
 
 
-def _finite(name: str, value: float) -> float:
-    try:
-        value = float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a number, got {value!r}") from None
-    if not math.isfinite(value):
-        raise ValueError(f"{name} must be finite, got {value}")
-    return value
-
-
-def _check_range(name: str, value: float, lo: float | None = None, hi: float | None = None,
-                 lo_open: bool = False, hi_open: bool = False) -> None:
-    value = _finite(name, value)
-    if lo is not None and (value < lo or (lo_open and value == lo)):
-        raise ValueError(f"{name} must be {'>' if lo_open else '>='} {lo}, got {value}")
-    if hi is not None and (value > hi or (hi_open and value == hi)):
-        raise ValueError(f"{name} must be {'<' if hi_open else '<='} {hi}, got {value}")
+def d435i_k(width: int = D435I_WIDTH) -> list[float]:
+    """Row-major K of the nominal D435i colour camera at ``width`` px (square pixels, focal
+    length scaled from 610 px at 640 px, principal point at the centre of a 4:3 image)."""
+    f = D435I_FOCAL_PX * width / D435I_WIDTH
+    height = width * D435I_HEIGHT / D435I_WIDTH
+    return [f, 0.0, (width - 1) / 2.0, 0.0, f, (height - 1) / 2.0, 0.0, 0.0, 1.0]
 
 
 @dataclass(frozen=True)
 class RobotLimits:
     """Velocity limits every output twist is clamped to (defaults: the Husky's controller caps)."""
 
-    max_v: float = HUSKY_MAX_V          # [m/s] |v| limit, (0, 1.0]
-    max_omega: float = HUSKY_MAX_OMEGA  # [rad/s] |omega| limit, (0, 2.0]
+    max_v: float = param(HUSKY_MAX_V, "speed limit |v| (Husky cap 1.0)", "m/s",
+                         lo=0.0, hi=HUSKY_MAX_V, lo_open=True, tunable=True)
+    max_omega: float = param(HUSKY_MAX_OMEGA, "yaw-rate limit |omega| (Husky cap 2.0)", "rad/s",
+                             lo=0.0, hi=HUSKY_MAX_OMEGA, lo_open=True, tunable=True)
 
     def __post_init__(self):
-        _check_range("max_v", self.max_v, 0.0, HUSKY_MAX_V, lo_open=True)
-        _check_range("max_omega", self.max_omega, 0.0, HUSKY_MAX_OMEGA, lo_open=True)
+        check(self)
 
 
 @dataclass(frozen=True)
 class CameraIntrinsics:
-    """Pinhole intrinsics in the scan space (the full image resized to ``width`` x ``height``)."""
+    """Pinhole intrinsics in the scan space (the full image resized to ``width`` x ``height``).
+    The defaults are the nominal D435i's (``d435i_640x480``)."""
 
-    fx: float = 610.0 * SCAN_SIZE / 640  # [px] focal length along x (D435i 640x480: 610 px)
-    fy: float = 610.0 * SCAN_SIZE / 480  # [px] focal length along y
-    cx: float = (SCAN_SIZE - 1) / 2.0    # [px] principal point x
-    cy: float = (SCAN_SIZE - 1) / 2.0    # [px] principal point y
-    width: int = SCAN_SIZE   # [px]
-    height: int = SCAN_SIZE  # [px]
+    fx: float = param(D435I_FOCAL_PX * SCAN_SIZE / D435I_WIDTH, "focal length along x", "px",
+                      lo=0.0, lo_open=True)
+    fy: float = param(D435I_FOCAL_PX * SCAN_SIZE / D435I_HEIGHT, "focal length along y", "px",
+                      lo=0.0, lo_open=True)
+    cx: float = param((SCAN_SIZE - 1) / 2.0, "principal point x", "px")
+    cy: float = param((SCAN_SIZE - 1) / 2.0, "principal point y", "px")
+    width: int = param(SCAN_SIZE, "scan-space width", "px", lo=2)
+    height: int = param(SCAN_SIZE, "scan-space height", "px", lo=2)
 
     def __post_init__(self):
-        for name in ("fx", "fy"):
-            _check_range(name, getattr(self, name), 0.0, lo_open=True)
-        for name in ("cx", "cy"):
-            _finite(name, getattr(self, name))
-        if int(self.width) < 2 or int(self.height) < 2:
-            raise ValueError(f"image size must be >= 2x2, got {self.width}x{self.height}")
+        check(self)
 
     @classmethod
     def from_camera_info(cls, k, width: int, height: int, scan_size: int = SCAN_SIZE
@@ -76,17 +74,17 @@ class CameraIntrinsics:
         does: pixel centres map by u' = (u + 0.5) * s - 0.5)."""
         k = [float(x) for x in k]
         if len(k) != 9:
-            raise ValueError(f"K must have 9 elements, got {len(k)}")
+            raise ParamError("K", f"must have 9 elements, got {len(k)}")
         if int(width) < 2 or int(height) < 2:
-            raise ValueError(f"camera_info size must be >= 2x2, got {width}x{height}")
+            raise ParamError("camera_info", f"size must be >= 2x2, got {width}x{height}")
         sx, sy = scan_size / float(width), scan_size / float(height)
         return cls(fx=k[0] * sx, fy=k[4] * sy, cx=(k[2] + 0.5) * sx - 0.5,
                    cy=(k[5] + 0.5) * sy - 0.5, width=scan_size, height=scan_size)
 
     @classmethod
     def d435i_640x480(cls) -> CameraIntrinsics:
-        """Nominal RealSense D435i colour intrinsics at 640x480 (fx = fy = 610 px), scaled."""
-        return cls.from_camera_info([610.0, 0, 319.5, 0, 610.0, 239.5, 0, 0, 1], 640, 480)
+        """Nominal RealSense D435i colour intrinsics at 640x480 (``d435i_k``), scaled."""
+        return cls.from_camera_info(d435i_k(), D435I_WIDTH, D435I_HEIGHT)
 
 
 @dataclass(frozen=True)
@@ -99,14 +97,18 @@ class CameraMounting:
     top edge then looks 13.5 deg below the horizon, 4.2 m ahead, so the rows converge near the top.
     """
 
-    height: float = 1.0                  # [m] optical centre above the ground, (0.1, 5]
-    tilt: float = math.radians(35.0)     # [rad] pitch below the horizontal, (0, pi/2)
-    forward: float = 0.4                 # [m] ahead of base_link (rotation centre), [-2, 2]
+    height: float = param(1.0, "optical centre above the ground", "m", lo=0.1, hi=5.0)
+    tilt: float = param(math.radians(35.0), "camera pitch below the horizontal", "rad",
+                        lo=0.0, hi=math.pi / 2, lo_open=True, hi_open=True)
+    forward: float = param(0.4, "camera ahead of base_link (the rotation centre)", "m",
+                           lo=-2.0, hi=2.0)
 
     def __post_init__(self):
-        _check_range("height", self.height, 0.1, 5.0)
-        _check_range("tilt", self.tilt, 0.0, math.pi / 2, lo_open=True, hi_open=True)
-        _check_range("forward", self.forward, -2.0, 2.0)
+        check(self)
+
+
+def _check_speed(v: float, limits: RobotLimits) -> None:
+    check_range("v", v, 0.0, limits.max_v)
 
 
 @dataclass(frozen=True)
@@ -118,19 +120,22 @@ class PLawParams:
     because REP-103's omega turns left when positive: a row to the right needs omega < 0.
     """
 
-    v: float = 0.5              # [m/s] constant forward speed, [0, max_v]
-    alpha: float = -1.6         # [rad/s] proportional gain, < 0
-    w_theta: float = 1.0        # [1/rad] weight of the heading error, >= 0
-    w_offset: float = 1.0 / 256  # [1/px] weight of the offset error (1/256: per half width), >= 0
+    v: float = param(FOLLOW_SPEED, "constant forward speed (<= max_v)", "m/s",
+                     lo=0.0, hi=HUSKY_MAX_V, tunable=True)
+    alpha: float = param(-1.6, "P law gain alpha (REP-103: a row to the right turns right)",
+                         "rad/s", hi=0.0, hi_open=True, tunable=True)
+    w_theta: float = param(1.0, "P law weight of the heading error dtheta", "1/rad",
+                           lo=0.0, tunable=True)
+    w_offset: float = param(1.0 / 256, "P law weight of the lateral offset dP "
+                                       "(1/256: per half width)", "1/px", lo=0.0,
+                            tunable=True)
     limits: RobotLimits = field(default_factory=RobotLimits)
 
     def __post_init__(self):
-        _check_range("v", self.v, 0.0, self.limits.max_v)
-        _check_range("alpha", self.alpha, hi=0.0, hi_open=True)
-        _check_range("w_theta", self.w_theta, 0.0)
-        _check_range("w_offset", self.w_offset, 0.0)
+        check(self)
+        _check_speed(self.v, self.limits)
         if self.w_theta == 0.0 and self.w_offset == 0.0:
-            raise ValueError("w_theta and w_offset must not both be zero")
+            raise ParamError("w_offset", "and w_theta must not both be zero")
 
 
 @dataclass(frozen=True)
@@ -145,74 +150,69 @@ class IbvsParams:
     J_omega [1/m] (about 0.9 /m by default), so both errors converge without oscillation.
     """
 
-    v: float = 0.5             # [m/s] imposed forward speed, [0, max_v]
-    gain: float = 2.0          # [1/s] feature error convergence rate lambda, (0, 20]
-    w_x: float = 1.0           # [-] weight of the X (lateral image position) error, >= 0
-    w_theta: float = 0.1       # [-] weight of the theta (line angle) error, >= 0
-    y_ref: float = float(SCAN_SIZE - 1)  # [px] scan-space row of the X feature (P_r's row)
+    v: float = param(FOLLOW_SPEED, "imposed forward speed (<= max_v)", "m/s",
+                     lo=0.0, hi=HUSKY_MAX_V, tunable=True)
+    gain: float = param(2.0, "IBVS feature convergence rate lambda", "1/s",
+                        lo=0.0, hi=20.0, lo_open=True, tunable=True)
+    w_x: float = param(1.0, "IBVS weight of the lateral feature X", "-", lo=0.0,
+                       tunable=True)
+    w_theta: float = param(0.1, "IBVS weight of the line-angle feature (not both 0)", "-",
+                           lo=0.0, tunable=True)
+    y_ref: float = param(float(SCAN_SIZE - 1), "scan-space image row of the X feature "
+                                               "(P_r's row; <= 4 x the scan height)", "px",
+                         lo=0.0, hi=4.0 * SCAN_SIZE)
     camera: CameraIntrinsics = field(default_factory=CameraIntrinsics.d435i_640x480)
     mounting: CameraMounting = field(default_factory=CameraMounting)
     limits: RobotLimits = field(default_factory=RobotLimits)
 
     def __post_init__(self):
-        _check_range("v", self.v, 0.0, self.limits.max_v)
-        _check_range("gain", self.gain, 0.0, 20.0, lo_open=True)
-        _check_range("w_x", self.w_x, 0.0)
-        _check_range("w_theta", self.w_theta, 0.0)
+        check(self)
+        _check_speed(self.v, self.limits)
         if self.w_x == 0.0 and self.w_theta == 0.0:
-            raise ValueError("w_x and w_theta must not both be zero")
-        _check_range("y_ref", self.y_ref, 0.0, 4.0 * self.camera.height)
-
-    def with_camera(self, camera: CameraIntrinsics) -> IbvsParams:
-        """The same parameters with the intrinsics of a new ``camera_info``."""
-        return replace(self, camera=camera)
+            raise ParamError("w_theta", "and w_x must not both be zero")
+        check_range("y_ref", self.y_ref, 0.0, 4.0 * self.camera.height)
 
 
 @dataclass(frozen=True)
 class ExitParams:
     """Exit manoeuvre (Sec. IV-E): omega(t) = omega_EOR * exp(-decay * t), v unchanged, halt at T_e."""
 
-    decay: float = 0.01        # [1/s] lambda of the exponential decay, [0, 10]
-    duration: float = 20.0     # [s] T_e, time from the exit's start to the halt, (0, 600]
+    decay: float = param(0.01, "exit manoeuvre decay lambda (0.01 in the paper)", "1/s",
+                         lo=0.0, hi=10.0, tunable=True)
+    duration: float = param(20.0, "exit manoeuvre duration T_e until HALTED", "s",
+                            lo=0.0, hi=600.0, lo_open=True, tunable=True)
 
     def __post_init__(self):
-        _check_range("decay", self.decay, 0.0, 10.0)
-        _check_range("duration", self.duration, 0.0, 600.0, lo_open=True)
+        check(self)
 
 
 @dataclass(frozen=True)
 class StateMachineParams:
-    """Row-end state machine and watchdog."""
+    """Row-end state machine and watchdog. The exit band belongs to the end-of-row filter
+    (``perception.eor.EorParams``): the machine acts on a row's ``eor_detected``."""
 
-    rate_hz: float = 20.0          # [Hz] output rate of the command, [10, 1000] (Husky: 0.25 s timeout)
-    row_timeout: float = 0.3       # [s] no CropRow for longer -> SAFE_STOP, (0, 5]
-    follow_timeout: float = 0.5    # [s] no follow twist for longer -> SAFE_STOP (external follow
-    #                                only: on_follow; the last one is held up to this age), (0, 5]
-    invalid_grace: float = 0.5     # [s] invalid rows for longer -> SAFE_STOP (while FOLLOWING), [0, 10]
-    min_confidence: float = 0.0    # [-] a row counts as good when valid and confidence >= this, [0, 1]
-    acquire_frames: int = 3        # [frames] consecutive good rows to start FOLLOWING, >= 1
-    recover_frames: int = 2        # [frames] consecutive good rows to leave SAFE_STOP, >= 1
-    eor_band: tuple[float, float] = (0.4 * SCAN_SIZE, 0.6 * SCAN_SIZE)  # [px] [2h, 3h], h = 0.2*512
-    exit_confirm_frames: int = 1   # [frames] consecutive in-band filtered EORs to start EXITING
-    eor_omega_window: float = 1.0  # [s] omega_EOR = mean follow omega over this window, [0, 10]
-    #                                (0: the last follow command, as the paper; 1 s measured
-    #                                better under detection noise, docs/control.md)
+    rate_hz: float = param(20.0, "output rate of cmd_vel and row_state (Husky: it stops after "
+                                 "0.25 s without a command)", "Hz", lo=10.0, hi=1000.0)
+    row_timeout: float = param(0.3, "no CropRow for longer -> SAFE_STOP", "s",
+                               lo=0.0, hi=5.0, lo_open=True)
+    follow_timeout: float = param(0.5, "FOLLOWING without a follow twist for longer -> "
+                                       "SAFE_STOP (the last one is held up to this age)", "s",
+                                  lo=0.0, hi=5.0, lo_open=True)
+    invalid_grace: float = param(0.5, "FOLLOWING with only invalid rows for longer -> "
+                                      "SAFE_STOP", "s", lo=0.0, hi=10.0)
+    min_confidence: float = param(0.0, "a good row: valid and confidence >= this", "-",
+                                  lo=0.0, hi=1.0, tunable=True)
+    acquire_frames: int = param(3, "consecutive good rows WAITING -> FOLLOWING", "frames", lo=1)
+    recover_frames: int = param(2, "consecutive good rows SAFE_STOP -> FOLLOWING", "frames",
+                                lo=1)
+    exit_confirm_frames: int = param(1, "consecutive rows with eor_detected to start EXITING",
+                                     "frames", lo=1)
+    eor_omega_window: float = param(
+        1.0, "omega_EOR = mean follow omega over this window before the exit (0: the last "
+        "command, as the paper; 1 s measured better under detection noise, docs/control.md)",
+        "s", lo=0.0, hi=10.0)
     exit: ExitParams = field(default_factory=ExitParams)
     limits: RobotLimits = field(default_factory=RobotLimits)
 
     def __post_init__(self):
-        _check_range("rate_hz", self.rate_hz, 10.0, 1000.0)
-        _check_range("row_timeout", self.row_timeout, 0.0, 5.0, lo_open=True)
-        _check_range("follow_timeout", self.follow_timeout, 0.0, 5.0, lo_open=True)
-        _check_range("invalid_grace", self.invalid_grace, 0.0, 10.0)
-        _check_range("min_confidence", self.min_confidence, 0.0, 1.0)
-        _check_range("eor_omega_window", self.eor_omega_window, 0.0, 10.0)
-        for name in ("acquire_frames", "recover_frames", "exit_confirm_frames"):
-            value = getattr(self, name)
-            if isinstance(value, bool) or int(value) != value or value < 1:
-                raise ValueError(f"{name} must be an integer >= 1, got {value!r}")
-        if len(self.eor_band) != 2:
-            raise ValueError(f"eor_band must be (low, high), got {self.eor_band!r}")
-        lo, hi = (_finite("eor_band", b) for b in self.eor_band)
-        if not 0.0 <= lo < hi:
-            raise ValueError(f"eor_band must satisfy 0 <= low < high, got {self.eor_band!r}")
+        check(self)

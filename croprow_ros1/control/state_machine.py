@@ -3,7 +3,7 @@
 States and transitions (``now`` is any monotonic time in seconds, e.g. ROS time):
 
 - WAITING   -> FOLLOWING  after ``acquire_frames`` consecutive good rows (valid, finite, confident)
-- FOLLOWING -> EXITING    when the filtered EOR lies in ``eor_band`` (``eor_detected`` set) for
+- FOLLOWING -> EXITING    when the filtered EOR lies in the exit band (``eor_detected`` set) for
                           ``exit_confirm_frames`` rows; omega_EOR and v are the follow command then
 - EXITING   -> HALTED     ``exit.duration`` (T_e) after the exit started (stopped time excluded)
 - WAITING, FOLLOWING, EXITING -> SAFE_STOP
@@ -197,12 +197,12 @@ class RowStateMachine:
         return all(math.isfinite(x) for x in values) and conf >= self.params.min_confidence
 
     def eor_in_band(self, det: RowDetection | None) -> bool:
-        """The filtered end of row has come down into the exit band."""
+        """The filtered end of row has come down into the exit band: the detector's
+        ``eor_detected`` (the band is the end-of-row filter's, ``EorParams``), with a finite
+        ``eor_filtered`` behind it."""
         if det is None or not _flag(getattr(det, "eor_detected", False)):
             return False
-        eor = _num(getattr(det, "eor_filtered", math.nan))
-        lo, hi = self.params.eor_band
-        return math.isfinite(eor) and lo <= eor <= hi
+        return math.isfinite(_num(getattr(det, "eor_filtered", math.nan)))
 
     # -- internals ----------------------------------------------------------------------------
 

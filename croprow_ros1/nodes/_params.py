@@ -1,45 +1,58 @@
 """Typed node parameters: one frozen dataclass per node, filled from ``rospy.get_param('~')``.
 
-Each field's default fixes its type (bool, int, float or str); ``from_dict`` type-checks every
-value (an int is accepted for a float) and the dataclass's ``__post_init__`` checks ranges, so a
-mistyped launch-file parameter stops the node at start with a message that names it.
-No rospy import here: the node classes pass their ``rospy`` module in.
+Every field is a :func:`croprow_ros1.params.param` (node-only parameters) or a
+:func:`croprow_ros1.params.derived` field (default, range, unit and description read from the
+library dataclass it sets), so each parameter has one source. ``validate`` type- and range-checks
+a node dataclass with the one checker (``croprow_ros1.params.check``), ``build`` makes the library
+dataclasses from it and names the node parameter (``~name``) when a cross-field check of the
+library fails: the mapping is the fields' ``source`` metadata, never the text of an exception.
 """
 
 from __future__ import annotations
 
-import math
 import sys
 from dataclasses import fields
 
+import rospy
 
-def check_type(name: str, value, kind: type):
-    """``value`` converted to ``kind`` (bool, int, float, str); ValueError naming ``~name``."""
-    if kind is bool:
-        if not isinstance(value, bool):
-            raise ValueError(f"~{name} must be a bool, got {value!r}")
-    elif kind is int:
-        if isinstance(value, bool) or not isinstance(value, int):
-            raise ValueError(f"~{name} must be an integer, got {value!r}")
-    elif kind is float:
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise ValueError(f"~{name} must be a number, got {value!r}")
-        value = float(value)
-    elif kind is str:
-        if not isinstance(value, str):
-            raise ValueError(f"~{name} must be a string, got {value!r}")
-    return value
+from croprow_ros1 import params as P
+from croprow_ros1.params import ParamError
+
+
+def queue_size(default: int):
+    return P.param(default, 'input subscriber queue (1 keeps only the newest message)',
+                   'messages', lo=1)
+
+
+def warn_period():
+    return P.param(5.0, 'minimum period of repeated warnings', 's', lo=0.0, lo_open=True)
+
+
+def validate(node_params) -> None:
+    """Check every field of a node dataclass; ParamError names ``~field``."""
+    try:
+        P.check(node_params)
+    except ParamError as exc:
+        raise exc.renamed(f'~{exc.name}') from None
+
+
+def build(node_params, target_cls, **extra):
+    """The library dataclass ``target_cls`` from the node fields derived from it; a ParamError
+    names the node parameter (``~field``) or, for a nested library class, the library field."""
+    try:
+        return P.build(node_params, target_cls, **extra)
+    except ParamError as exc:
+        own = {f.name for f in fields(node_params)}
+        name = f'~{exc.name}' if exc.name in own else f'{target_cls.__name__}.{exc.name}'
+        raise exc.renamed(name) from None
 
 
 def from_dict(cls, values: dict):
-    """Build the parameter dataclass ``cls`` from a {name: value} dict, type-checked."""
+    """Build the node dataclass ``cls`` from a {name: value} dict (unknown keys ignored)."""
     if not isinstance(values, dict):
-        raise ValueError(f"private parameters must be a dict, got {values!r}")
-    kwargs = {}
-    for f in fields(cls):
-        if f.name in values:
-            kwargs[f.name] = check_type(f.name, values[f.name], type(f.default))
-    return cls(**kwargs)
+        raise ValueError(f'private parameters must be a dict, got {values!r}')
+    known = {f.name for f in fields(cls)}
+    return cls(**{k: v for k, v in values.items() if k in known})
 
 
 def unknown_keys(cls, values: dict) -> list[str]:
@@ -47,32 +60,7 @@ def unknown_keys(cls, values: dict) -> list[str]:
     return sorted(set(values) - known) if isinstance(values, dict) else []
 
 
-def require(cond: bool, message: str) -> None:
-    if not cond:
-        raise ValueError(message)
-
-
-def in_range(name: str, value: float, lo: float | None = None, hi: float | None = None,
-             lo_open: bool = False, hi_open: bool = False) -> None:
-    """Fail with a message naming ``~name`` unless lo <= value <= hi (open ends optional)."""
-    ok = isinstance(value, (int, float)) and math.isfinite(value)
-    if ok and lo is not None:
-        ok = value > lo if lo_open else value >= lo
-    if ok and hi is not None:
-        ok = value < hi if hi_open else value <= hi
-    if not ok:
-        lo_s = '' if lo is None else f"{'(' if lo_open else '['}{lo}"
-        hi_s = '' if hi is None else f"{hi}{')' if hi_open else ']'}"
-        if lo is None:
-            rng = f"<{'' if hi_open else '='} {hi}"
-        elif hi is None:
-            rng = f">{'' if lo_open else '='} {lo}"
-        else:
-            rng = f"in {lo_s}, {hi_s}"
-        raise ValueError(f"~{name} must be finite and {rng}, got {value!r}")
-
-
-def load(cls, rospy, node: str):
+def load(cls, node: str):
     """Read ``~`` with rospy, warn about unknown keys, return the validated ``cls``."""
     values = rospy.get_param('~', {})
     for name in unknown_keys(cls, values):
@@ -81,16 +69,9 @@ def load(cls, rospy, node: str):
     return from_dict(cls, values)
 
 
-def describe(params) -> str:
-    """One line 'a=1, b=x' of a parameter dataclass, for the start-up log."""
-    return ', '.join(f'{f.name}={getattr(params, f.name)!r}' for f in fields(params))
-
-
 def run_node(name: str, make_node, argv=None) -> None:
     """init_node, build the node and spin; a bad parameter or a missing model or module is fatal
     with its message (fail fast) instead of a traceback."""
-    import rospy
-
     rospy.init_node(name, argv=argv)
     try:
         make_node()

@@ -13,79 +13,74 @@ import math
 import threading
 from dataclasses import dataclass
 
-from croprow_ros1.nodes import _params
+import rospy
+from geometry_msgs.msg import Twist
+from sensor_msgs.msg import CameraInfo
 
-LAWS = ('ibvs', 'p')
+from croprow_ros1.control import (
+    ZERO,
+    CameraIntrinsics,
+    CameraMounting,
+    IbvsController,
+    IbvsParams,
+    PaperPController,
+    PLawParams,
+    RobotLimits,
+)
+from croprow_ros1.msg import CropRow
+from croprow_ros1.nodes import _params
+from croprow_ros1.nodes.ros_image import msg_to_detection
+from croprow_ros1.params import derived, param
+
+#: ~law values: ViSP image-based visual servoing, or the paper's proportional law.
+LAWS = ('ibvs', 'plaw')
 
 
 @dataclass(frozen=True)
 class ControllerParams:
-    """Private (~) parameters of controller_node. Units in brackets."""
+    """Private (~) parameters of controller_node (ranges, units: the library fields')."""
 
-    law: str = 'ibvs'               # 'ibvs' (ViSP visual servoing) or 'p' (the paper's P law)
-    v: float = 0.5                  # constant forward speed [m/s], [0, max_v]
-    max_v: float = 1.0              # |v| limit [m/s], (0, 1.0] (Husky cap)
-    max_omega: float = 2.0          # |omega| limit [rad/s], (0, 2.0] (Husky cap)
-    p_alpha: float = -1.6           # P law gain alpha [rad/s], < 0 (REP-103: row right -> turn right)
-    p_w_theta: float = 1.0          # P law weight of the heading error [1/rad], >= 0
-    p_w_offset: float = 1.0 / 256   # P law weight of the lateral offset [1/px], >= 0
-    ibvs_gain: float = 2.0          # IBVS feature convergence rate lambda [1/s], (0, 20]
-    ibvs_w_x: float = 1.0           # IBVS weight of the lateral feature X [-], >= 0
-    ibvs_w_theta: float = 0.1       # IBVS weight of the line-angle feature [-], >= 0
-    ibvs_y_ref: float = 511.0       # IBVS scan-space row of the X feature [px], [0, 2048]
-    camera_height: float = 1.0      # optical centre above the ground [m], [0.1, 5]
-    camera_tilt_deg: float = 35.0   # camera pitch below the horizontal [deg], (0, 90)
-    camera_forward: float = 0.4     # camera ahead of base_link [m], [-2, 2]
-    wait_for_camera_info: bool = True  # ibvs: publish nothing until the first camera_info
-    publish_on_invalid: bool = False   # publish a zero twist for an invalid row (else nothing:
-    #                                    the state machine holds the last twist, then stops)
-    queue_size: int = 1             # crop_row queue [messages], >= 1
-    warn_period: float = 5.0        # minimum period of repeated warnings [s], > 0
+    law: str = param('ibvs', "steering law: 'ibvs' (ViSP visual servoing) or 'plaw' (the "
+                             "paper's P law)", choices=LAWS)
+    v: float = derived(PLawParams, 'v')
+    max_v: float = derived(RobotLimits, 'max_v')
+    max_omega: float = derived(RobotLimits, 'max_omega')
+    p_alpha: float = derived(PLawParams, 'alpha')
+    p_w_theta: float = derived(PLawParams, 'w_theta')
+    p_w_offset: float = derived(PLawParams, 'w_offset')
+    ibvs_gain: float = derived(IbvsParams, 'gain')
+    ibvs_w_x: float = derived(IbvsParams, 'w_x')
+    ibvs_w_theta: float = derived(IbvsParams, 'w_theta')
+    ibvs_y_ref: float = derived(IbvsParams, 'y_ref')
+    camera_height: float = derived(CameraMounting, 'height')
+    camera_tilt_deg: float = derived(CameraMounting, 'tilt', scale=180.0 / math.pi, unit='deg')
+    camera_forward: float = derived(CameraMounting, 'forward')
+    wait_for_camera_info: bool = param(
+        True, "ibvs: publish nothing until the first camera_info (false: start with the "
+              "nominal D435i 640x480 intrinsics)")
+    publish_on_invalid: bool = param(
+        False, "publish a zero twist for an invalid row (false: nothing; the state machine "
+               "holds the last twist through short dropouts, then stops)")
+    queue_size: int = _params.queue_size(1)
+    warn_period: float = _params.warn_period()
 
     def __post_init__(self):
-        _params.require(self.law in LAWS, f"~law must be one of {LAWS}, got {self.law!r}")
-        _params.require(self.queue_size >= 1, f"~queue_size must be >= 1, got {self.queue_size}")
-        _params.in_range('warn_period', self.warn_period, 0.0, lo_open=True)
-        _params.in_range('camera_tilt_deg', self.camera_tilt_deg, 0.0, 90.0, lo_open=True,
-                         hi_open=True)
-        # The library dataclasses check the rest (both laws); their messages name the field.
-        try:
-            self.law_params('p')
-            self.law_params('ibvs')
-        except ValueError as exc:
-            raise ValueError(f"~{self._prefix(exc)}: {exc}") from None
+        _params.validate(self)
+        self.law_params('plaw')  # both laws' cross-field checks, named by the node's fields
+        self.law_params('ibvs')
 
-    @staticmethod
-    def _prefix(exc: Exception) -> str:
-        """The node parameter that a library field's message is about."""
-        name = str(exc).split(' ', 1)[0]
-        table = {'max_v': 'max_v', 'max_omega': 'max_omega', 'v': 'v', 'alpha': 'p_alpha',
-                 'w_theta': 'p_w_theta/ibvs_w_theta', 'w_offset': 'p_w_offset',
-                 'gain': 'ibvs_gain', 'w_x': 'ibvs_w_x', 'y_ref': 'ibvs_y_ref',
-                 'height': 'camera_height', 'tilt': 'camera_tilt_deg',
-                 'forward': 'camera_forward'}
-        return table.get(name, name)
-
-    def limits(self):
-        from croprow_ros1.control import RobotLimits
-
-        return RobotLimits(max_v=self.max_v, max_omega=self.max_omega)
+    def limits(self) -> RobotLimits:
+        return _params.build(self, RobotLimits)
 
     def law_params(self, law: str | None = None):
         """PLawParams or IbvsParams of ``law`` (default ~law); the IBVS camera is the nominal
         D435i until a camera_info arrives."""
-        from croprow_ros1.control import CameraMounting, IbvsParams, PLawParams
-
         limits = self.limits()
-        if (law or self.law) == 'p':
-            return PLawParams(v=self.v, alpha=self.p_alpha, w_theta=self.p_w_theta,
-                              w_offset=self.p_w_offset, limits=limits)
-        mounting = CameraMounting(height=self.camera_height,
-                                  tilt=math.radians(self.camera_tilt_deg),
-                                  forward=self.camera_forward)
-        return IbvsParams(v=self.v, gain=self.ibvs_gain, w_x=self.ibvs_w_x,
-                          w_theta=self.ibvs_w_theta, y_ref=self.ibvs_y_ref, mounting=mounting,
-                          limits=limits)
+        if (law or self.law) == 'plaw':
+            return _params.build(self, PLawParams, limits=limits)
+        # one ~v for both laws: it is derived from PLawParams.v, and IBVS imposes the same speed
+        return _params.build(self, IbvsParams, v=self.v, limits=limits,
+                             mounting=_params.build(self, CameraMounting))
 
     @classmethod
     def from_dict(cls, values: dict) -> ControllerParams:
@@ -96,11 +91,9 @@ class RowController:
     """ROS-free core: CropRow/RowDetection -> Twist (or None: publish nothing)."""
 
     def __init__(self, params: ControllerParams):
-        from croprow_ros1.control import IbvsController, PaperPController
-
         self.params = params
         law = params.law_params()
-        self.controller = PaperPController(law) if params.law == 'p' else IbvsController(law)
+        self.controller = PaperPController(law) if params.law == 'plaw' else IbvsController(law)
         self.camera = None           # scan-space CameraIntrinsics of the last camera_info
         self.last_problem = ''       # why the last compute returned None or a zero twist
         self._lock = threading.Lock()
@@ -113,8 +106,6 @@ class RowController:
         """New camera intrinsics (row-major K, image size); True when they changed.
 
         Raises ValueError for an unusable camera_info (the previous intrinsics stay)."""
-        from croprow_ros1.control import CameraIntrinsics
-
         cam = CameraIntrinsics.from_camera_info(list(k), int(width), int(height))
         with self._lock:
             changed = cam != self.camera
@@ -125,8 +116,6 @@ class RowController:
 
     def compute(self, det):
         """Twist for a RowDetection, or None when nothing should be published."""
-        from croprow_ros1.control import ZERO
-
         self.last_problem = ''
         if det is None or not det.valid:
             self.last_problem = 'invalid row'
@@ -149,8 +138,6 @@ class RowController:
 
 
 def twist_to_msg(twist):
-    from geometry_msgs.msg import Twist
-
     msg = Twist()
     msg.linear.x = float(twist.v)
     msg.angular.z = float(twist.omega)
@@ -161,14 +148,7 @@ class ControllerNode:
     """The rospy driver: parameters, subscribers, publisher."""
 
     def __init__(self):
-        import rospy
-        from geometry_msgs.msg import Twist
-        from sensor_msgs.msg import CameraInfo
-
-        from croprow_ros1.msg import CropRow
-
-        self._rospy = rospy
-        self.params = _params.load(ControllerParams, rospy, 'controller')
+        self.params = _params.load(ControllerParams, 'controller')
         self.core = RowController(self.params)
         self.pub = rospy.Publisher('cmd_vel_follow', Twist, queue_size=10)
         self.info_sub = rospy.Subscriber('camera_info', CameraInfo, self.on_camera_info,
@@ -182,17 +162,14 @@ class ControllerNode:
         try:
             if self.core.set_camera_info(msg.K, msg.width, msg.height):
                 cam = self.core.camera
-                self._rospy.loginfo('controller: camera_info %dx%d -> scan-space fx=%.1f '
+                rospy.loginfo('controller: camera_info %dx%d -> scan-space fx=%.1f '
                                     'fy=%.1f cx=%.1f cy=%.1f px', msg.width, msg.height, cam.fx,
                                     cam.fy, cam.cx, cam.cy)
         except Exception as exc:
-            self._rospy.logwarn_throttle(self.params.warn_period,
+            rospy.logwarn_throttle(self.params.warn_period,
                                          'controller: unusable camera_info ignored (%s)', exc)
 
     def on_row(self, msg):
-        from croprow_ros1.nodes.ros_image import msg_to_detection
-
-        rospy = self._rospy
         try:
             det = msg_to_detection(msg)
         except Exception as exc:

@@ -10,87 +10,74 @@ algorithms live in the library (``croprow_ros1.perception``: ``pipeline.RowPerce
 
 from __future__ import annotations
 
-import math
 import threading
 from dataclasses import dataclass
 
 import numpy as np
+import rospy
+from sensor_msgs.msg import Image
+from std_srvs.srv import Empty, EmptyResponse
 
 from croprow_ros1 import SCAN_SIZE
+from croprow_ros1.msg import CropRow
 from croprow_ros1.nodes import _params
 from croprow_ros1.nodes.ros_image import detection_to_msg, numpy_to_image, to_bgr8, to_mask
+from croprow_ros1.params import derived, param
 from croprow_ros1.perception.detection import RowDetection
 from croprow_ros1.perception.eor import EorParams
 from croprow_ros1.perception.overlay import draw_overlay
-from croprow_ros1.perception.pipeline import UNET_REFINE_PX
-from croprow_ros1.perception.scan import ScanParams
+from croprow_ros1.perception.pipeline import (
+    UNET_REFINE_PX,
+    PerceptionConfig,
+    RowPerception,
+    model_description,
+)
+from croprow_ros1.perception.scan import ScanParams, prepare_mask
 
+#: ~detector values: excess-green baseline and U-Net on ``image``, triangle scan on ``crop_row_mask``.
 DETECTORS = ('exg', 'unet', 'mask')
-BACKENDS = ('onnx', 'torch')
 
 
 @dataclass(frozen=True)
 class RowDetectorParams:
-    """Private (~) parameters of row_detector_node. Units in brackets."""
+    """Private (~) parameters of row_detector_node (ranges, units: the library fields')."""
 
-    detector: str = 'exg'            # 'exg' or 'unet' (on `image`), 'mask' (on `crop_row_mask`)
-    model: str = ''                  # unet: model file or folder; '' = the shipped model
-    backend: str = 'onnx'            # unet: 'onnx' or 'torch'
-    threads: int = 2                 # unet: inference threads, 1..64
-    queue_size: int = 1              # input subscriber queue [messages], >= 1
-    publish_overlay: bool = True     # publish the `overlay` debug image
-    warn_period: float = 5.0         # minimum period of repeated warnings [s], > 0
-    anchor_threshold: float = 40.0   # unet/mask: min best anchor column sum [mask px], >= 0
-    roi_scale: float = 0.2           # unet/mask: anchor ROI height s [fraction of H], (0, 1/3]
-    max_shifts: int = 2              # unet/mask: anchor ROI shifts n_max, 0..2
-    eor_method: str = ScanParams.eor_method  # unet/mask: end-of-row row: 'edge' or 'argmax' (paper)
-    anchor_peaks: int = ScanParams.anchor_peaks  # unet/mask: 1 = paper's argmax anchor; k > 1:
-    #                                  the central line among the k strongest anchor peaks
-    refine_px: float = UNET_REFINE_PX  # unet/mask: refit the row within this band [px], >= 0;
-    #                                  0 = the paper's scan
-    eor_alpha: float = 0.8           # EOR complementary filter weight of the old value, [0, 1)
-    eor_band_start: float = 0.4      # exit band start [fraction of H], [0, 1)
-    eor_band_end: float = 0.6        # exit band end [fraction of H], (band_start, 1]
-    eor_reset_after: int = 5         # frames with n = 0 after which the EOR filter forgets, >= 1
+    detector: str = param('exg', "'exg' or 'unet' (on `image`), 'mask' (triangle scan on "
+                                 "`crop_row_mask`)", choices=DETECTORS)
+    model: str = param('', "unet: model file or folder; '' = the shipped model", 'path')
+    backend: str = derived(PerceptionConfig, 'backend')
+    threads: int = derived(PerceptionConfig, 'threads')
+    queue_size: int = _params.queue_size(1)
+    publish_overlay: bool = param(True, "publish the `overlay` debug image (computed only while "
+                                        "someone subscribes)")
+    warn_period: float = _params.warn_period()
+    anchor_threshold: float = derived(ScanParams, 'anchor_threshold')
+    roi_scale: float = derived(ScanParams, 'roi_scale')
+    max_shifts: int = derived(ScanParams, 'max_shifts')
+    eor_method: str = derived(ScanParams, 'eor_method')
+    anchor_peaks: int = derived(ScanParams, 'anchor_peaks')
+    refine_px: float = derived(ScanParams, 'refine_px', default=UNET_REFINE_PX)
+    eor_alpha: float = derived(EorParams, 'alpha')
+    eor_band_start: float = derived(EorParams, 'band_start')
+    eor_band_end: float = derived(EorParams, 'band_end')
+    eor_reset_after: int = derived(EorParams, 'reset_after')
 
     def __post_init__(self):
-        if self.detector not in DETECTORS:
-            raise ValueError(f"~detector must be one of {DETECTORS}, got {self.detector!r}")
-        if self.backend not in BACKENDS:
-            raise ValueError(f"~backend must be one of {BACKENDS}, got {self.backend!r}")
-        if not 1 <= self.threads <= 64:
-            raise ValueError(f"~threads must be in 1..64, got {self.threads}")
-        if self.queue_size < 1:
-            raise ValueError(f"~queue_size must be >= 1, got {self.queue_size}")
-        if not (self.warn_period > 0 and math.isfinite(self.warn_period)):
-            raise ValueError(f"~warn_period must be a finite number > 0, got {self.warn_period}")
-        # The library dataclasses validate the rest; name the parameter in their message.
-        for make, names in ((self.scan_params,
-                             'roi_scale/anchor_threshold/max_shifts/eor_method/anchor_peaks/'
-                             'refine_px'),
-                            (self.eor_params, 'eor_alpha/eor_band_start/eor_band_end/'
-                                              'eor_reset_after')):
-            try:
-                make()
-            except ValueError as exc:
-                raise ValueError(f"~{names}: {exc}") from None
+        _params.validate(self)
+        self.scan_params()
+        self.eor_params()
 
     def scan_params(self) -> ScanParams:
-        return ScanParams(roi_scale=self.roi_scale, anchor_threshold=self.anchor_threshold,
-                          max_shifts=self.max_shifts, eor_method=self.eor_method,
-                          anchor_peaks=self.anchor_peaks, refine_px=self.refine_px)
+        return _params.build(self, ScanParams)
 
     def eor_params(self) -> EorParams:
-        return EorParams(alpha=self.eor_alpha, band_start=self.eor_band_start,
-                         band_end=self.eor_band_end, reset_after=self.eor_reset_after)
+        return _params.build(self, EorParams)
 
-    def perception_config(self):
-        from croprow_ros1.perception.pipeline import PerceptionConfig
-
+    def perception_config(self) -> PerceptionConfig:
         # 'mask' runs only the scan: a perception without a segmenter ('exg' loads none).
-        return PerceptionConfig(detector='unet' if self.detector == 'unet' else 'exg',
-                                model=self.model or None, backend=self.backend,
-                                threads=self.threads, scan=self.scan_params())
+        return _params.build(self, PerceptionConfig,
+                             detector='unet' if self.detector == 'unet' else 'exg',
+                             model=self.model or None, scan=self.scan_params())
 
     @property
     def input_topic(self) -> str:
@@ -106,8 +93,6 @@ class RowDetector:
     """ROS-free core of the node: one input message in, (RowDetection, overlay bgr array) out."""
 
     def __init__(self, params: RowDetectorParams, perception=None):
-        from croprow_ros1.perception.pipeline import RowPerception
-
         self.params = params
         self._scan_params = params.scan_params()
         self.perception = perception or RowPerception(params.perception_config(),
@@ -128,8 +113,6 @@ class RowDetector:
 
         The detection's ``eor_filtered``/``eor_detected`` come from the end-of-row filter; the
         overlay is 512 x 512 bgr8 (croprow_ros1.perception.overlay.draw_overlay)."""
-        from croprow_ros1.perception.scan import prepare_mask
-
         if self.params.detector == 'mask':
             mask = prepare_mask(to_mask(msg))
             base = None
@@ -151,14 +134,7 @@ class RowDetectorNode:
     """The rospy driver: parameters, subscriber, publishers, ~reset service."""
 
     def __init__(self):
-        import rospy
-        from sensor_msgs.msg import Image
-        from std_srvs.srv import Empty
-
-        from croprow_ros1.msg import CropRow
-
-        self._rospy = rospy
-        self.params = _params.load(RowDetectorParams, rospy, 'row_detector')
+        self.params = _params.load(RowDetectorParams, 'row_detector')
         self.core = RowDetector(self.params)  # loads the model (unet) before subscribing
         self.row_pub = rospy.Publisher('crop_row', CropRow, queue_size=10)
         self.overlay_pub = rospy.Publisher('overlay', Image, queue_size=2)
@@ -166,21 +142,16 @@ class RowDetectorNode:
         topic = self.params.input_topic
         self.sub = rospy.Subscriber(topic, Image, self.callback, queue_size=self.params.queue_size,
                                     buff_size=2 ** 24)
-        from croprow_ros1.perception.pipeline import model_description
-
         rospy.loginfo('row_detector: detector=%s (%s), input %s', self.params.detector,
                       model_description(self.core.perception) if self.params.detector != 'mask'
                       else 'triangle scan', rospy.resolve_name(topic))
 
     def on_reset(self, _req):
-        from std_srvs.srv import EmptyResponse
-
         self.core.reset()
-        self._rospy.loginfo('row_detector: end-of-row filter reset')
+        rospy.loginfo('row_detector: end-of-row filter reset')
         return EmptyResponse()
 
     def callback(self, msg):
-        rospy = self._rospy
         want_overlay = self.params.publish_overlay and self.overlay_pub.get_num_connections() > 0
         try:
             det, overlay = self.core.process(msg, want_overlay)

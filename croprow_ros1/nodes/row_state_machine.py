@@ -1,7 +1,7 @@
 """Row-end state machine node: follow twist + CropRow -> robot twist, at a fixed rate.
 
 Subscribes ``crop_row`` (croprow_ros1/CropRow) and ``cmd_vel_follow`` (geometry_msgs/Twist, from
-controller_node); on a ROS-time timer (``~rate`` >= 10 Hz, works with /use_sim_time) publishes
+controller_node); on a ROS-time timer (``~rate_hz`` >= 10 Hz, works with /use_sim_time) publishes
 ``cmd_vel`` (geometry_msgs/Twist: the follow twist while FOLLOWING, the exit manoeuvre while
 EXITING, zero otherwise and whenever the input is stale or invalid) and ``row_state``
 (croprow_ros1/RowState). Service ``~reset`` (std_srvs/Empty): back to WAITING for the next row.
@@ -14,57 +14,45 @@ import math
 import threading
 from dataclasses import dataclass
 
-from croprow_ros1 import SCAN_SIZE
+import rospy
+from geometry_msgs.msg import Twist
+from std_srvs.srv import Empty, EmptyResponse
+
+from croprow_ros1.control import ExitParams, RowStateMachine, StateMachineParams
+from croprow_ros1.msg import CropRow, RowState
 from croprow_ros1.nodes import _params
+from croprow_ros1.nodes.ros_image import msg_to_detection
+from croprow_ros1.params import derived
 
 
 @dataclass(frozen=True)
 class RowStateMachineParams:
-    """Private (~) parameters of row_state_machine_node. Units in brackets."""
+    """Private (~) parameters of row_state_machine_node (ranges, units: the library fields').
 
-    rate: float = 20.0              # cmd_vel / row_state publication rate [Hz], [10, 1000]
-    row_timeout: float = 0.3        # no CropRow for longer -> SAFE_STOP [s], (0, 5]
-    follow_timeout: float = 0.5     # no cmd_vel_follow for longer (FOLLOWING) -> SAFE_STOP [s], (0, 5]
-    invalid_grace: float = 0.5      # invalid rows for longer (FOLLOWING) -> SAFE_STOP [s], [0, 10]
-    min_confidence: float = 0.0     # a good row: valid and confidence >= this [-], [0, 1]
-    acquire_frames: int = 3         # consecutive good rows WAITING -> FOLLOWING [frames], >= 1
-    recover_frames: int = 2         # consecutive good rows SAFE_STOP -> FOLLOWING [frames], >= 1
-    exit_confirm_frames: int = 1    # consecutive in-band filtered EORs -> EXITING [frames], >= 1
-    eor_band_start: float = 0.4     # exit band start [fraction of H = 512 px], [0, 1)
-    eor_band_end: float = 0.6       # exit band end [fraction of H], (eor_band_start, 1]
-    eor_omega_window: float = 1.0   # omega_EOR = mean follow omega over this window [s], [0, 10]
-    exit_decay: float = 0.01        # exit manoeuvre decay lambda [1/s], [0, 10]
-    exit_duration: float = 20.0     # exit manoeuvre duration T_e until HALTED [s], (0, 600]
-    max_v: float = 1.0              # |v| limit [m/s], (0, 1.0] (Husky cap)
-    max_omega: float = 2.0          # |omega| limit [rad/s], (0, 2.0] (Husky cap)
-    queue_size: int = 10            # crop_row / cmd_vel_follow queues [messages], >= 1
-    warn_period: float = 5.0        # minimum period of repeated warnings [s], > 0
+    The exit band is row_detector's (``~eor_band_start/end``: the CropRow's ``eor_detected``);
+    the velocity limits are controller_node's (``~max_v``/``~max_omega``: every follow twist,
+    and so every exit command, is within them); this node clamps to the Husky's caps."""
+
+    rate_hz: float = derived(StateMachineParams, 'rate_hz')
+    row_timeout: float = derived(StateMachineParams, 'row_timeout')
+    follow_timeout: float = derived(StateMachineParams, 'follow_timeout')
+    invalid_grace: float = derived(StateMachineParams, 'invalid_grace')
+    min_confidence: float = derived(StateMachineParams, 'min_confidence')
+    acquire_frames: int = derived(StateMachineParams, 'acquire_frames')
+    recover_frames: int = derived(StateMachineParams, 'recover_frames')
+    exit_confirm_frames: int = derived(StateMachineParams, 'exit_confirm_frames')
+    eor_omega_window: float = derived(StateMachineParams, 'eor_omega_window')
+    exit_decay: float = derived(ExitParams, 'decay')
+    exit_duration: float = derived(ExitParams, 'duration')
+    queue_size: int = _params.queue_size(10)
+    warn_period: float = _params.warn_period()
 
     def __post_init__(self):
-        _params.require(self.queue_size >= 1, f"~queue_size must be >= 1, got {self.queue_size}")
-        _params.in_range('warn_period', self.warn_period, 0.0, lo_open=True)
-        _params.in_range('eor_band_start', self.eor_band_start, 0.0, 1.0, hi_open=True)
-        _params.in_range('eor_band_end', self.eor_band_end, self.eor_band_start, 1.0,
-                         lo_open=True)
-        try:
-            self.machine_params()
-        except ValueError as exc:
-            name = str(exc).split(' ', 1)[0]
-            table = {'rate_hz': 'rate', 'decay': 'exit_decay', 'duration': 'exit_duration'}
-            raise ValueError(f"~{table.get(name, name)}: {exc}") from None
+        _params.validate(self)
+        self.machine_params()
 
-    def machine_params(self):
-        from croprow_ros1.control import ExitParams, RobotLimits, StateMachineParams
-
-        return StateMachineParams(
-            rate_hz=self.rate, row_timeout=self.row_timeout, follow_timeout=self.follow_timeout,
-            invalid_grace=self.invalid_grace, min_confidence=self.min_confidence,
-            acquire_frames=self.acquire_frames, recover_frames=self.recover_frames,
-            eor_band=(self.eor_band_start * SCAN_SIZE, self.eor_band_end * SCAN_SIZE),
-            exit_confirm_frames=self.exit_confirm_frames,
-            eor_omega_window=self.eor_omega_window,
-            exit=ExitParams(decay=self.exit_decay, duration=self.exit_duration),
-            limits=RobotLimits(max_v=self.max_v, max_omega=self.max_omega))
+    def machine_params(self) -> StateMachineParams:
+        return _params.build(self, StateMachineParams, exit=_params.build(self, ExitParams))
 
     @classmethod
     def from_dict(cls, values: dict) -> RowStateMachineParams:
@@ -86,8 +74,6 @@ class RowStateMachineDriver:
     """ROS-free core: messages in (with their arrival time ``now`` [s]), ticks out. Thread-safe."""
 
     def __init__(self, params: RowStateMachineParams):
-        from croprow_ros1.control import RowStateMachine
-
         self.params = params
         self.machine = RowStateMachine(params.machine_params())
         self._lock = threading.Lock()
@@ -96,8 +82,6 @@ class RowStateMachineDriver:
 
     def on_row(self, msg, now: float) -> None:
         """A CropRow arrived (an undecodable one counts as an invalid row)."""
-        from croprow_ros1.nodes.ros_image import msg_to_detection
-
         try:
             det = msg_to_detection(msg)
         except Exception:
@@ -139,15 +123,7 @@ class RowStateMachineNode:
     """The rospy driver: parameters, subscribers, timer, publishers, ~reset service."""
 
     def __init__(self):
-        import rospy
-        from geometry_msgs.msg import Twist
-        from std_srvs.srv import Empty
-
-        from croprow_ros1.msg import CropRow, RowState
-
-        self._rospy = rospy
-        self._Twist, self._RowState = Twist, RowState
-        self.params = _params.load(RowStateMachineParams, rospy, 'row_state_machine')
+        self.params = _params.load(RowStateMachineParams, 'row_state_machine')
         self.core = RowStateMachineDriver(self.params)
         self._last_state = None
         self.cmd_pub = rospy.Publisher('cmd_vel', Twist, queue_size=10)
@@ -159,14 +135,14 @@ class RowStateMachineNode:
         self.reset_srv = rospy.Service('~reset', Empty, self.on_reset)
         rospy.on_shutdown(self.on_shutdown)
         # ROS time (sim time under /use_sim_time); reset=True survives a clock jumping back.
-        self.timer = rospy.Timer(rospy.Duration(1.0 / self.params.rate), self.on_timer,
+        self.timer = rospy.Timer(rospy.Duration(1.0 / self.params.rate_hz), self.on_timer,
                                  reset=True)
-        rospy.loginfo('row_state_machine: %.1f Hz, %s + %s -> %s, %s', self.params.rate,
+        rospy.loginfo('row_state_machine: %.1f Hz, %s + %s -> %s, %s', self.params.rate_hz,
                       rospy.resolve_name('crop_row'), rospy.resolve_name('cmd_vel_follow'),
                       rospy.resolve_name('cmd_vel'), rospy.resolve_name('row_state'))
 
     def _now(self) -> float:
-        return self._rospy.get_time()
+        return rospy.get_time()
 
     def on_row(self, msg):
         self.core.on_row(msg, self._now())
@@ -175,26 +151,23 @@ class RowStateMachineNode:
         self.core.on_follow(msg, self._now())
 
     def on_reset(self, _req):
-        from std_srvs.srv import EmptyResponse
-
         self.core.reset(self._now())
-        self._rospy.loginfo('row_state_machine: reset -> WAITING')
+        rospy.loginfo('row_state_machine: reset -> WAITING')
         return EmptyResponse()
 
     def on_timer(self, _event):
-        rospy = self._rospy
         stamp = rospy.Time.now()
         try:
             tick = self.core.tick(stamp.to_sec())
         except Exception as exc:  # never leave the robot on its last command
             rospy.logerr_throttle(self.params.warn_period, 'row_state_machine: %s', exc)
             tick = Tick(0.0, 0.0, 'SAFE_STOP', 0.0, f'internal error: {exc}')
-        cmd = self._Twist()
+        cmd = Twist()
         cmd.linear.x, cmd.angular.z = tick.v, tick.omega
         self.cmd_pub.publish(cmd)
-        msg = self._RowState()
+        msg = RowState()
         msg.header.stamp = stamp
-        msg.state = getattr(self._RowState, tick.state, self._RowState.SAFE_STOP)
+        msg.state = getattr(RowState, tick.state, RowState.SAFE_STOP)
         msg.state_name = tick.state
         msg.time_in_state = tick.time_in_state
         msg.reason = tick.reason
@@ -210,7 +183,7 @@ class RowStateMachineNode:
     def on_shutdown(self):
         try:
             self.timer.shutdown()
-            self.cmd_pub.publish(self._Twist())  # leave the robot with a zero command
+            self.cmd_pub.publish(Twist())  # leave the robot with a zero command
         except Exception:
             pass
 

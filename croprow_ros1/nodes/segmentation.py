@@ -10,31 +10,32 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import cv2
 import numpy as np
+import rospy
+from sensor_msgs.msg import Image
 
 from croprow_ros1 import SCAN_SIZE
 from croprow_ros1.nodes import _params
 from croprow_ros1.nodes.ros_image import numpy_to_image, to_bgr8
-
-BACKENDS = ('onnx', 'torch')
+from croprow_ros1.params import derived, param
+from croprow_ros1.perception.pipeline import PerceptionConfig
+from croprow_ros1.segmentation.infer import load_segmenter
 
 
 @dataclass(frozen=True)
 class SegmentationParams:
-    """Private (~) parameters of segmentation_node. Units in brackets."""
+    """Private (~) parameters of segmentation_node (ranges, units: the library fields')."""
 
-    model: str = ''          # model file (.onnx for onnx, model.pt for torch) or folder; '' = shipped
-    backend: str = 'onnx'    # 'onnx' (ONNX Runtime, CPU) or 'torch' (needs torch + model.pt)
-    threads: int = 2         # inference threads [threads], 1..64
-    queue_size: int = 1      # input queue [messages], >= 1; 1 = newest frame only
-    warn_period: float = 5.0  # minimum period of repeated warnings [s], > 0
+    model: str = param('', "model file (.onnx for onnx, model.pt for torch) or a folder with "
+                           "them; '' = the shipped models/unet16/model.onnx", 'path')
+    backend: str = derived(PerceptionConfig, 'backend')
+    threads: int = derived(PerceptionConfig, 'threads')
+    queue_size: int = _params.queue_size(1)
+    warn_period: float = _params.warn_period()
 
     def __post_init__(self):
-        _params.require(self.backend in BACKENDS,
-                        f"~backend must be one of {BACKENDS}, got {self.backend!r}")
-        _params.require(1 <= self.threads <= 64, f"~threads must be in 1..64, got {self.threads}")
-        _params.require(self.queue_size >= 1, f"~queue_size must be >= 1, got {self.queue_size}")
-        _params.in_range('warn_period', self.warn_period, 0.0, lo_open=True)
+        _params.validate(self)
 
     @classmethod
     def from_dict(cls, values: dict) -> SegmentationParams:
@@ -45,8 +46,6 @@ def probability_to_mono8(prob: np.ndarray) -> np.ndarray:
     """512x512 uint8 image of a probability mask (NaN -> 0, clipped to [0, 1], * 255 rounded)."""
     p = np.nan_to_num(np.asarray(prob, dtype=np.float32), nan=0.0, posinf=1.0, neginf=0.0)
     if p.shape != (SCAN_SIZE, SCAN_SIZE):
-        import cv2
-
         p = cv2.resize(p, (SCAN_SIZE, SCAN_SIZE), interpolation=cv2.INTER_LINEAR)
     return np.rint(np.clip(p, 0.0, 1.0) * 255.0).astype(np.uint8)
 
@@ -57,8 +56,6 @@ class Segmentation:
     def __init__(self, params: SegmentationParams, segmenter=None):
         self.params = params
         if segmenter is None:
-            from croprow_ros1.segmentation.infer import load_segmenter
-
             segmenter = load_segmenter(params.model or None, params.backend, params.threads)
         self.segmenter = segmenter
 
@@ -71,11 +68,7 @@ class SegmentationNode:
     """The rospy driver: parameters, model, subscriber, publisher."""
 
     def __init__(self):
-        import rospy
-        from sensor_msgs.msg import Image
-
-        self._rospy = rospy
-        self.params = _params.load(SegmentationParams, rospy, 'segmentation')
+        self.params = _params.load(SegmentationParams, 'segmentation')
         self.core = Segmentation(self.params)  # load the model before subscribing
         seg = self.core.segmenter
         self.pub = rospy.Publisher('crop_row_mask', Image, queue_size=2)
@@ -86,7 +79,6 @@ class SegmentationNode:
                       rospy.resolve_name('image'), rospy.resolve_name('crop_row_mask'))
 
     def callback(self, msg):
-        rospy = self._rospy
         try:
             mask = self.core.process(msg)
         except Exception as exc:  # a bad frame must not kill the node

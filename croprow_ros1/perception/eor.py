@@ -6,25 +6,29 @@ import math
 from dataclasses import dataclass
 
 from .. import SCAN_SIZE
+from ..params import ParamError, check, param
 from .detection import RowDetection
 
 
 @dataclass(frozen=True)
 class EorParams:
-    """End-of-row filter parameters."""
+    """End-of-row filter and exit band. The band is owned here: the detector sets a CropRow's
+    ``eor_detected`` from it, and the row-end state machine acts on that flag."""
 
-    alpha: float = 0.8            # complementary filter weight of the previous EOR [0, 1)
-    band_start: float = 0.4       # exit band [band_start*H, band_end*H]: [2h, 3h] for s = 0.2
-    band_end: float = 0.6
-    reset_after: int = 5          # frames with n = 0 after which the filter forgets [frames]
+    alpha: float = param(0.8, "complementary filter weight a of the previous EOR", "-",
+                         lo=0.0, hi=1.0, hi_open=True, tunable=True)
+    band_start: float = param(0.4, "exit band start; [0.4, 0.6] = [2h, 3h] for s = 0.2",
+                              "fraction of H", lo=0.0, hi=1.0, hi_open=True, tunable=True)
+    band_end: float = param(0.6, "exit band end (> band start)", "fraction of H", lo=0.0,
+                            hi=1.0, lo_open=True, tunable=True)
+    reset_after: int = param(5, "frames with n = 0 after which the filter forgets its value",
+                             "frames", lo=1)
 
     def __post_init__(self):
-        if not 0.0 <= self.alpha < 1.0:
-            raise ValueError(f"alpha must be in [0, 1), got {self.alpha}")
-        if not 0.0 <= self.band_start < self.band_end <= 1.0:
-            raise ValueError("need 0 <= band_start < band_end <= 1")
-        if self.reset_after < 1:
-            raise ValueError(f"reset_after must be >= 1, got {self.reset_after}")
+        check(self)
+        if not self.band_start < self.band_end:
+            raise ParamError("band_end", f"must be > band_start ({self.band_start}), "
+                                         f"got {self.band_end}")
 
 
 class EndOfRowFilter:

@@ -7,6 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..params import check, param
 from .detection import RowDetection
 from .eor import EndOfRowFilter, EorParams
 from .scan import ScanParams, prepare_mask, triangle_scan
@@ -20,19 +21,24 @@ DETECTORS = ("unet", "exg")
 UNET_REFINE_PX = 4.0
 
 
+BACKENDS = ("onnx", "torch")
+
+
 @dataclass
 class PerceptionConfig:
     """Which detector runs and how (one typed config for CLI and nodes)."""
 
-    detector: str = "unet"            # "unet" (segmentation + triangle scan) or "exg" (baseline)
-    model: str | None = None          # model folder or file; None: the shipped model
-    backend: str = "onnx"             # "onnx" (default) or "torch"
-    threads: int = 2                  # inference threads
+    detector: str = param("unet", "'unet' (segmentation + triangle scan) or 'exg' (baseline)",
+                          choices=DETECTORS)
+    model: str | None = param(None, "model folder or file; None: the shipped model", "path",
+                              kind=str, optional=True)
+    backend: str = param("onnx", "inference backend: 'onnx' (ONNX Runtime, CPU) or 'torch' "
+                                 "(needs torch and model.pt)", choices=BACKENDS)
+    threads: int = param(2, "inference threads", "threads", lo=1, hi=64)
     scan: ScanParams = field(default_factory=lambda: ScanParams(refine_px=UNET_REFINE_PX))
 
     def __post_init__(self):
-        if self.detector not in DETECTORS:
-            raise ValueError(f"detector must be one of {DETECTORS}, got {self.detector!r}")
+        check(self)
 
 
 class RowPerception:

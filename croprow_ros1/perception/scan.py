@@ -13,49 +13,59 @@ import cv2
 import numpy as np
 
 from .. import SCAN_SIZE
+from ..params import ParamError, check, param
 from .detection import RowDetection
+
+#: A when every anchor band fails [px]: the authors' public tool falls back to this column (it
+#: scans anchors over x in [100, 350] of 512); kept so that the paper's scan is reproduced.
+PAPER_FALLBACK_ANCHOR = 277.0
+#: Line contrast (best line sum minus the median candidate's) that counts as full confidence:
+#: a quarter of the image height, i.e. a line of a 0/1 mask that is solid over H/4 more rows
+#: than a typical candidate through the triangle ROI [mask px].
+FULL_CONFIDENCE_CONTRAST = SCAN_SIZE / 4.0
+#: Confidence factor of a row scanned from the fallback anchor (no band held an anchor, so A is
+#: a guess): half of what the same line would score from a found anchor.
+FALLBACK_CONFIDENCE_FACTOR = 0.5
 
 
 @dataclass(frozen=True)
 class ScanParams:
     """Triangle-scan parameters; defaults are the paper's (fractions are of W or H)."""
 
-    roi_scale: float = 0.2           # s: anchor ROI height h = s*H [fraction of H]
-    anchor_x_min: float = 0.2        # anchor columns start [fraction of W]
-    anchor_x_max: float = 0.7        # anchor columns end [fraction of W]
-    anchor_threshold: float = 40.0   # min best column sum for a valid anchor [mask units, 0/1 mask]
-    max_shifts: int = 2              # n_max: anchor ROI shifts down by h at most this often
-    fallback_anchor: float | None = 277.0  # A when every band fails [px]; None: report invalid
-    min_confidence: float = 0.02     # below: no row structure in the mask, valid = False [0, 1]
-    eor_method: str = "edge"         # "edge" (first row reaching half the band's max row sum;
-                                     # measured better: `croprow bench --stage eor`) or "argmax"
-                                     # (paper: the row of the largest row sum)
-    refine_px: float = 0.0           # >0: refit the row to mask pixels within this band [px]
-    binarize: float | None = None    # threshold a probability mask first (None: scan as given)
-    anchor_peaks: int = 1            # 1: the paper's single anchor (argmax); k > 1: line-scan from
-                                     # the k strongest column-sum peaks and keep, among the lines
-                                     # scoring >= peak_score_ratio of the best, the one whose
-                                     # bottom point is nearest W/2 (the central row's definition)
-    peak_min_distance: int = 12      # peaks closer than this are one peak [px]
-    peak_score_ratio: float = 0.6    # [0, 1]
+    roi_scale: float = param(0.2, "anchor ROI height s (h = s * H)", "fraction of H",
+                             lo=0.0, hi=1.0 / 3.0, lo_open=True)
+    anchor_x_min: float = param(0.2, "anchor columns start", "fraction of W", lo=0.0, hi=1.0)
+    anchor_x_max: float = param(0.7, "anchor columns end", "fraction of W", lo=0.0, hi=1.0)
+    anchor_threshold: float = param(
+        40.0, "minimum best anchor column sum for a valid anchor", "mask px of a 0/1 mask",
+        lo=0.0, tunable=True)
+    max_shifts: int = param(2, "anchor ROI shifts down by h at most this often (n_max)",
+                            "count", lo=0, hi=2)
+    fallback_anchor: float | None = param(
+        PAPER_FALLBACK_ANCHOR, "A when every band fails; None: report an invalid row", "px",
+        lo=0.0, hi=float(SCAN_SIZE), hi_open=True, kind=float, optional=True)
+    min_confidence: float = param(0.02, "below this the mask holds no row structure: invalid",
+                                  "-", lo=0.0, hi=1.0, tunable=True)
+    eor_method: str = param(
+        "edge", "end-of-row row: 'edge' (first row reaching half the band's largest row sum; "
+        "measured better by `croprow bench --stage eor`) or 'argmax' (the paper)", "",
+        choices=("edge", "argmax"))
+    refine_px: float = param(0.0, "refit the row to the mask pixels within this band "
+                                  "(weighted least squares); 0 = the paper's scan", "px", lo=0.0,
+                             tunable=True)
+    anchor_peaks: int = param(
+        1, "1 = the paper's argmax anchor; k > 1 = the line whose bottom point is nearest W/2 "
+        "among the lines of the k strongest anchor peaks that score >= peak_score_ratio of the "
+        "best", "count", lo=1)
+    peak_min_distance: int = param(12, "anchor peaks closer than this are one peak", "px", lo=1)
+    peak_score_ratio: float = param(0.6, "a peak's line must score at least this share of the "
+                                         "best line", "-", lo=0.0, hi=1.0, lo_open=True)
 
     def __post_init__(self):
-        if not 0.0 < self.roi_scale <= 1.0 / 3.0:
-            raise ValueError(f"roi_scale must be in (0, 1/3], got {self.roi_scale}")
-        if not 0.0 <= self.anchor_x_min < self.anchor_x_max <= 1.0:
-            raise ValueError("need 0 <= anchor_x_min < anchor_x_max <= 1")
-        if self.anchor_threshold < 0 or not math.isfinite(self.anchor_threshold):
-            raise ValueError(f"anchor_threshold must be finite and >= 0, got {self.anchor_threshold}")
-        if self.max_shifts not in (0, 1, 2):
-            raise ValueError(f"max_shifts must be 0, 1 or 2, got {self.max_shifts}")
-        if self.eor_method not in ("argmax", "edge"):
-            raise ValueError(f"eor_method must be 'argmax' or 'edge', got {self.eor_method!r}")
-        if self.anchor_peaks < 1 or self.peak_min_distance < 1 or not 0 < self.peak_score_ratio <= 1:
-            raise ValueError("need anchor_peaks >= 1, peak_min_distance >= 1, 0 < peak_score_ratio <= 1")
-        if self.refine_px < 0:
-            raise ValueError(f"refine_px must be >= 0, got {self.refine_px}")
-        if self.fallback_anchor is not None and not 0 <= self.fallback_anchor < SCAN_SIZE:
-            raise ValueError(f"fallback_anchor must be in [0, {SCAN_SIZE}), got {self.fallback_anchor}")
+        check(self)
+        if not self.anchor_x_min < self.anchor_x_max:
+            raise ParamError("anchor_x_max", f"must be > anchor_x_min ({self.anchor_x_min}), "
+                                             f"got {self.anchor_x_max}")
 
     @property
     def band_height(self) -> int:
@@ -192,7 +202,8 @@ def _line_scan(m: np.ndarray, anchor: float) -> tuple[float, float, float, float
     cand = np.arange(lo, hi + 1, dtype=np.int32)
     sums = _line_sums(m, round(anchor), cand)
     line_score = float(sums.max())
-    confidence = float(np.clip((line_score - float(np.median(sums))) / SCAN_SIZE * 4.0, 0.0, 1.0))
+    contrast = line_score - float(np.median(sums))
+    confidence = float(np.clip(contrast / FULL_CONFIDENCE_CONTRAST, 0.0, 1.0))
     return anchor, float(lo + _plateau_argmax(sums)), line_score, confidence
 
 
@@ -200,8 +211,6 @@ def triangle_scan(mask: np.ndarray, params: ScanParams | None = None) -> RowDete
     """Find the central crop row in a mask: anchor scan, line scan and (if shifted) EOR scan."""
     p = params or ScanParams()
     m = prepare_mask(mask)
-    if p.binarize is not None:
-        m = (m >= p.binarize).astype(np.float32)
     h = p.band_height
     x0, x1 = round(p.anchor_x_min * SCAN_SIZE), round(p.anchor_x_max * SCAN_SIZE)
 
@@ -230,7 +239,7 @@ def triangle_scan(mask: np.ndarray, params: ScanParams | None = None) -> RowDete
     strong = [ln for ln in lines if ln[2] >= p.peak_score_ratio * best_score]
     top, bottom, line_score, confidence = min(strong, key=lambda ln: abs(ln[1] - SCAN_SIZE / 2))
     if shifts == SHIFTS_ALL_FAILED:
-        confidence *= 0.5
+        confidence *= FALLBACK_CONFIDENCE_FACTOR
     eor_raw = eor_scan(m, shifts, p) if shifts >= 1 else math.nan
 
     if p.refine_px > 0:

@@ -22,18 +22,21 @@
 namespace croprow {
 
 struct IbvsParams {
+  // No defaults here: every field is set from the Python dataclass croprow_ros1.control.IbvsParams
+  // (croprow_ros1.control.ibvs.to_cpp_params), the one source of the defaults and ranges.
+  // Zero-initialised, so a forgotten field is rejected by IbvsRowController (fx = 0).
   // camera intrinsics in the scan space (camera_info scaled to 512x512) [px]
-  double fx = 488.0, fy = 650.67, cx = 255.5, cy = 255.5;
+  double fx{}, fy{}, cx{}, cy{};
   // camera mounting on base_link: height above ground [m], pitch below horizontal [rad],
   // forward offset from the rotation centre [m]
-  double height = 1.0, tilt = 0.6108652381980153, forward = 0.4;
-  double v = 0.5;          // imposed forward speed [m/s]
-  double gain = 2.0;       // feature convergence rate lambda [1/s]
-  double w_x = 1.0;        // weight of the X error [-]
-  double w_theta = 0.1;    // weight of the theta error [-]
-  double y_ref = 511.0;    // image row of the X feature, scan space [px]
-  double max_v = 1.0;      // |v| limit [m/s]
-  double max_omega = 2.0;  // |omega| limit [rad/s]
+  double height{}, tilt{}, forward{};
+  double v{};          // imposed forward speed [m/s]
+  double gain{};       // feature convergence rate lambda [1/s]
+  double w_x{};        // weight of the X error [-]
+  double w_theta{};    // weight of the theta error [-]
+  double y_ref{};      // image row of the X feature, scan space [px]
+  double max_v{};      // |v| limit [m/s]
+  double max_omega{};  // |omega| limit [rad/s]
 };
 
 struct IbvsResult {

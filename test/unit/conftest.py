@@ -1,5 +1,7 @@
 """Shared fixtures: paths to the CRDLD images copied into test/fixtures (never ../shared)."""
 
+import importlib
+import os
 from pathlib import Path
 
 import pytest
@@ -15,3 +17,60 @@ def crdld_dir() -> Path:
 @pytest.fixture(scope="session")
 def maize_dir() -> Path:
     return FIXTURES / "maize"
+
+
+# ---- required modules: a missing one is a failure, not a skip --------------------------------
+# run_tests.sh and CI set CROPROW_REQUIRE_ROS=1 and CROPROW_REQUIRE_VISP=1: there, the ROS Python
+# modules (and this package's messages) and the ViSP servo module must import, and a test that
+# would skip for want of one (pytest.importorskip, "not built") fails instead.
+REQUIRED = {
+    "CROPROW_REQUIRE_ROS": ("rospy", "rosgraph", "sensor_msgs.msg", "geometry_msgs.msg",
+                            "std_srvs.srv", "diagnostic_msgs.msg", "diagnostic_updater",
+                            "dynamic_reconfigure.server", "croprow_ros1.msg"),
+    "CROPROW_REQUIRE_VISP": ("croprow_visp_servo",),
+}
+MISSING_MARKERS = ("could not import", "not built", "No module named")
+
+
+def _required_envs() -> list[str]:
+    return [env for env in REQUIRED if os.environ.get(env, "") not in ("", "0")]
+
+
+def pytest_configure(config):
+    missing = []
+    for env in _required_envs():
+        for name in REQUIRED[env]:
+            try:
+                importlib.import_module(name)
+            except ImportError as exc:
+                missing.append(f"{name} ({env}): {exc}")
+    if missing:
+        pytest.exit("required modules missing:\n  " + "\n  ".join(missing), returncode=1)
+
+
+def _skip_reason(report) -> str:
+    longrepr = report.longrepr
+    if isinstance(longrepr, tuple) and len(longrepr) == 3:
+        return str(longrepr[2])
+    return str(longrepr)
+
+
+def _fail_required_skip(report) -> None:
+    if report.skipped and _required_envs():
+        reason = _skip_reason(report)
+        if any(m in reason for m in MISSING_MARKERS):
+            report.outcome = "failed"
+            report.longrepr = (f"skipped for a missing module although "
+                               f"{'/'.join(_required_envs())} is set: {reason}")
+
+
+@pytest.hookimpl(hookwrapper=True)
+def pytest_runtest_makereport(item, call):
+    outcome = yield
+    _fail_required_skip(outcome.get_result())
+
+
+@pytest.hookimpl(hookwrapper=True)
+def pytest_make_collect_report(collector):
+    outcome = yield
+    _fail_required_skip(outcome.get_result())

@@ -152,8 +152,13 @@ def test_any_input_gives_a_finite_bounded_twist(ctrl, pts):
 
 
 def test_cpp_rejects_bad_parameters(visp):
-    p = visp.IbvsParams()
+    from croprow_ros1.control.ibvs import to_cpp_params
+
+    visp.IbvsRowController(to_cpp_params(IbvsParams(), visp))  # the Python defaults are valid
+    p = to_cpp_params(IbvsParams(), visp)
     p.tilt = 2.0
     with pytest.raises(ValueError):
         visp.IbvsRowController(p)
+    with pytest.raises(ValueError):  # no C++ defaults: a field left unset is rejected
+        visp.IbvsRowController(visp.IbvsParams())
     assert visp.VISP_VERSION.startswith("3.")

@@ -37,25 +37,40 @@ from croprow_ros1.control import (
     lambda: StateMachineParams(row_timeout=0.0),
     lambda: StateMachineParams(acquire_frames=0),
     lambda: StateMachineParams(acquire_frames=1.5),
-    lambda: StateMachineParams(eor_band=(300.0, 200.0)),
-    lambda: StateMachineParams(eor_band=(1.0,)),
+    lambda: StateMachineParams(min_confidence=1.5),
+    lambda: IbvsParams(y_ref=-1.0),
+    lambda: IbvsParams(y_ref=4 * 512 + 1.0),
 ])
 def test_bad_parameters_raise(make):
     with pytest.raises(ValueError):
         make()
 
 
-def test_defaults_are_valid_and_documented_values():
-    sm = StateMachineParams()
-    assert sm.row_timeout == 0.3 and sm.rate_hz >= 10.0
-    assert sm.eor_band == pytest.approx((2 * 102.4, 3 * 102.4))
-    assert ExitParams().decay == 0.01 and ExitParams().duration == 20.0
-    lim = RobotLimits()
-    assert (lim.max_v, lim.max_omega) == (1.0, 2.0)
+def test_cross_field_errors_name_the_field():
+    from croprow_ros1.params import ParamError
+
+    with pytest.raises(ParamError) as exc:
+        PLawParams(v=0.8, limits=RobotLimits(max_v=0.5))
+    assert exc.value.name == "v"
+    with pytest.raises(ParamError) as exc:
+        PLawParams(w_theta=0.0, w_offset=0.0)
+    assert exc.value.name == "w_offset"
+    with pytest.raises(ParamError) as exc:
+        IbvsParams(w_x=0.0, w_theta=0.0)
+    assert exc.value.name == "w_theta"
+    PLawParams(v=0.5, limits=RobotLimits(max_v=0.5))  # the bound itself is allowed
+
+
+def test_d435i_k_is_the_nominal_camera():
+    from croprow_ros1.control.params import d435i_k
+
+    assert d435i_k() == [610.0, 0.0, 319.5, 0.0, 610.0, 239.5, 0.0, 0.0, 1.0]
+    k = d435i_k(1280)
+    assert k[0] == k[4] == 1220.0 and (k[2], k[5]) == (639.5, 479.5)
 
 
 def test_camera_info_scaled_to_scan_space():
-    cam = CameraIntrinsics.from_camera_info([610, 0, 319.5, 0, 610, 239.5, 0, 0, 1], 640, 480)
+    cam = CameraIntrinsics.d435i_640x480()
     assert cam.fx == pytest.approx(610 * 512 / 640)
     assert cam.fy == pytest.approx(610 * 512 / 480)
     # the image centre stays the scan centre (pixel-centre convention of cv2.resize)

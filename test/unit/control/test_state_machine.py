@@ -70,7 +70,9 @@ def test_invalid_or_unconfident_rows_do_not_acquire():
 def test_exit_starts_in_the_band_decays_and_halts():
     sm = machine(exit=ExitParams(decay=0.5, duration=2.0), eor_omega_window=0.0)
     t = follow(sm)
-    run(sm, [eor(150.0)], t)            # EOR above the band [204.8, 307.2]: keep following
+    above = eor(150.0)                  # EOR above the band: the EOR filter does not flag it
+    above.eor_detected = False
+    run(sm, [above], t)                 # keep following
     assert sm.state == RowState.FOLLOWING
     t += DT
     sm.on_row(eor(250.0), t)
@@ -96,12 +98,12 @@ def test_exit_starts_in_the_band_decays_and_halts():
     assert sm.state == RowState.FOLLOWING
 
 
-def test_eor_outside_band_or_unflagged_does_not_exit():
+def test_unflagged_or_nan_eor_does_not_exit():
     sm = machine()
     t = follow(sm)
     unflagged = eor(250.0)
     unflagged.eor_detected = False
-    run(sm, [eor(400.0), good(), unflagged, good(), eor(math.nan), good()], t)
+    run(sm, [unflagged, good(), eor(math.nan), good()], t)
     assert sm.state == RowState.FOLLOWING
 
 

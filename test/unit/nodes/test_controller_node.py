@@ -2,59 +2,61 @@
 
 import math
 
+import croprow_visp_servo  # noqa: F401  (required: CROPROW_REQUIRE_VISP; the IBVS law needs it)
 import pytest
 
-pytest.importorskip('geometry_msgs.msg')
-
-from croprow_ros1.nodes.controller import ControllerParams, RowController, twist_to_msg
+from croprow_ros1.control.params import d435i_k
+from croprow_ros1.nodes.controller import LAWS, ControllerParams, RowController, twist_to_msg
 from croprow_ros1.nodes.ros_image import detection_to_msg, msg_to_detection
 from croprow_ros1.perception.detection import RowDetection
 
-D435I_K = [610.0, 0.0, 319.5, 0.0, 610.0, 239.5, 0.0, 0.0, 1.0]
+D435I_K = d435i_k()
 ROW_RIGHT = RowDetection.from_points(280.0, 0.0, 330.0, 511.0, confidence=0.6)
 
 
-def ibvs():
-    return pytest.importorskip('croprow_visp_servo')
+def test_node_parameters_build_the_library_parameters():
+    from croprow_ros1.control import CameraMounting, IbvsParams, PLawParams, RobotLimits
 
-
-def test_defaults():
-    p = ControllerParams()
-    assert p.law == 'ibvs' and p.v == 0.5 and (p.max_v, p.max_omega) == (1.0, 2.0)
-
-
-def test_defaults_match_the_library():
-    from croprow_ros1.control import IbvsParams, PLawParams
-
-    p = ControllerParams()
-    assert p.law_params('p') == PLawParams()
-    lib = IbvsParams()
-    ours = p.law_params('ibvs')
-    assert ours.mounting.tilt == pytest.approx(lib.mounting.tilt)
-    assert ours.__class__(**{**ours.__dict__, 'mounting': lib.mounting}) == lib
+    p = ControllerParams(v=0.3, max_v=0.6, max_omega=1.5, p_alpha=-2.0, p_w_theta=0.5,
+                         p_w_offset=0.01, ibvs_gain=3.0, ibvs_w_x=0.7, ibvs_w_theta=0.2,
+                         ibvs_y_ref=400.0, camera_height=1.2, camera_tilt_deg=30.0,
+                         camera_forward=0.1)
+    limits = RobotLimits(max_v=0.6, max_omega=1.5)
+    assert p.law_params('plaw') == PLawParams(v=0.3, alpha=-2.0, w_theta=0.5, w_offset=0.01,
+                                               limits=limits)
+    ibvs = p.law_params('ibvs')
+    assert ibvs.mounting.tilt == pytest.approx(math.radians(30.0))
+    mounting = CameraMounting(height=1.2, tilt=ibvs.mounting.tilt, forward=0.1)
+    assert ibvs == IbvsParams(v=0.3, gain=3.0, w_x=0.7, w_theta=0.2, y_ref=400.0,
+                              mounting=mounting, limits=limits)
 
 
 @pytest.mark.parametrize('values, match', [
-    ({'law': 'pid'}, 'law'),
-    ({'v': 1.5}, '~v'),
-    ({'v': 'fast'}, 'number'),
-    ({'max_v': 2.0}, 'max_v'),
-    ({'max_omega': 0.0}, 'max_omega'),
-    ({'p_alpha': 1.0}, 'p_alpha'),
-    ({'p_w_offset': -1.0}, 'p_w_offset'),
-    ({'ibvs_gain': 0.0}, 'ibvs_gain'),
-    ({'camera_tilt_deg': 90.0}, 'camera_tilt_deg'),
-    ({'camera_height': 0.0}, 'camera_height'),
-    ({'wait_for_camera_info': 1}, 'bool'),
-    ({'queue_size': 0}, 'queue_size'),
+    ({'law': 'p'}, '~law must be one of'),
+    ({'v': 1.5}, '~v must be finite and in'),
+    ({'v': 0.8, 'max_v': 0.5}, r'~v must be finite and in \[0, 0.5\]'),  # cross-field
+    ({'v': 'fast'}, '~v must be a number'),
+    ({'max_v': 2.0}, '~max_v '),
+    ({'max_omega': 0.0}, '~max_omega '),
+    ({'p_alpha': 1.0}, '~p_alpha '),
+    ({'p_w_offset': -1.0}, '~p_w_offset '),
+    ({'p_w_offset': 0.0, 'p_w_theta': 0.0}, '~p_w_offset and w_theta must not both be zero'),
+    ({'ibvs_w_x': 0.0, 'ibvs_w_theta': 0.0}, '~ibvs_w_theta and w_x must not both be zero'),
+    ({'ibvs_gain': 0.0}, '~ibvs_gain '),
+    ({'ibvs_y_ref': 2049.0}, '~ibvs_y_ref '),
+    ({'camera_tilt_deg': 90.0}, r'~camera_tilt_deg must be finite and in \(0, 90\)'),
+    ({'camera_height': 0.0}, '~camera_height '),
+    ({'camera_forward': 2.5}, '~camera_forward '),
+    ({'wait_for_camera_info': 1}, '~wait_for_camera_info must be a bool'),
+    ({'queue_size': 0}, '~queue_size '),
 ])
 def test_bad_parameters_fail_fast(values, match):
-    with pytest.raises(ValueError, match=match):
+    with pytest.raises(ValueError, match='^' + match):
         ControllerParams.from_dict(values)
 
 
 def test_p_law_steers_towards_the_row():
-    core = RowController(ControllerParams(law='p'))
+    core = RowController(ControllerParams(law='plaw'))
     twist = core.compute(ROW_RIGHT)
     assert twist.v == 0.5 and twist.omega < 0  # row to the right: turn right (REP-103)
     left = core.compute(RowDetection.from_points(232.0, 0.0, 182.0, 511.0, confidence=0.6))
@@ -62,17 +64,17 @@ def test_p_law_steers_towards_the_row():
 
 
 def test_p_law_ignores_camera_info():
-    core = RowController(ControllerParams(law='p'))
+    core = RowController(ControllerParams(law='plaw'))
     assert core.compute(ROW_RIGHT) is not None  # no camera_info needed
     assert core.set_camera_info(D435I_K, 640, 480) and core.camera.fx == pytest.approx(488.0)
 
 
 def test_invalid_rows_publish_nothing_or_zero():
     det = RowDetection.invalid()
-    assert RowController(ControllerParams(law='p')).compute(det) is None
-    zero = RowController(ControllerParams(law='p', publish_on_invalid=True)).compute(det)
+    assert RowController(ControllerParams(law='plaw')).compute(det) is None
+    zero = RowController(ControllerParams(law='plaw', publish_on_invalid=True)).compute(det)
     assert tuple(zero) == (0.0, 0.0)
-    assert RowController(ControllerParams(law='p')).compute(None) is None
+    assert RowController(ControllerParams(law='plaw')).compute(None) is None
 
 
 def test_nan_fields_never_reach_the_twist():
@@ -80,23 +82,14 @@ def test_nan_fields_never_reach_the_twist():
     msg.heading_error_rad = float('nan')
     msg.anchor_x = float('nan')
     det = msg_to_detection(msg)
-    for law in ('p', 'ibvs') if _have_visp() else ('p',):
+    for law in LAWS:
         core = RowController(ControllerParams(law=law, wait_for_camera_info=False,
                                               publish_on_invalid=True))
         twist = core.compute(det)
         assert all(math.isfinite(x) for x in twist) and tuple(twist) == (0.0, 0.0)
 
 
-def _have_visp():
-    try:
-        import croprow_visp_servo  # noqa: F401
-    except ImportError:
-        return False
-    return True
-
-
 def test_ibvs_waits_for_camera_info_then_steers():
-    ibvs()
     core = RowController(ControllerParams())
     assert core.compute(ROW_RIGHT) is None and 'camera_info' in core.last_problem
     assert core.set_camera_info(D435I_K, 640, 480)
@@ -109,13 +102,11 @@ def test_ibvs_waits_for_camera_info_then_steers():
 
 
 def test_ibvs_without_waiting_uses_nominal_intrinsics():
-    ibvs()
     core = RowController(ControllerParams(wait_for_camera_info=False))
     assert core.compute(ROW_RIGHT).omega < 0
 
 
 def test_bad_camera_info_is_rejected_and_the_old_one_kept():
-    ibvs()
     core = RowController(ControllerParams())
     core.set_camera_info(D435I_K, 640, 480)
     before = core.camera
@@ -129,10 +120,10 @@ def test_bad_camera_info_is_rejected_and_the_old_one_kept():
 
 
 def test_omega_is_clamped_to_the_limits():
-    core = RowController(ControllerParams(law='p', p_alpha=-100.0, max_omega=0.5))
+    core = RowController(ControllerParams(law='plaw', p_alpha=-100.0, max_omega=0.5))
     assert core.compute(ROW_RIGHT).omega == pytest.approx(-0.5)
 
 
 def test_twist_to_msg():
-    msg = twist_to_msg(RowController(ControllerParams(law='p')).compute(ROW_RIGHT))
+    msg = twist_to_msg(RowController(ControllerParams(law='plaw')).compute(ROW_RIGHT))
     assert msg.linear.x == 0.5 and msg.angular.z < 0 and msg.linear.y == 0 and msg.angular.x == 0

@@ -1,13 +1,10 @@
-"""config/*.yaml and the launch files agree with the nodes' parameter dataclasses."""
+"""config/*.yaml comments, the rostest overlay and the launch files (the yaml values: test_paramdoc)."""
 
 import xml.etree.ElementTree as ET
-from dataclasses import fields
 from pathlib import Path
 
 import pytest
 import yaml
-
-pytest.importorskip('sensor_msgs.msg')
 
 from croprow_ros1.nodes.controller import ControllerParams
 from croprow_ros1.nodes.row_detector import RowDetectorParams
@@ -25,15 +22,6 @@ SCRIPTS = {'segmentation_node', 'row_detector_node', 'controller_node', 'row_sta
 
 
 @pytest.mark.parametrize('name', sorted(CONFIGS))
-def test_config_has_every_parameter_and_is_valid(name):
-    cls = CONFIGS[name]
-    values = yaml.safe_load((ROOT / 'config' / name).read_text())
-    assert set(values) == {f.name for f in fields(cls)}, name
-    params = cls.from_dict(values)
-    assert params == cls(), f'{name} and the dataclass defaults differ'
-
-
-@pytest.mark.parametrize('name', sorted(CONFIGS))
 def test_every_config_key_is_commented_with_a_unit(name):
     lines = (ROOT / 'config' / name).read_text().splitlines()
     for i, line in enumerate(lines):
@@ -42,10 +30,14 @@ def test_every_config_key_is_commented_with_a_unit(name):
             assert any('[' in b and ']' in b for b in block), f'{name}: no unit for {line!r}'
 
 
-def test_test_config_keys_are_known():
-    values = yaml.safe_load((ROOT / 'test/rostest/pipeline_state_machine.yaml').read_text())
-    RowStateMachineParams.from_dict(values)
-    assert set(values) <= {f.name for f in fields(RowStateMachineParams)}
+def test_rostest_overlay_holds_only_changed_keys():
+    """The pipeline rostest loads config/row_state_machine.yaml, then this overlay: it may hold
+    only known keys, each with a value that differs from the config's."""
+    overlay = yaml.safe_load((ROOT / 'test/rostest/pipeline_state_machine.yaml').read_text())
+    base = yaml.safe_load((ROOT / 'config/row_state_machine.yaml').read_text())
+    assert overlay and set(overlay) <= set(base)
+    assert all(overlay[k] != base[k] for k in overlay), 'an overlay key repeats the config'
+    RowStateMachineParams.from_dict({**base, **overlay})
 
 
 def test_scripts_are_two_line_wrappers():

@@ -1,25 +1,27 @@
-"""croprow_ros1.nodes._params: typed parameter loading shared by the nodes."""
+"""croprow_ros1.nodes._params: node dataclasses from the private parameter dict, named errors."""
 
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 
 import pytest
 
 from croprow_ros1.nodes import _params
+from croprow_ros1.nodes.paramdoc import NODES
+from croprow_ros1.params import ParamError, default_of, param, sourced, spec
 
 
 @dataclass(frozen=True)
 class P:
-    name: str = 'a'
-    count: int = 1
-    gain: float = 0.5
-    flag: bool = False
+    name: str = param('a', 'a name')
+    count: int = param(1, 'a count', lo=0)
+    gain: float = param(0.5, 'a gain', lo=0.0, hi=1.0, lo_open=True)
+    flag: bool = param(False, 'a flag')
 
     def __post_init__(self):
-        _params.in_range('gain', self.gain, 0.0, 1.0, lo_open=True)
+        _params.validate(self)
 
 
 def test_from_dict_types_and_defaults():
-    p = _params.from_dict(P, {'count': 3, 'gain': 1, 'flag': True})
+    p = _params.from_dict(P, {'count': 3, 'gain': 1, 'flag': True, 'unknown': 4})
     assert p == P(count=3, gain=1.0, flag=True) and isinstance(p.gain, float)
     assert _params.from_dict(P, {}) == P()
 
@@ -31,41 +33,37 @@ def test_from_dict_types_and_defaults():
     ({'gain': 'x'}, '~gain must be a number'),
     ({'gain': False}, '~gain must be a number'),
     ({'flag': 0}, '~flag must be a bool'),
-    ({'gain': 0.0}, r'~gain must be finite and in \(0.0, 1.0\]'),
-    ({'gain': float('nan')}, '~gain'),
+    ({'gain': 0.0}, r'~gain must be finite and in \(0, 1\]'),
+    ({'gain': float('nan')}, '~gain must be finite'),
 ])
 def test_bad_values_name_the_parameter(values, match):
-    with pytest.raises(ValueError, match=match):
+    with pytest.raises(ParamError, match='^' + match) as exc:
         _params.from_dict(P, values)
+    assert exc.value.name.startswith('~')
 
 
 def test_not_a_dict_and_unknown_keys():
     with pytest.raises(ValueError, match='dict'):
         _params.from_dict(P, ['count'])
     assert _params.unknown_keys(P, {'count': 1, 'typo': 2, 'b': 3}) == ['b', 'typo']
+    assert _params.unknown_keys(P, 'x') == []
 
 
-def test_load_warns_about_unknown_keys():
-    warnings = []
-
-    class FakeRospy:
-
-        @staticmethod
-        def get_param(name, default=None):
-            assert name == '~'
-            return {'count': 2, 'cuont': 3}
-
-        @staticmethod
-        def logwarn(fmt, *args):
-            warnings.append(fmt % args)
-
-    assert _params.load(P, FakeRospy, 'node') == P(count=2)
-    assert len(warnings) == 1 and '~cuont' in warnings[0]
+@pytest.mark.parametrize('node', sorted(NODES))
+def test_node_defaults_are_the_library_defaults(node):
+    """Each derived node field's default is its library field's (scaled), with its spec."""
+    cls, _ = NODES[node]
+    params = cls()
+    for name, (src, lib_name, scale) in sourced(cls).items():
+        if name == 'refine_px':  # the detector's scan default is the U-Net refit (measured)
+            continue
+        assert getattr(params, name) == pytest.approx(default_of(src, lib_name) * scale
+                                                      if scale != 1.0 else
+                                                      default_of(src, lib_name)), name
+        assert spec(cls, name).doc == spec(src, lib_name).doc
 
 
-def test_in_range_messages():
-    with pytest.raises(ValueError, match='>= 10'):
-        _params.in_range('rate', 5.0, 10.0)
-    with pytest.raises(ValueError, match='< 3'):
-        _params.in_range('x', 3.0, hi=3.0, hi_open=True)
-    _params.in_range('x', 3.0, 0.0, 3.0)
+@pytest.mark.parametrize('node', sorted(NODES))
+def test_every_node_field_has_a_spec(node):
+    cls, _ = NODES[node]
+    assert all('spec' in f.metadata for f in fields(cls))

@@ -3,11 +3,9 @@
 import math
 from pathlib import Path
 
+import cv2
 import numpy as np
 import pytest
-
-pytest.importorskip('sensor_msgs.msg')
-import cv2
 from node_helpers import tiny_onnx_model
 
 from croprow_ros1.nodes.ros_image import numpy_to_image
@@ -25,30 +23,29 @@ def tiny_model(tmp_path_factory):
     return tiny_onnx_model(tmp_path_factory.mktemp('tiny_det'))
 
 
-def test_defaults_are_valid():
-    p = RowDetectorParams()
-    assert p.detector == 'exg' and p.queue_size == 1
-
-
 @pytest.mark.parametrize('values, match', [
-    ({'detector': 'unet-but-typo'}, 'detector'),
-    ({'backend': 'tensorrt'}, 'backend'),
-    ({'threads': 0}, 'threads'),
-    ({'model': None}, 'string'),
-    ({'queue_size': 0}, 'queue_size'),
-    ({'queue_size': 1.5}, 'integer'),
-    ({'publish_overlay': 'yes'}, 'bool'),
-    ({'warn_period': 0}, 'warn_period'),
-    ({'anchor_threshold': 'high'}, 'number'),
-    ({'roi_scale': 0.5}, 'roi_scale'),
-    ({'max_shifts': 3}, 'max_shifts'),
-    ({'eor_method': 'median'}, 'eor_method'),
-    ({'anchor_peaks': 0}, 'anchor_peaks'),
-    ({'eor_alpha': 1.0}, 'alpha'),
-    ({'eor_band_start': 0.7, 'eor_band_end': 0.6}, 'band'),
+    ({'detector': 'unet-but-typo'}, '~detector must be one of'),
+    ({'backend': 'tensorrt'}, '~backend must be one of'),
+    ({'threads': 0}, r'~threads must be finite and in \[1, 64\]'),
+    ({'threads': 65}, '~threads '),
+    ({'model': None}, '~model must be a string'),
+    ({'queue_size': 0}, '~queue_size '),
+    ({'queue_size': 1.5}, '~queue_size must be an integer'),
+    ({'publish_overlay': 'yes'}, '~publish_overlay must be a bool'),
+    ({'warn_period': 0}, '~warn_period '),
+    ({'anchor_threshold': 'high'}, '~anchor_threshold must be a number'),
+    ({'anchor_threshold': -1.0}, '~anchor_threshold '),
+    ({'roi_scale': 0.5}, '~roi_scale '),
+    ({'max_shifts': 3}, '~max_shifts '),
+    ({'eor_method': 'median'}, '~eor_method must be one of'),
+    ({'anchor_peaks': 0}, '~anchor_peaks '),
+    ({'refine_px': -1.0}, '~refine_px '),
+    ({'eor_alpha': 1.0}, r'~eor_alpha must be finite and in \[0, 1\)'),
+    ({'eor_band_start': 0.7, 'eor_band_end': 0.6}, '~eor_band_end must be > band_start'),
+    ({'eor_reset_after': 0}, '~eor_reset_after '),
 ])
 def test_bad_parameters_fail_fast(values, match):
-    with pytest.raises(ValueError, match=match):
+    with pytest.raises(ValueError, match='^' + match):
         RowDetectorParams.from_dict(values)
 
 

@@ -3,8 +3,6 @@
 import math
 
 import pytest
-
-pytest.importorskip('geometry_msgs.msg')
 from geometry_msgs.msg import Twist
 
 from croprow_ros1.nodes.ros_image import detection_to_msg
@@ -21,32 +19,38 @@ def follow(v=0.5, omega=-0.2):
     return t
 
 
-def test_defaults_match_the_library():
-    from croprow_ros1.control import StateMachineParams
+def test_node_parameters_build_the_library_parameters():
+    from croprow_ros1.control import ExitParams, StateMachineParams
 
-    p = RowStateMachineParams()
-    m = p.machine_params()
-    lib = StateMachineParams()
-    assert m == lib.__class__(**{**lib.__dict__, 'eor_band': m.eor_band})
-    assert m.eor_band == pytest.approx(lib.eor_band)
-    assert m.rate_hz == p.rate == 20.0 and m.eor_band == pytest.approx((204.8, 307.2))
-    assert (m.limits.max_v, m.limits.max_omega) == (1.0, 2.0)
+    p = RowStateMachineParams(rate_hz=30.0, row_timeout=0.4, follow_timeout=0.6,
+                              invalid_grace=0.7, min_confidence=0.1, acquire_frames=4,
+                              recover_frames=3, exit_confirm_frames=2, eor_omega_window=0.5,
+                              exit_decay=0.02, exit_duration=15.0)
+    assert p.machine_params() == StateMachineParams(
+        rate_hz=30.0, row_timeout=0.4, follow_timeout=0.6, invalid_grace=0.7,
+        min_confidence=0.1, acquire_frames=4, recover_frames=3, exit_confirm_frames=2,
+        eor_omega_window=0.5, exit=ExitParams(decay=0.02, duration=15.0))
 
 
 @pytest.mark.parametrize('values, match', [
-    ({'rate': 5.0}, '~rate'),
-    ({'rate': 'fast'}, 'number'),
-    ({'row_timeout': 0.0}, 'row_timeout'),
-    ({'acquire_frames': 0}, 'acquire_frames'),
-    ({'acquire_frames': 2.5}, 'integer'),
-    ({'eor_band_start': 0.7}, 'eor_band_end'),
-    ({'exit_duration': 0.0}, 'exit_duration'),
-    ({'exit_decay': -1.0}, 'exit_decay'),
-    ({'max_v': 1.5}, 'max_v'),
-    ({'queue_size': 0}, 'queue_size'),
+    ({'rate_hz': 5.0}, r'~rate_hz must be finite and in \[10, 1000\]'),
+    ({'rate_hz': 'fast'}, '~rate_hz must be a number'),
+    ({'row_timeout': 0.0}, '~row_timeout '),
+    ({'follow_timeout': 5.5}, '~follow_timeout '),
+    ({'invalid_grace': -0.1}, '~invalid_grace '),
+    ({'min_confidence': 1.1}, '~min_confidence '),
+    ({'acquire_frames': 0}, '~acquire_frames must be finite and >= 1'),
+    ({'acquire_frames': 2.5}, '~acquire_frames must be an integer'),
+    ({'recover_frames': 0}, '~recover_frames '),
+    ({'exit_confirm_frames': 0}, '~exit_confirm_frames '),
+    ({'eor_omega_window': 11.0}, '~eor_omega_window '),
+    ({'exit_duration': 0.0}, '~exit_duration '),
+    ({'exit_decay': -1.0}, '~exit_decay '),
+    ({'queue_size': 0}, '~queue_size '),
+    ({'warn_period': 0.0}, '~warn_period '),
 ])
 def test_bad_parameters_fail_fast(values, match):
-    with pytest.raises(ValueError, match=match):
+    with pytest.raises(ValueError, match='^' + match):
         RowStateMachineParams.from_dict(values)
 
 
@@ -107,11 +111,12 @@ def test_nan_follow_twist_and_garbage_messages_give_zero():
 
 
 def test_twists_are_clamped():
-    d = RowStateMachineDriver(RowStateMachineParams(max_v=0.3, max_omega=0.1))
+    # limits are controller_node's (~max_v/~max_omega); here the Husky's caps guard the output
+    d = RowStateMachineDriver(RowStateMachineParams())
     run(d, 0.0, 1.0)
-    d.on_follow(follow(0.9, -5.0), 1.0)
+    d.on_follow(follow(1.5, -5.0), 1.0)
     tick = d.tick(1.01)
-    assert (tick.v, tick.omega) == pytest.approx((0.3, -0.1))
+    assert (tick.v, tick.omega) == pytest.approx((1.0, -2.0))
 
 
 def test_end_of_row_exit_then_reset_for_the_next_row():
