@@ -9,7 +9,6 @@ find_package(catkin REQUIRED COMPONENTS
   message_generation
   sensor_msgs
   std_msgs
-  visualization_msgs
 )
 
 # Python package croprow_ros1 (setup.py); the ROS nodes are thin wrappers around it.
@@ -27,7 +26,7 @@ generate_messages(
 )
 
 catkin_package(
-  CATKIN_DEPENDS geometry_msgs message_runtime sensor_msgs std_msgs visualization_msgs
+  CATKIN_DEPENDS geometry_msgs message_runtime sensor_msgs std_msgs
 )
 
 # pybind11 module croprow_visp_servo (ViSP image-based visual servoing), built into
@@ -37,16 +36,43 @@ catkin_package(
 include(cmake/visp_servo.cmake)
 #catkin_lint: report undefined_target
 
+# The nodes and the croprow CLI (bin/croprow on the PATH of a sourced workspace). In the devel
+# space catkin writes relays whose shebang is PYTHON_EXECUTABLE; in the install space it keeps
+# `#!/usr/bin/env python3`, which under a plain PATH (systemd, robot_upstart) finds a python
+# without numpy/onnxruntime: the install(CODE) below sets the installed shebangs to
+# PYTHON_EXECUTABLE itself. Build the install space with -DPYTHON_EXECUTABLE=/path/venv/bin/python
+# (or /usr/bin/python3 with the pip packages installed for it); README "Install space".
+set(CROPROW_NODE_SCRIPTS controller_node row_detector_node row_state_machine_node segmentation_node)
+foreach(script ${CROPROW_NODE_SCRIPTS})
+  list(APPEND CROPROW_NODE_PROGRAMS scripts/${script})
+endforeach()
 catkin_install_python(
-  PROGRAMS
-    scripts/controller_node
-    scripts/row_detector_node
-    scripts/row_state_machine_node
-    scripts/segmentation_node
+  PROGRAMS ${CROPROW_NODE_PROGRAMS}
   DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION}
 )
+catkin_install_python(
+  PROGRAMS scripts/croprow
+  DESTINATION ${CATKIN_GLOBAL_BIN_DESTINATION}
+)
+set(CROPROW_INSTALLED_SCRIPTS ${CATKIN_GLOBAL_BIN_DESTINATION}/croprow)
+foreach(script ${CROPROW_NODE_SCRIPTS})
+  list(APPEND CROPROW_INSTALLED_SCRIPTS ${CATKIN_PACKAGE_BIN_DESTINATION}/${script})
+endforeach()
+# DESTDIR is read when installing (staged installs, Debian packaging), not at configure time.
+#catkin_lint: ignore_once env_var
+install(CODE "
+  foreach(rel ${CROPROW_INSTALLED_SCRIPTS})
+    set(f \"\$ENV{DESTDIR}\${CMAKE_INSTALL_PREFIX}/\${rel}\")
+    file(READ \"\${f}\" text)
+    string(REGEX REPLACE \"^#![^\\n]*\" \"#!${PYTHON_EXECUTABLE}\" text \"\${text}\")
+    file(WRITE \"\${f}\" \"\${text}\")
+    message(STATUS \"Shebang #!${PYTHON_EXECUTABLE}: \${f}\")
+  endforeach()
+")
 
-install(DIRECTORY config launch rviz
+# models/ (the shipped U-Net: the nodes' and the CLI's default model, found through the share
+# directory by croprow_ros1.paths), launch files, parameter files, the rviz view
+install(DIRECTORY config launch models rviz
   DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION}
 )
 

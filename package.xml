@@ -11,26 +11,38 @@
   <maintainer email="croprow@example.com">croprow_ros1 team</maintainer>
   <license>BSD-3-Clause</license>
 
+  <!-- Every key resolves with rosdep install (from-paths ., ignore-src) on Ubuntu 20.04 +
+       ROS Noetic. Debian 12 ships ROS 1 itself (no ros.org apt repository): the same keys
+       name its packages there, tools/bootstrap.sh installs them with apt (README "Ubuntu
+       Noetic and Debian 12"). -->
   <buildtool_depend>catkin</buildtool_depend>
 
   <build_depend>message_generation</build_depend>
-  <build_depend>libvisp-dev</build_depend>
+  <!-- ViSP (the IBVS C++ module): the ROS package `visp` on Noetic (ros-noetic-visp),
+       Debian's libvisp-dev on Debian 12 -->
+  <build_depend>visp</build_depend>
   <build_depend>pybind11-dev</build_depend>
 
   <depend>std_msgs</depend>
   <depend>sensor_msgs</depend>
   <depend>geometry_msgs</depend>
-  <depend>visualization_msgs</depend>
 
   <exec_depend>message_runtime</exec_depend>
   <exec_depend>rospy</exec_depend>
+  <exec_depend>python3-rospkg</exec_depend>
   <exec_depend>std_srvs</exec_depend>
-  <exec_depend>rosbag</exec_depend>
+  <exec_depend>visp</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-opencv</exec_depend>
-  <exec_depend>libvisp-dev</exec_depend>
+  <exec_depend>python3-onnxruntime-pip</exec_depend>
+  <exec_depend>python3-matplotlib</exec_depend>
+  <exec_depend>python3-tqdm</exec_depend>
 
   <test_depend>rostest</test_depend>
+  <test_depend>rosbag</test_depend>
+  <test_depend>python3-pytest</test_depend>
+  <test_depend>python3-hypothesis</test_depend>
+  <!-- rosbags (writes the test bags) has no rosdep key: pip install -r requirements-dev.txt -->
 
   <export>
   </export>

@@ -1,5 +1,6 @@
 #!/usr/bin/env bash
-# All tests: pytest test/unit, then the rostests (catkin_make run_tests + catkin_test_results).
+# All tests: pytest test/unit, the rostests (catkin_make run_tests + catkin_test_results), then the
+# runtime-only install-space checks (test/install/install_space_test.sh).
 # Last line: "N passed, N failed"; exit status non-zero when anything failed.
 set -euo pipefail
 REPO="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
@@ -28,6 +29,12 @@ grep -E "\[FATAL\]|^\[ROSTEST\]|^(SUMMARY|RESULT|FAILURE|ERROR)|^ \* |FAILURE!|F
 catkin_test_results "$REPO/.ws/build/test_results" > "$RESULTS/catkin_test_results.txt" 2>&1
 ctr_rc=$?
 cat "$RESULTS/catkin_test_results.txt"
+
+# Scripted checks print "PASS name" / "FAIL name" lines; each line counts as one test.
+echo "== runtime-only venv + install space, checkout hidden (test/install/install_space_test.sh)"
+test/install/install_space_test.sh > "$RESULTS/install_space.txt" 2>&1
+install_rc=$?
+grep -E "^(PASS|FAIL) " "$RESULTS/install_space.txt" || tail -n 20 "$RESULTS/install_space.txt"
 set -e
 
 read -r py_pass py_fail < <("$REPO/.venv/bin/python" - "$RESULTS/pytest.xml" <<'PY'
@@ -51,7 +58,11 @@ read -r ros_pass ros_fail < <(
 [ "$ctr_rc" -ne 0 ] && [ "$ros_fail" -eq 0 ] && ros_fail=1
 [ "$pytest_rc" -ne 0 ] && [ "$py_fail" -eq 0 ] && [ "$pytest_rc" -ne 5 ] && py_fail=1
 
-passed=$((py_pass + ros_pass))
-failed=$((py_fail + ros_fail))
+sh_pass=$(cat "$RESULTS"/install_space.txt | grep -c "^PASS " || true)
+sh_fail=$(cat "$RESULTS"/install_space.txt | grep -c "^FAIL " || true)
+[ "$install_rc" -ne 0 ] && [ "$sh_fail" -eq 0 ] && sh_fail=1
+
+passed=$((py_pass + ros_pass + sh_pass))
+failed=$((py_fail + ros_fail + sh_fail))
 echo "$passed passed, $failed failed"
 [ "$failed" -eq 0 ]

@@ -33,11 +33,13 @@ def _perception(a):
     if a.masks is not None:
         return None
     if a.detector == "unet" and a.model is None:
-        from .segmentation.infer import DEFAULT_MODEL
+        from .segmentation.infer import default_model
 
-        if not DEFAULT_MODEL.exists():
-            raise FileNotFoundError(f"the shipped U-Net model is missing ({DEFAULT_MODEL}); "
-                                    "train one with `croprow train`, or pass --model or --masks")
+        try:
+            default_model()
+        except FileNotFoundError as exc:
+            raise FileNotFoundError(f"the shipped U-Net model is missing ({exc}); "
+                                    "train one with `croprow train`, or pass --model or --masks") from None
     return RowPerception(PerceptionConfig(detector=a.detector, model=a.model, backend=a.backend,
                                           threads=a.threads, scan=_scan_params(a)))
 

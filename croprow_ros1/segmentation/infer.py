@@ -13,8 +13,20 @@ import numpy as np
 
 from .preprocess import postprocess, preprocess
 
-#: The model the project ships (trained by `croprow train`, see models/unet16/MODEL_CARD.md).
-DEFAULT_MODEL = Path(__file__).resolve().parents[2] / "models" / "unet16" / "model.onnx"
+
+def default_model() -> Path:
+    """The model the project ships (trained by `croprow train`, see models/unet16/MODEL_CARD.md),
+    from the package's share directory (installed) or the checkout (``croprow_ros1.paths``)."""
+    from croprow_ros1.paths import default_model as find
+
+    return find()
+
+
+def __getattr__(name: str):
+    # DEFAULT_MODEL is resolved on first use (rospkg / share directory), not at import.
+    if name == "DEFAULT_MODEL":
+        return default_model()
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 class OnnxSegmenter:
@@ -22,12 +34,12 @@ class OnnxSegmenter:
 
     backend = "onnx"
 
-    def __init__(self, path: str | Path = DEFAULT_MODEL, threads: int = 2):
+    def __init__(self, path: str | Path | None = None, threads: int = 2):
         import onnxruntime as ort
 
         from .metadata import CONFIG_KEY
 
-        path = Path(path)
+        path = Path(path) if path is not None else default_model()
         if not path.is_file():
             raise FileNotFoundError(f"segmentation model not found: {path}")
         if threads < 1:
@@ -98,7 +110,7 @@ def load_segmenter(path: str | Path | None = None, backend: str = "onnx", thread
     """
     if backend not in ("onnx", "torch"):
         raise ValueError(f"backend must be 'onnx' or 'torch', got {backend!r}")
-    p = Path(path) if path is not None else DEFAULT_MODEL.parent
+    p = Path(path) if path is not None else default_model().parent
     if p.is_dir():
         p = p / ("model.onnx" if backend == "onnx" else "model.pt")
     return OnnxSegmenter(p, threads) if backend == "onnx" else TorchSegmenter(p, threads)
