@@ -42,12 +42,12 @@ include(cmake/visp_servo.cmake)
 # without numpy/onnxruntime: the install(CODE) below sets the installed shebangs to
 # PYTHON_EXECUTABLE itself. Build the install space with -DPYTHON_EXECUTABLE=/path/venv/bin/python
 # (or /usr/bin/python3 with the pip packages installed for it); README "Install space".
-set(CROPROW_NODE_SCRIPTS controller_node row_detector_node row_state_machine_node segmentation_node)
-foreach(script ${CROPROW_NODE_SCRIPTS})
-  list(APPEND CROPROW_NODE_PROGRAMS scripts/${script})
-endforeach()
 catkin_install_python(
-  PROGRAMS ${CROPROW_NODE_PROGRAMS}
+  PROGRAMS
+    scripts/controller_node
+    scripts/row_detector_node
+    scripts/row_state_machine_node
+    scripts/segmentation_node
   DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION}
 )
 catkin_install_python(
@@ -55,7 +55,7 @@ catkin_install_python(
   DESTINATION ${CATKIN_GLOBAL_BIN_DESTINATION}
 )
 set(CROPROW_INSTALLED_SCRIPTS ${CATKIN_GLOBAL_BIN_DESTINATION}/croprow)
-foreach(script ${CROPROW_NODE_SCRIPTS})
+foreach(script controller_node row_detector_node row_state_machine_node segmentation_node)
   list(APPEND CROPROW_INSTALLED_SCRIPTS ${CATKIN_PACKAGE_BIN_DESTINATION}/${script})
 endforeach()
 # DESTDIR is read when installing (staged installs, Debian packaging), not at configure time.

@@ -105,6 +105,7 @@ cat "$STAGE/inside.out"
 cp "$STAGE"/*.log "$LOG/" 2>/dev/null || true
 n_fail=$(grep -c '^FAIL ' "$STAGE/inside.out" || true)
 n_pass=$(grep -c '^PASS ' "$STAGE/inside.out" || true)
-[ "$n_pass" -ge 5 ] || { echo "FAIL install_space_run (only $n_pass checks ran)"; fails=$((fails + 1)); }
+expected=$((3 + $(wc -w <<<"$MODES")))
+[ $((n_pass + n_fail)) -ge "$expected" ] || { echo "FAIL install_space_run (only $((n_pass + n_fail)) of $expected checks ran)"; fails=$((fails + 1)); }
 fails=$((fails + n_fail))
 [ "$fails" -eq 0 ]
