@@ -5,6 +5,7 @@ project(croprow_ros1)
 #catkin_lint: ignore uninstalled_script
 
 find_package(catkin REQUIRED COMPONENTS
+  dynamic_reconfigure
   geometry_msgs
   message_generation
   sensor_msgs
@@ -25,8 +26,18 @@ generate_messages(
   std_msgs
 )
 
+# Live tuning: croprow_ros1.cfg.<Name>Config for dynamic_reconfigure servers in the nodes. The
+# cfg scripts are generated from the parameter dataclasses (python -m croprow_ros1.nodes.paramdoc
+# --write; test_paramdoc checks them). On Debian 12 the generator and this CMake macro come with
+# libdynamic-reconfigure-config-init-mutex-dev (python3-dynamic-reconfigure alone lacks them).
+generate_dynamic_reconfigure_options(
+  cfg/Controller.cfg
+  cfg/RowDetector.cfg
+  cfg/RowStateMachine.cfg
+)
+
 catkin_package(
-  CATKIN_DEPENDS geometry_msgs message_runtime sensor_msgs std_msgs
+  CATKIN_DEPENDS dynamic_reconfigure geometry_msgs message_runtime sensor_msgs std_msgs
 )
 
 # pybind11 module croprow_visp_servo (ViSP image-based visual servoing), built into

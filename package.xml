@@ -26,6 +26,12 @@
   <depend>std_msgs</depend>
   <depend>sensor_msgs</depend>
   <depend>geometry_msgs</depend>
+  <!-- live tuning (generate_dynamic_reconfigure_options, the Python server); Debian 12:
+       python3-dynamic-reconfigure + libdynamic-reconfigure-config-init-mutex-dev -->
+  <depend>dynamic_reconfigure</depend>
+  <!-- /diagnostics status of every node -->
+  <exec_depend>diagnostic_updater</exec_depend>
+  <exec_depend>diagnostic_msgs</exec_depend>
 
   <exec_depend>message_runtime</exec_depend>
   <exec_depend>rospy</exec_depend>

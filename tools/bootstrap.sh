@@ -22,7 +22,8 @@ APT_PACKAGES=(
   librostest-dev python3-rosbag ros-std-msgs ros-sensor-msgs ros-visualization-msgs
   libsensor-msgs-dev libvisualization-msgs-dev python3-sensor-msgs python3-visualization-msgs
   python3-geometry-msgs libgeometry-msgs-dev python3-std-srvs ros-std-srvs libroscpp-dev libvisp-dev pybind11-dev catkin-lint
-  python3-dynamic-reconfigure python3-diagnostic-updater xvfb python3-venv python3-roslaunch
+  python3-dynamic-reconfigure libdynamic-reconfigure-config-init-mutex-dev python3-diagnostic-updater
+  python3-diagnostic-msgs xvfb python3-venv python3-roslaunch
 )
 installed="$(dpkg-query -W -f='${Package} ${Status}\n' "${APT_PACKAGES[@]}" 2>/dev/null \
   | awk '$NF == "installed" {print $1}' || true)"

@@ -17,6 +17,7 @@ import rospy
 from geometry_msgs.msg import Twist
 from sensor_msgs.msg import CameraInfo
 
+from croprow_ros1.cfg import ControllerConfig
 from croprow_ros1.control import (
     ZERO,
     CameraIntrinsics,
@@ -28,7 +29,8 @@ from croprow_ros1.control import (
     RobotLimits,
 )
 from croprow_ros1.msg import CropRow
-from croprow_ros1.nodes import _params
+from croprow_ros1.nodes import _live, _params
+from croprow_ros1.nodes._live import Health, InputStats, LiveParams
 from croprow_ros1.nodes.ros_image import msg_to_detection
 from croprow_ros1.params import derived, param
 
@@ -92,11 +94,23 @@ class RowController:
 
     def __init__(self, params: ControllerParams):
         self.params = params
-        law = params.law_params()
-        self.controller = PaperPController(law) if params.law == 'plaw' else IbvsController(law)
+        self.controller = self._make(params)
         self.camera = None           # scan-space CameraIntrinsics of the last camera_info
         self.last_problem = ''       # why the last compute returned None or a zero twist
         self._lock = threading.Lock()
+
+    @staticmethod
+    def _make(params: ControllerParams):
+        law = params.law_params()
+        return PaperPController(law) if params.law == 'plaw' else IbvsController(law)
+
+    def set_params(self, params: ControllerParams) -> None:
+        """New parameters (live tuning): a new law object with the current camera_info."""
+        controller = self._make(params)
+        with self._lock:
+            if self.camera is not None and params.law == 'ibvs':
+                controller.set_camera(self.camera)
+            self.params, self.controller = params, controller
 
     @property
     def needs_camera_info(self) -> bool:
@@ -145,7 +159,7 @@ def twist_to_msg(twist):
 
 
 class ControllerNode:
-    """The rospy driver: parameters, subscribers, publisher."""
+    """The rospy driver: parameters, subscribers, publisher, live tuning, /diagnostics."""
 
     def __init__(self):
         self.params = _params.load(ControllerParams, 'controller')
@@ -153,6 +167,9 @@ class ControllerNode:
         self.pub = rospy.Publisher('cmd_vel_follow', Twist, queue_size=10)
         self.info_sub = rospy.Subscriber('camera_info', CameraInfo, self.on_camera_info,
                                          queue_size=1)
+        self.rows = InputStats()
+        self.live = LiveParams('controller', ControllerConfig, self.params, self.reconfigure)
+        self.health = Health('controller', 'follow twist', self.fill_diagnostics)
         self.row_sub = rospy.Subscriber('crop_row', CropRow, self.on_row,
                                         queue_size=self.params.queue_size)
         rospy.loginfo('controller: law=%s v=%.2f m/s, %s -> %s', self.params.law, self.params.v,
@@ -181,6 +198,28 @@ class ControllerNode:
             rospy.logwarn_throttle(self.params.warn_period, 'controller: %s', problem)
         if twist is not None:
             self.pub.publish(twist_to_msg(twist))
+        self.rows.add(rospy.get_time(), _live.latency(msg.header.stamp),
+                      bool(det is not None and det.valid))
+
+    def reconfigure(self, params: ControllerParams) -> None:
+        self.params = params
+        self.core.set_params(params)
+
+    def fill_diagnostics(self, stat) -> None:
+        s = self.rows.summary(rospy.get_time())
+        level = _live.input_level('crop_row', s)
+        problem = self.core.last_problem
+        if level[0] == _live.OK and self.core.needs_camera_info and self.core.camera is None \
+                and self.params.wait_for_camera_info:
+            level = (_live.WARN, 'no camera_info yet: no follow twist')
+        elif level[0] == _live.OK and problem and problem != 'invalid row':
+            level = (_live.WARN, problem)
+        cam = self.core.camera
+        _live.fill_input(stat, 'crop_row', s, {
+            'law': self.params.law, 'v [m/s]': self.params.v,
+            'max_v [m/s]': self.params.max_v, 'max_omega [rad/s]': self.params.max_omega,
+            'camera_info': 'none' if cam is None else f'fx={cam.fx:.1f} fy={cam.fy:.1f} px',
+            'last problem': problem or 'none'}, level=level)
 
 
 def main(argv=None):

@@ -19,8 +19,10 @@ from sensor_msgs.msg import Image
 from std_srvs.srv import Empty, EmptyResponse
 
 from croprow_ros1 import SCAN_SIZE
+from croprow_ros1.cfg import RowDetectorConfig
 from croprow_ros1.msg import CropRow
-from croprow_ros1.nodes import _params
+from croprow_ros1.nodes import _live, _params
+from croprow_ros1.nodes._live import Health, InputStats, LiveParams
 from croprow_ros1.nodes.ros_image import detection_to_msg, numpy_to_image, to_bgr8, to_mask
 from croprow_ros1.params import derived, param
 from croprow_ros1.perception.detection import RowDetection
@@ -108,6 +110,14 @@ class RowDetector:
         with self._lock:
             self.perception.reset()
 
+    def set_params(self, params: RowDetectorParams) -> None:
+        """New scan and end-of-row parameters (live tuning); the filter's value stays."""
+        scan, eor = params.scan_params(), params.eor_params()
+        with self._lock:
+            self.params, self._scan_params = params, scan
+            self.perception.config.scan = scan
+            self.perception.eor.params = eor
+
     def process(self, msg, want_overlay: bool = True):
         """Return (RowDetection, overlay or None); raises ValueError on an unusable message.
 
@@ -131,7 +141,8 @@ class RowDetector:
 
 
 class RowDetectorNode:
-    """The rospy driver: parameters, subscriber, publishers, ~reset service."""
+    """The rospy driver: parameters, subscriber, publishers, ~reset service, live tuning,
+    /diagnostics."""
 
     def __init__(self):
         self.params = _params.load(RowDetectorParams, 'row_detector')
@@ -140,11 +151,16 @@ class RowDetectorNode:
         self.overlay_pub = rospy.Publisher('overlay', Image, queue_size=2)
         self.reset_srv = rospy.Service('~reset', Empty, self.on_reset)
         topic = self.params.input_topic
+        self.model = (model_description(self.core.perception) if self.params.detector != 'mask'
+                      else 'triangle scan')
+        self.inputs = InputStats()
+        self.last = RowDetection.invalid()
+        self.live = LiveParams('row_detector', RowDetectorConfig, self.params, self.reconfigure)
+        self.health = Health('row_detector', 'crop_row', self.fill_diagnostics)
         self.sub = rospy.Subscriber(topic, Image, self.callback, queue_size=self.params.queue_size,
                                     buff_size=2 ** 24)
         rospy.loginfo('row_detector: detector=%s (%s), input %s', self.params.detector,
-                      model_description(self.core.perception) if self.params.detector != 'mask'
-                      else 'triangle scan', rospy.resolve_name(topic))
+                      self.model, rospy.resolve_name(topic))
 
     def on_reset(self, _req):
         self.core.reset()
@@ -161,11 +177,28 @@ class RowDetectorNode:
                                    type(exc).__name__, exc)
             det, overlay = RowDetection.invalid(), None
         self.row_pub.publish(detection_to_msg(det, msg.header))
+        self.inputs.add(rospy.get_time(), _live.latency(msg.header.stamp), bool(det.valid))
+        self.last = det
         if overlay is not None:
             try:
                 self.overlay_pub.publish(numpy_to_image(overlay, 'bgr8', msg.header))
             except ValueError as exc:
                 rospy.logwarn_throttle(self.params.warn_period, 'row_detector: overlay: %s', exc)
+
+
+    def reconfigure(self, params: RowDetectorParams) -> None:
+        self.params = params
+        self.core.set_params(params)
+
+    def fill_diagnostics(self, stat) -> None:
+        s = self.inputs.summary(rospy.get_time())
+        det = self.last
+        _live.fill_input(stat, self.params.input_topic, s, {
+            'detector': self.params.detector, 'model': self.model,
+            'last row': (f'theta {det.theta_deg:+.1f} deg, dP {det.offset_px:+.0f} px, '
+                         f'confidence {det.confidence:.2f}' if det.valid else 'invalid'),
+            'shifts': det.shifts, 'eor_filtered [px]': f'{det.eor_filtered:.1f}',
+            'eor_detected': det.eor_detected, 'frames': self.inputs.total})
 
 
 def main(argv=None):

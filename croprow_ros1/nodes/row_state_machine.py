@@ -18,9 +18,11 @@ import rospy
 from geometry_msgs.msg import Twist
 from std_srvs.srv import Empty, EmptyResponse
 
+from croprow_ros1.cfg import RowStateMachineConfig
 from croprow_ros1.control import ExitParams, RowStateMachine, StateMachineParams
 from croprow_ros1.msg import CropRow, RowState
-from croprow_ros1.nodes import _params
+from croprow_ros1.nodes import _live, _params
+from croprow_ros1.nodes._live import Health, InputStats, LiveParams
 from croprow_ros1.nodes.ros_image import msg_to_detection
 from croprow_ros1.params import derived
 
@@ -98,6 +100,13 @@ class RowStateMachineDriver:
         with self._lock:
             self.machine.on_follow(v, omega, now)
 
+    def set_params(self, params: RowStateMachineParams) -> None:
+        """New parameters (live tuning); the state, its timers and the exit in progress stay."""
+        machine_params = params.machine_params()
+        with self._lock:
+            self.params = params
+            self.machine.params = machine_params
+
     def reset(self, now: float) -> None:
         with self._lock:
             self.machine.reset(now, 'reset service')
@@ -120,7 +129,8 @@ class RowStateMachineDriver:
 
 
 class RowStateMachineNode:
-    """The rospy driver: parameters, subscribers, timer, publishers, ~reset service."""
+    """The rospy driver: parameters, subscribers, timer, publishers, ~reset service, live
+    tuning, /diagnostics."""
 
     def __init__(self):
         self.params = _params.load(RowStateMachineParams, 'row_state_machine')
@@ -133,6 +143,12 @@ class RowStateMachineNode:
         self.follow_sub = rospy.Subscriber('cmd_vel_follow', Twist, self.on_follow,
                                            queue_size=self.params.queue_size)
         self.reset_srv = rospy.Service('~reset', Empty, self.on_reset)
+        self.rows, self.follows = InputStats(), InputStats()
+        self._tick = None
+        self.live = LiveParams('row_state_machine', RowStateMachineConfig, self.params,
+                               self.reconfigure)
+        self.health = Health('row_state_machine', 'cmd_vel',
+                             self.fill_diagnostics)
         rospy.on_shutdown(self.on_shutdown)
         # ROS time (sim time under /use_sim_time); reset=True survives a clock jumping back.
         self.timer = rospy.Timer(rospy.Duration(1.0 / self.params.rate_hz), self.on_timer,
@@ -145,10 +161,37 @@ class RowStateMachineNode:
         return rospy.get_time()
 
     def on_row(self, msg):
-        self.core.on_row(msg, self._now())
+        now = self._now()
+        self.core.on_row(msg, now)
+        self.rows.add(now, _live.latency(getattr(getattr(msg, 'header', None), 'stamp', None)),
+                      bool(getattr(msg, 'valid', False)))
 
     def on_follow(self, msg):
-        self.core.on_follow(msg, self._now())
+        now = self._now()
+        self.core.on_follow(msg, now)
+        self.follows.add(now)
+
+    def reconfigure(self, params: RowStateMachineParams) -> None:
+        self.params = params
+        self.core.set_params(params)
+
+    def fill_diagnostics(self, stat) -> None:
+        now = self._now()
+        tick = self._tick
+        state = tick.state if tick is not None else 'not started'
+        reason = tick.reason if tick is not None else ''
+        rows, follows = self.rows.summary(now), self.follows.summary(now)
+        if state == 'SAFE_STOP':
+            level = (_live.WARN, f'SAFE_STOP: {reason}')
+        else:
+            level = (_live.OK, f'{state}' + (f': {reason}' if reason else ''))
+        _live.fill_input(stat, 'crop_row', rows, {
+            'state': state,
+            'time in state [s]': f'{tick.time_in_state:.2f}' if tick is not None else 'n/a',
+            'last transition reason': reason or 'none',
+            'cmd_vel [m/s, rad/s]': (f'{tick.v:.3f}, {tick.omega:.3f}' if tick is not None
+                                     else 'n/a'),
+            **_live.summary_values('cmd_vel_follow', follows)}, level=level)
 
     def on_reset(self, _req):
         self.core.reset(self._now())
@@ -162,6 +205,7 @@ class RowStateMachineNode:
         except Exception as exc:  # never leave the robot on its last command
             rospy.logerr_throttle(self.params.warn_period, 'row_state_machine: %s', exc)
             tick = Tick(0.0, 0.0, 'SAFE_STOP', 0.0, f'internal error: {exc}')
+        self._tick = tick
         cmd = Twist()
         cmd.linear.x, cmd.angular.z = tick.v, tick.omega
         self.cmd_pub.publish(cmd)

@@ -8,6 +8,7 @@ module only converts messages.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import cv2
@@ -16,7 +17,8 @@ import rospy
 from sensor_msgs.msg import Image
 
 from croprow_ros1 import SCAN_SIZE
-from croprow_ros1.nodes import _params
+from croprow_ros1.nodes import _live, _params
+from croprow_ros1.nodes._live import Health, InputStats
 from croprow_ros1.nodes.ros_image import numpy_to_image, to_bgr8
 from croprow_ros1.params import derived, param
 from croprow_ros1.perception.pipeline import PerceptionConfig
@@ -65,13 +67,17 @@ class Segmentation:
 
 
 class SegmentationNode:
-    """The rospy driver: parameters, model, subscriber, publisher."""
+    """The rospy driver: parameters, model, subscriber, publisher, /diagnostics."""
 
     def __init__(self):
         self.params = _params.load(SegmentationParams, 'segmentation')
         self.core = Segmentation(self.params)  # load the model before subscribing
         seg = self.core.segmenter
         self.pub = rospy.Publisher('crop_row_mask', Image, queue_size=2)
+        self.inputs = InputStats()
+        self.failed = 0
+        self.health = Health('segmentation', 'crop_row_mask',
+                             self.fill_diagnostics)
         self.sub = rospy.Subscriber('image', Image, self.callback,
                                     queue_size=self.params.queue_size, buff_size=2 ** 24)
         rospy.loginfo('segmentation: %s model %s (input %s px, %d threads); %s -> %s',
@@ -86,7 +92,23 @@ class SegmentationNode:
                                    'segmentation: cannot use image (%s: %s); publishing an '
                                    'empty mask', type(exc).__name__, exc)
             mask = np.zeros((SCAN_SIZE, SCAN_SIZE), np.uint8)
+            self.failed += 1
+            ok = False
+        else:
+            ok = True
         self.pub.publish(numpy_to_image(mask, 'mono8', msg.header))
+        self.inputs.add(rospy.get_time(), _live.latency(msg.header.stamp), ok)
+
+    def fill_diagnostics(self, stat) -> None:
+        seg = self.core.segmenter
+        s = self.inputs.summary(rospy.get_time())
+        level = _live.input_level('image', s, check_valid=False)
+        if level[0] == _live.OK and math.isfinite(s.valid_share) and s.valid_share < 1.0:
+            level = (_live.WARN, f'{100 * (1 - s.valid_share):.0f} % of the images unusable')
+        _live.fill_input(stat, 'image', s, {
+            'backend': seg.backend, 'model': seg.path, 'input size [px]': seg.input_size,
+            'threads': self.params.threads, 'unusable images': self.failed,
+            'frames': self.inputs.total}, level=level)
 
 
 def main(argv=None):
