@@ -192,6 +192,35 @@ def _cmd_simulate(a) -> int:
     return sim.main(a.sim_args)
 
 
+def _cmd_sim_eval(a) -> int:
+    import os
+
+    os.environ.setdefault("OMP_NUM_THREADS", "1")
+    from .sim import experiments
+    from .sim.scenario import load_scenario
+
+    if a.trials < 1:
+        raise ValueError(f"--trials must be >= 1, got {a.trials}")
+    sc = load_scenario(a.scenario)
+    run = experiments.servo if a.experiment == "servo" else experiments.exit_experiment
+    progress = None if a.quiet else (lambda m: print(m, file=sys.stderr, flush=True))
+    summary = run(sc, a.trials, a.seed, a.perception, a.law, a.out, threads=a.threads,
+                  model=a.model, progress=progress)
+    print(json.dumps(summary, indent=1))
+    print(experiments.summary_line(summary))
+    return 0
+
+
+def _cmd_synth(a) -> int:
+    from .sim.scenario import load_scenario
+    from .sim.synth import synthesize
+
+    n = synthesize(a.n, a.out, load_scenario(a.scenario), seed=a.seed, vary=not a.no_vary,
+                   progress=lambda m: print(m, file=sys.stderr, flush=True))
+    print(f"synth: {n} images and labels -> {a.out} (image/, label/)")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="croprow", description=__doc__)
     sub = ap.add_subparsers(dest="command", required=True)
@@ -268,6 +297,30 @@ def build_parser() -> argparse.ArgumentParser:
                        add_help=False)
     s.add_argument("sim_args", nargs=argparse.REMAINDER, help="options of croprow_ros1.control.sim")
     s.set_defaults(func=_cmd_simulate)
+
+    se = sub.add_parser("sim-eval", help="closed-loop experiments in the rendered field simulator")
+    se.add_argument("experiment", choices=("servo", "exit"),
+                    help="servo: row following from random starts; exit: follow, exit, halt")
+    se.add_argument("--trials", type=int, default=20)
+    se.add_argument("--seed", type=int, default=0)
+    se.add_argument("--scenario", help="scenario YAML (default: straight 6 m sugar-beet rows)")
+    se.add_argument("--perception", choices=("unet", "oracle"), default="unet",
+                    help="unet: the shipped model (as the nodes); oracle: the true label mask")
+    se.add_argument("--law", choices=("ibvs", "p"), default="ibvs")
+    se.add_argument("--model", help="model folder or .onnx for --perception unet; default: shipped")
+    se.add_argument("--threads", type=int, default=1, help="inference threads")
+    se.add_argument("--out", required=True, help="output folder (summary.json, servo.png/exit.png)")
+    se.add_argument("--quiet", action="store_true", help="no per-trial progress on stderr")
+    se.set_defaults(func=_cmd_sim_eval)
+
+    sy = sub.add_parser("synth", help="render a CRDLD-layout data set (image/, label/) in the simulator")
+    sy.add_argument("--n", type=int, required=True, help="number of images")
+    sy.add_argument("--scenario", help="scenario YAML (the base of the variations)")
+    sy.add_argument("--seed", type=int, default=0)
+    sy.add_argument("--no-vary", action="store_true",
+                    help="render the scenario as given (default: vary crop, spacing, soil, light, ...)")
+    sy.add_argument("--out", required=True, help="output folder")
+    sy.set_defaults(func=_cmd_synth)
 
     e = sub.add_parser("export", help="export a checkpoint (model.pt) to ONNX")
     e.add_argument("--model", required=True, help="model.pt written by train")

@@ -1,0 +1,221 @@
+"""The paper's closed-loop experiments in the simulator (`croprow sim-eval servo|exit`)."""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+from pathlib import Path
+
+import numpy as np
+
+from ..control.state_machine import RowState
+from .loop import frame_eps, make_perception, run_bounds, run_trial
+from .scenario import Scenario
+
+FINAL_FRAMES = 20    # mean_final_eps: the last 20 frames of a trial
+SETTLE_BAND = 0.05   # frames_to_settle: eps stays within 5 points of its final value
+
+
+def _eps_curves(trials, tmax, pmax, fixed=False):
+    from ..evaluation.metric import P_MAX_FIXED, THETA_MAX_FIXED
+
+    out = []
+    for tr in trials:
+        fr = [f for f in tr.frames if f.has_truth]
+        th = np.array([f.dtheta for f in fr], float)
+        dp = np.array([f.dp for f in fr], float)
+        out.append(frame_eps(th, dp, THETA_MAX_FIXED, P_MAX_FIXED) if fixed
+                   else frame_eps(th, dp, tmax, pmax))
+    return out
+
+
+def _settle(curve: np.ndarray) -> int:
+    final = float(np.mean(curve[-FINAL_FRAMES:]))
+    bad = np.flatnonzero(np.abs(curve - final) > SETTLE_BAND)
+    return 0 if bad.size == 0 else int(bad[-1] + 1)
+
+
+def servo(scenario: Scenario, trials: int, seed: int, perception: str = "unet",
+          law: str = "ibvs", out: str | Path | None = None, threads: int = 1,
+          model: str | None = None, progress=None) -> dict:
+    per = make_perception(perception, threads, model)
+    results = []
+    t0 = time.perf_counter()
+    for i in range(trials):
+        results.append(run_trial(scenario, seed + i, per, perception, law, "servo"))
+        if progress:
+            progress(f"servo trial {i + 1}/{trials}: {len(results[-1].frames)} frames")
+    wall = time.perf_counter() - t0
+    tmax, pmax = run_bounds(results)
+    curves = _eps_curves(results, tmax, pmax)
+    fixed = _eps_curves(results, tmax, pmax, fixed=True)
+    ok = [c for c in curves if c.size]
+    lat = np.array([abs(tr.frames[-1].lateral) * 100 for tr in results])
+    head = np.array([abs(math.degrees(tr.frames[-1].heading)) for tr in results])
+    renders = sum(tr.renders for tr in results)
+    summary = {
+        "experiment": "servo", "scenario": scenario.name, "perception": perception, "law": law,
+        "seed": seed, "trials": trials,
+        "mean_start_eps": float(np.mean([c[0] for c in ok])) if ok else math.nan,
+        "mean_final_eps": float(np.mean([np.mean(c[-FINAL_FRAMES:]) for c in ok])) if ok else math.nan,
+        "mean_final_eps_fixed": float(np.mean([np.mean(c[-FINAL_FRAMES:]) for c in fixed if c.size]))
+        if ok else math.nan,
+        "frames_to_settle": float(np.mean([_settle(c) for c in ok])) if ok else math.nan,
+        "final_lateral_cm_mean": float(lat.mean()), "final_lateral_cm_max": float(lat.max()),
+        "final_heading_deg_mean": float(head.mean()), "final_heading_deg_max": float(head.max()),
+        "lost_frames": int(sum(1 for tr in results for f in tr.frames if not f.valid)),
+        "row_changes": int(sum(tr.frames[-1].row != tr.frames[0].row for tr in results)),
+        "frames": int(sum(len(tr.frames) for tr in results)),
+        "frames_per_trial": float(np.mean([len(tr.frames) for tr in results])),
+        "eps_bounds_deg_px": [tmax, pmax],
+        "render_fps": renders / max(1e-9, sum(tr.render_s for tr in results)),
+        "loop_fps": sum(len(tr.frames) for tr in results) / max(1e-9, wall),
+    }
+    if out is not None:
+        out = Path(out)
+        out.mkdir(parents=True, exist_ok=True)
+        (out / "summary.json").write_text(json.dumps(summary, indent=1))
+        _plot_servo(curves, results, summary, out / "servo.png")
+    return summary
+
+
+def exit_experiment(scenario: Scenario, trials: int, seed: int, perception: str = "unet",
+                    law: str = "ibvs", out: str | Path | None = None, threads: int = 1,
+                    model: str | None = None, progress=None) -> dict:
+    per = make_perception(perception, threads, model)
+    results = []
+    for i in range(trials):
+        results.append(run_trial(scenario, seed + i, per, perception, law, "exit"))
+        if progress:
+            tr = results[-1]
+            f = tr.frames[-1]
+            progress(f"exit trial {i + 1}/{trials}: {tr.final_state}, heading "
+                     f"{math.degrees(f.heading):+.2f} deg, lateral {100 * f.lateral:+.2f} cm, "
+                     f"{f.s - scenario.field.row_length:+.2f} m past the end")
+    head = np.array([abs(math.degrees(tr.frames[-1].heading)) for tr in results])
+    disp = np.array([abs(tr.frames[-1].lateral) * 100 for tr in results])
+    past = np.array([tr.frames[-1].s - scenario.field.row_length for tr in results])
+    summary = {
+        "experiment": "exit", "scenario": scenario.name, "perception": perception, "law": law,
+        "seed": seed, "trials": trials,
+        "halted": int(sum(tr.halted and tr.final_state == RowState.HALTED.value for tr in results)),
+        "max_heading_deg": float(head.max()), "mean_heading_deg": float(head.mean()),
+        "max_displacement_cm": float(disp.max()), "mean_displacement_cm": float(disp.mean()),
+        "past_row_end_m_mean": float(past.mean()),
+        "row_changes": int(sum(tr.frames[-1].row != tr.frames[0].row for tr in results)),
+        "final_states": sorted({tr.final_state for tr in results}),
+        "lost_frames": int(sum(1 for tr in results for f in tr.frames
+                               if not f.valid and f.state == RowState.FOLLOWING.value)),
+        "render_fps": sum(tr.renders for tr in results) / max(1e-9, sum(tr.render_s for tr in results)),
+    }
+    if out is not None:
+        out = Path(out)
+        out.mkdir(parents=True, exist_ok=True)
+        (out / "summary.json").write_text(json.dumps(summary, indent=1))
+        _plot_exit(results, summary, scenario, out / "exit.png")
+    return summary
+
+
+def _plot_servo(curves, results, summary, path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, (ax, bx) = plt.subplots(1, 2, figsize=(12, 4.5))
+    n = max((len(c) for c in curves), default=0)
+    for c in curves:
+        ax.plot(np.arange(len(c)), c, lw=0.7, alpha=0.6)
+    if n:
+        stack = np.full((len(curves), n), np.nan)
+        for i, c in enumerate(curves):
+            stack[i, :len(c)] = c
+        cnt = np.sum(np.isfinite(stack), axis=0)
+        m = np.nanmean(stack, axis=0)
+        sd = np.nanstd(stack, axis=0)
+        x = np.arange(n)[cnt >= max(1, len(curves) // 2)]
+        ax.fill_between(x, (m - sd)[x], np.minimum(1, (m + sd)[x]), color="r", alpha=0.2,
+                        label="mean +- 1 std")
+        ax.plot(x, m[x], "r", lw=2.2, label="mean")
+    ax.set_xlabel("frame")
+    ax.set_ylabel("epsilon (bounds: the run's largest errors)")
+    ax.set_ylim(0, 1.02)
+    ax.set_title(f"servo: {summary['trials']} trials, {summary['perception']} + {summary['law']}: "
+                 f"start {summary['mean_start_eps']:.3f}, final {summary['mean_final_eps']:.3f}",
+                 fontsize=9)
+    ax.legend(loc="lower right", fontsize=8)
+    ax.grid(alpha=0.3)
+    for tr in results:
+        s = [f.s for f in tr.frames]
+        y = [100 * f.lateral for f in tr.frames]
+        bx.plot(s, y, lw=0.8)
+    bx.axhline(0, color="k", lw=0.5)
+    bx.set_xlabel("distance along the row [m]")
+    bx.set_ylabel("true lateral offset [cm]")
+    bx.set_title(f"final |lateral| mean {summary['final_lateral_cm_mean']:.2f} cm, |heading| mean "
+                 f"{summary['final_heading_deg_mean']:.2f} deg", fontsize=9)
+    bx.grid(alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+
+
+def _plot_exit(results, summary, scenario, path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, (ax, bx) = plt.subplots(1, 2, figsize=(12, 4.5))
+    L = scenario.field.row_length
+    for tr in results:
+        s = np.array([f.s for f in tr.frames])
+        y = np.array([100 * f.lateral for f in tr.frames])
+        sel = s > L - 3.0
+        ex = np.array([f.state == RowState.EXITING.value for f in tr.frames])
+        ax.plot(s[sel] - L, y[sel], lw=0.8, color="0.4")
+        ax.plot((s - L)[sel & ex], y[sel & ex], lw=1.2, color="tab:orange")
+        ax.plot(s[-1] - L, y[-1], "k.", ms=5)
+    ax.axvline(0, color="g", lw=1, label="row end")
+    ax.axhline(0, color="k", lw=0.5)
+    ax.set_xlabel("distance past the row's end [m]")
+    ax.set_ylabel("lateral offset from the row line [cm]")
+    ax.set_title("paths (orange: EXITING, dot: halt)", fontsize=9)
+    ax.legend(fontsize=8)
+    ax.grid(alpha=0.3)
+    h = [math.degrees(tr.frames[-1].heading) for tr in results]
+    d = [100 * tr.frames[-1].lateral for tr in results]
+    bx.scatter(d, h, c="tab:blue")
+    bx.add_patch(plt.Rectangle((-3, -1.5), 6, 3, fill=False, ls="--", color="g",
+                               label="target: 3 cm, 1.5 deg"))
+    bx.set_xlabel("final lateral displacement [cm]")
+    bx.set_ylabel("final heading [deg]")
+    bx.set_title(f"exit: {summary['trials']} trials, {summary['perception']} + {summary['law']}, "
+                 f"halted {summary['halted']}: max {summary['max_heading_deg']:.2f} deg / "
+                 f"{summary['max_displacement_cm']:.2f} cm, mean {summary['mean_heading_deg']:.2f} "
+                 f"deg / {summary['mean_displacement_cm']:.2f} cm", fontsize=8)
+    lim = max(4.0, 1.2 * max(abs(x) for x in d)) if d else 4.0
+    bx.set_xlim(-lim, lim)
+    hl = max(2.0, 1.2 * max(abs(x) for x in h)) if h else 2.0
+    bx.set_ylim(-hl, hl)
+    bx.axhline(0, color="k", lw=0.5)
+    bx.axvline(0, color="k", lw=0.5)
+    bx.legend(fontsize=8)
+    bx.grid(alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+
+
+def summary_line(s: dict) -> str:
+    if s["experiment"] == "servo":
+        return (f"servo {s['perception']}+{s['law']} {s['trials']} trials: eps start "
+                f"{s['mean_start_eps']:.3f} final {s['mean_final_eps']:.3f}, settle "
+                f"{s['frames_to_settle']:.1f} frames, final lateral {s['final_lateral_cm_mean']:.2f}"
+                f"/{s['final_lateral_cm_max']:.2f} cm, heading {s['final_heading_deg_mean']:.2f}/"
+                f"{s['final_heading_deg_max']:.2f} deg (mean/max), lost {s['lost_frames']}, render "
+                f"{s['render_fps']:.0f} frames/s")
+    return (f"exit {s['perception']}+{s['law']} {s['trials']} trials: halted {s['halted']}, heading "
+            f"{s['mean_heading_deg']:.2f}/{s['max_heading_deg']:.2f} deg, displacement "
+            f"{s['mean_displacement_cm']:.2f}/{s['max_displacement_cm']:.2f} cm (mean/max)")

@@ -1,0 +1,202 @@
+"""The closed loop in the simulator: render -> perception -> controller -> state machine -> robot.
+
+Perception ``unet`` runs the shipped model through ``RowPerception.process`` (the segmentation
+node's and the row detector node's code path: segmentation, triangle scan, EOR filter);
+``oracle`` runs the same scan and EOR filter on the true label mask, which separates control from
+perception. The controller and the row-end state machine are the nodes' library classes.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..control.params import IbvsParams, PLawParams, RobotLimits, StateMachineParams
+from ..control.plaw import PaperPController
+from ..control.state_machine import RowState, RowStateMachine
+from ..evaluation.metric import P_MAX_FIXED, THETA_MAX_FIXED
+from .field import Field
+from .render import Camera, Renderer
+from .robot import Robot
+from .scenario import Scenario
+
+PERCEPTIONS = ("unet", "oracle")
+LAWS = ("ibvs", "p")
+
+
+def make_perception(kind: str, threads: int = 1, model: str | None = None):
+    """The RowPerception of ``kind`` (``oracle``: no network, the scan reads true masks)."""
+    from ..perception.pipeline import PerceptionConfig, RowPerception
+
+    if kind not in PERCEPTIONS:
+        raise ValueError(f"perception must be one of {PERCEPTIONS}, got {kind!r}")
+    if kind == "unet":
+        return RowPerception(PerceptionConfig(detector="unet", model=model, threads=threads))
+    return RowPerception(PerceptionConfig(detector="exg"))  # segmenter unused: process_mask only
+
+
+def make_controller(law: str, v: float, camera: Camera, limits: RobotLimits | None = None):
+    limits = limits or RobotLimits()
+    if law == "p":
+        return PaperPController(PLawParams(v=v, limits=limits))
+    if law == "ibvs":
+        from ..control.ibvs import IbvsController
+
+        return IbvsController(IbvsParams(v=v, camera=camera.scan_intrinsics,
+                                         mounting=camera.mounting, limits=limits))
+    raise ValueError(f"law must be one of {LAWS}, got {law!r}")
+
+
+@dataclass
+class Frame:
+    t: float
+    pose: tuple
+    s: float               # [m] along the central row
+    lateral: float         # [m] from the nearest row (or its line beyond the end), left +
+    heading: float         # [rad] to the row
+    state: str
+    valid: bool
+    dtheta: float          # [deg] |detected - true| (nan: no detection)
+    dp: float              # [px]
+    has_truth: bool
+    cmd: tuple
+    row: int = 0           # index of the nearest row (Field.central: the start row)
+
+
+@dataclass
+class TrialResult:
+    frames: list[Frame] = field(default_factory=list)
+    final_state: str = ""
+    halted: bool = False
+    render_s: float = 0.0
+    renders: int = 0
+    start: tuple = ()
+    images: list = field(default_factory=list)
+
+
+def row_line_offsets(fld: Field, pose) -> tuple[float, float, float]:
+    """(s, lateral, heading) against the central row, or beyond its end against its tangent
+    line at the end (the row line the exit is judged against)."""
+    s, lat, head = fld.pose_in_row(pose)
+    L = fld.cfg.row_length
+    if s <= L or fld.straight:
+        return s, lat, head
+    (px, py), phi = fld.row_point(L, 0.0), L / fld.R
+    dx, dy = pose[0] - px, pose[1] - py
+    along = dx * math.cos(phi) + dy * math.sin(phi)
+    lat = -dx * math.sin(phi) + dy * math.cos(phi)
+    head = math.atan2(math.sin(pose[2] - phi), math.cos(pose[2] - phi))
+    return L + along, lat, head
+
+
+def run_trial(scenario: Scenario, seed: int, perception, kind: str = "unet", law: str = "ibvs",
+              mode: str = "servo", sm_params: StateMachineParams | None = None,
+              keep_images: int = 0, start: tuple | None = None) -> TrialResult:
+    """One trial in a new field (seeded): ``servo`` stops when the exit starts (or the row's end
+    comes under the camera); ``exit`` runs until the robot has halted."""
+    rng = np.random.default_rng(seed)
+    fld = Field(scenario.field, seed=seed)
+    cam = Camera(scenario.camera)
+    ren = Renderer(fld, cam, seed=seed)
+    if start is None:
+        lat = rng.uniform(*scenario.start.lateral)
+        head = math.radians(rng.uniform(*scenario.start.heading_deg))
+        start = (lat, head)
+    pose0 = fld.start_pose(start[0], start[1], scenario.start.along)
+    rc = scenario.robot
+    robot = Robot(pose0, rc, seed=seed)
+    limits = RobotLimits(max_v=rc.max_v, max_omega=rc.max_omega)
+    ctrl = make_controller(law, rc.v, cam, limits)
+    rate = scenario.camera.rate_hz
+    smp = sm_params or StateMachineParams(rate_hz=max(10.0, rate), limits=limits)
+    sm = RowStateMachine(smp, controller=ctrl)
+    perception.reset()
+    dt = 1.0 / rate
+    res = TrialResult(start=start)
+    L = scenario.field.row_length
+    t_max = (L - scenario.start.along) / max(rc.v, 0.05) + (40.0 if mode == "exit" else 5.0)
+    k = 0
+    while k * dt <= t_max:
+        t = k * dt
+        pose = robot.pose
+        t0 = time.perf_counter()
+        img = ren.render(pose)
+        res.render_s += time.perf_counter() - t0
+        res.renders += 1
+        if kind == "unet":
+            _, det = perception.process(img)
+        else:
+            det = perception.process_mask(ren.label(pose))
+        gt = ren.true_row(pose)
+        if hasattr(sm, "on_odom"):
+            _feed_odom(sm, robot, t)
+        sm.on_row(det, t)
+        cmd = sm.command(t)
+        robot.command(cmd.v, cmd.omega, t)
+        s, lat, head = row_line_offsets(fld, pose)
+        row = int(np.argmin(np.abs(fld.offsets - lat)))
+        lat -= float(fld.offsets[row])
+        if det.valid and gt is not None:
+            dth = abs(det.theta_deg - gt.theta_deg)
+            dp = abs(det.bottom_x - gt.bottom_x)
+        else:
+            dth = dp = math.nan
+        state = sm.state.value
+        res.frames.append(Frame(t, pose, s, lat, head, state, bool(det.valid), dth, dp,
+                                gt is not None, (cmd.v, cmd.omega), row))
+        if keep_images and len(res.images) < keep_images:
+            res.images.append((img, det, gt))
+        if mode == "servo" and (state == RowState.EXITING.value
+                                or s > L - _bottom_distance(cam)):
+            break
+        if state == RowState.HALTED.value and robot.stopped and cmd.v == 0.0 and cmd.omega == 0.0:
+            res.halted = True
+            break
+        robot.step(dt)
+        k += 1
+    res.final_state = sm.state.value
+    return res
+
+
+def _feed_odom(sm, robot: Robot, t: float) -> None:
+    x, y, yaw = robot.odom
+    try:
+        sm.on_odom(x, y, t, yaw=yaw)
+    except TypeError:
+        sm.on_odom(x, y, t)
+
+
+def _bottom_distance(cam: Camera) -> float:
+    """Ground distance ahead of base_link seen at the image bottom [m]."""
+    from ..control.geometry import ground_distance_of_row
+
+    return ground_distance_of_row(cam.height - 1.0, cam.mounting, _full_intrinsics(cam))
+
+
+def _full_intrinsics(cam: Camera):
+    from ..control.params import CameraIntrinsics
+
+    c = cam.cfg
+    return CameraIntrinsics(fx=c.fx, fy=c.fy, cx=c.cx, cy=c.cy, width=c.width, height=c.height)
+
+
+def frame_eps(dtheta: np.ndarray, dp: np.ndarray, theta_max: float, p_max: float) -> np.ndarray:
+    """Per-frame epsilon 1 - (dtheta/theta_max + dp/p_max)/2; a frame without a row scores 0."""
+    fail = ~(np.isfinite(dtheta) & np.isfinite(dp))
+    t = np.where(fail, theta_max, dtheta)
+    p = np.where(fail, p_max, dp)
+    tn = np.clip(t / theta_max, 0, 1) if theta_max > 0 else np.zeros_like(t)
+    pn = np.clip(p / p_max, 0, 1) if p_max > 0 else np.zeros_like(p)
+    return 1.0 - 0.5 * (tn + pn)
+
+
+def run_bounds(trials: list[TrialResult]) -> tuple[float, float]:
+    """The whole run's largest finite errors (eps_paper's bounds), fixed bounds as fallback."""
+    th = [f.dtheta for tr in trials for f in tr.frames if f.has_truth and math.isfinite(f.dtheta)]
+    dp = [f.dp for tr in trials for f in tr.frames if f.has_truth and math.isfinite(f.dp)]
+    tmax = max(th) if th and max(th) > 0 else THETA_MAX_FIXED
+    pmax = max(dp) if dp and max(dp) > 0 else P_MAX_FIXED
+    return float(tmax), float(pmax)

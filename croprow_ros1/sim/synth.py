@@ -1,0 +1,76 @@
+"""`croprow synth`: a CRDLD-layout data set (image/, label/) rendered by the simulator."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from .. import SCAN_SIZE
+from .field import Field
+from .render import Camera, Renderer
+from .scenario import CROPS, LIGHTS, SOILS, Scenario
+
+#: images rendered per field before a new one is drawn
+PER_FIELD = 10
+
+
+def _varied(scenario: Scenario, rng: np.random.Generator, vary: bool) -> Scenario:
+    """The scenario, or (``vary``) a random field variation around it."""
+    if not vary:
+        return scenario
+    f = scenario.field
+    crop = str(rng.choice(CROPS))
+    maize = crop == "maize"
+    fld = replace(
+        f, crop=crop,
+        row_spacing=float(rng.uniform(0.6, 0.8) if maize else rng.uniform(0.45, 0.55)),
+        plant_spacing=float(rng.uniform(0.12, 0.2) if maize else rng.uniform(0.15, 0.25)),
+        plant_size=float(rng.uniform(0.06, 0.2) if maize else rng.uniform(0.04, 0.14)),
+        curvature_radius=float(math.inf if rng.random() < 0.6
+                               else rng.choice([-1, 1]) * rng.uniform(15, 60)),
+        gap_fraction=float(rng.choice([0.0, 0.0, 0.15, 0.3])),
+        weed_density=float(rng.choice([0.0, 0.0, 10.0, 40.0])),
+        soil=str(rng.choice(SOILS)), light=str(rng.choice(LIGHTS)),
+        shadows=bool(rng.random() < 0.4), row_length=max(f.row_length, 8.0))
+    cam = replace(scenario.camera, tilt_deg=float(rng.uniform(28, 42)),
+                  mount_height=float(rng.uniform(0.8, 1.2)))
+    return replace(scenario, field=fld, camera=cam)
+
+
+def synthesize(n: int, out: str | Path, scenario: Scenario | None = None, seed: int = 0,
+               vary: bool = True, progress=None) -> int:
+    """Render ``n`` frames at random poses along the rows; returns the number written."""
+    if n < 1:
+        raise ValueError(f"--n must be >= 1, got {n}")
+    out = Path(out)
+    (out / "image").mkdir(parents=True, exist_ok=True)
+    (out / "label").mkdir(parents=True, exist_ok=True)
+    rng = np.random.default_rng(seed)
+    base = scenario or Scenario()
+    written = 0
+    ren = fld = None
+    i = 0
+    while written < n and i < 3 * n:
+        if i % PER_FIELD == 0:
+            sc = _varied(base, rng, vary)
+            fld = Field(sc.field, seed=seed * 100003 + i)
+            ren = Renderer(fld, Camera(sc.camera), seed=seed + i)
+        L = fld.cfg.row_length
+        s = rng.uniform(0.0, L - 0.5)
+        pose = fld.start_pose(rng.uniform(-0.12, 0.12), math.radians(rng.uniform(-12, 12)), s)
+        img = ren.render(pose)
+        label = ren.label(pose)
+        i += 1
+        if not label.any():
+            continue
+        img = cv2.resize(img, (SCAN_SIZE, SCAN_SIZE), interpolation=cv2.INTER_AREA)
+        cv2.imwrite(str(out / "image" / f"{written}.jpg"), img, [cv2.IMWRITE_JPEG_QUALITY, 92])
+        cv2.imwrite(str(out / "label" / f"{written}.png"), label)
+        written += 1
+        if progress and written % 100 == 0:
+            progress(f"{written}/{n}")
+    return written
