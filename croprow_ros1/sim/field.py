@@ -251,13 +251,13 @@ class Field:
             size = rng.uniform(0.01, 0.05) * px
             col = tuple(float(v) for v in np.array((40, 120, 85)) * rng.uniform(0.7, 1.25, 3))
             if rng.random() < 0.5:  # broadleaf: small rosette
-                for j in range(int(rng.integers(3, 6))):
+                for _j in range(int(rng.integers(3, 6))):
                     a = rng.uniform(0, 360)
                     off = 0.5 * size * np.array([math.cos(math.radians(a)), math.sin(math.radians(a))])
                     cv2.ellipse(tex, ((float(c[0] + off[0]), float(c[1] + off[1])),
                                       (float(size) + 1, float(0.45 * size) + 1), a), col, -1, cv2.LINE_AA)
             else:  # grass: thin blades
-                for j in range(int(rng.integers(3, 7))):
+                for _j in range(int(rng.integers(3, 7))):
                     a = rng.uniform(0, 2 * math.pi)
                     ln = size * rng.uniform(1.0, 2.0)
                     cv2.line(tex, (int(c[0]), int(c[1])),

@@ -102,7 +102,7 @@ class Renderer:
                                   borderValue=tuple(float(v) for v in self._ground_mean))
         hv = cam.horizon_v()
         if hv > -1:  # sky above the horizon (with a hazy band under it)
-            top = min(h, int(math.ceil(hv + 2)))
+            top = min(h, math.ceil(hv + 2))
             img[:top] = np.clip(self._sky, 0, 255).astype(np.uint8)
         self._draw_robot_shadow(img, pose)
         self._draw_plants(img, pose)
