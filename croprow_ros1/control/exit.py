@@ -30,3 +30,50 @@ class ExitManoeuvre:
             return ZERO
         t = max(0.0, t)
         return safe_twist(self.v, self.omega_eor * math.exp(-self.params.decay * t), self.limits)
+
+
+def circular_mean(angles) -> float:
+    """Mean direction [rad] of ``angles`` (nan when empty)."""
+    s = sum(math.sin(a) for a in angles)
+    c = sum(math.cos(a) for a in angles)
+    return math.atan2(s, c) if (s or c) else math.nan
+
+
+def wrap(a: float) -> float:
+    return math.atan2(math.sin(a), math.cos(a))
+
+
+class HeadingHoldExit:
+    """Exit that holds the row's heading on wheel odometry (better than the paper's open loop).
+
+    ``yaw_ref`` is the row's direction in the odometry frame: the mean odometry yaw over the last
+    follow window, when vision kept the robot on the row. During the exit, v is unchanged and
+    omega = heading_gain * (yaw_ref - yaw_odom), clamped to ``hold_max_omega``: the detection
+    noise of the last follow commands no longer steers the robot off the row line. Without a
+    fresh odometry yaw the command is zero (stale information stops the robot).
+    """
+
+    def __init__(self, v: float, yaw_ref: float, params: ExitParams | None = None,
+                 limits: RobotLimits | None = None):
+        self.params = params or ExitParams()
+        self.limits = limits or RobotLimits()
+        self.v = safe_twist(v, 0.0, self.limits).v
+        self.yaw_ref = float(yaw_ref) if math.isfinite(yaw_ref) else math.nan
+        self.omega_eor = 0.0
+
+    def done(self, t: float) -> bool:
+        return not t < self.params.duration
+
+    def command(self, t: float, yaw: float | None = None) -> Twist:
+        if self.done(t) or yaw is None or not math.isfinite(self.yaw_ref):
+            return ZERO
+        try:
+            yaw = float(yaw)
+        except (TypeError, ValueError):
+            return ZERO
+        if not math.isfinite(yaw):
+            return ZERO
+        p = self.params
+        omega = p.heading_gain * wrap(self.yaw_ref - yaw)
+        omega = max(-p.hold_max_omega, min(p.hold_max_omega, omega))
+        return safe_twist(self.v, omega, self.limits)

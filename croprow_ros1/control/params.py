@@ -16,6 +16,8 @@ from .. import SCAN_SIZE
 #: clearpath husky_velocity_controller caps (SPEC "Husky facts").
 HUSKY_MAX_V = 1.0       # [m/s]
 HUSKY_MAX_OMEGA = 2.0   # [rad/s]
+#: exit manoeuvres: hold the row heading on odometry (default) or the paper's decaying omega
+EXIT_MODES = ("hold", "decay")
 
 
 def _finite(name: str, value: float) -> float:
@@ -174,10 +176,18 @@ class ExitParams:
 
     decay: float = 0.01        # [1/s] lambda of the exponential decay, [0, 10]
     duration: float = 20.0     # [s] T_e, time from the exit's start to the halt, (0, 600]
+    mode: str = "hold"         # "hold": hold the row heading on wheel odometry (HeadingHoldExit,
+    #                            needs odom; without it the paper's exit), "decay": the paper's
+    heading_gain: float = 2.0  # [1/s] hold: omega = gain * heading error, (0, 20]
+    hold_max_omega: float = 0.5  # [rad/s] hold: |omega| limit, (0, 2]
 
     def __post_init__(self):
         _check_range("decay", self.decay, 0.0, 10.0)
         _check_range("duration", self.duration, 0.0, 600.0, lo_open=True)
+        if self.mode not in EXIT_MODES:
+            raise ValueError(f"mode must be one of {EXIT_MODES}, got {self.mode!r}")
+        _check_range("heading_gain", self.heading_gain, 0.0, 20.0, lo_open=True)
+        _check_range("hold_max_omega", self.hold_max_omega, 0.0, HUSKY_MAX_OMEGA, lo_open=True)
 
 
 @dataclass(frozen=True)

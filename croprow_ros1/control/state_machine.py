@@ -29,7 +29,7 @@ from typing import NamedTuple
 import numpy as np
 
 from ..perception.detection import RowDetection
-from .exit import ExitManoeuvre
+from .exit import ExitManoeuvre, HeadingHoldExit, circular_mean
 from .params import StateMachineParams
 from .twist import ZERO, Twist, safe_twist
 
@@ -95,6 +95,28 @@ class RowStateMachine:
         self._exit: ExitManoeuvre | None = None
         self._exit_elapsed = 0.0
         self._exit_resumed = math.nan
+        self._odom_pose: tuple[float, float, float, float] | None = None  # (time, x, y, yaw)
+        self._yaw_hist: deque[tuple[float, float]] = deque(maxlen=2000)  # FOLLOWING odom yaw
+
+    def on_odom(self, x: float, y: float, now: float, yaw: float | None = None) -> None:
+        """Wheel odometry at ``now``: base_link (x, y) [m] and ``yaw`` [rad] in the odom frame.
+        While FOLLOWING the yaw is kept for the heading-hold exit (``exit.mode`` "hold")."""
+        if not self._tick(now):
+            return
+        vals = (_num(x), _num(y), _num(yaw) if yaw is not None else math.nan)
+        if not all(math.isfinite(v) for v in vals):
+            self._odom_pose = None
+            return
+        self._odom_pose = (self._now, *vals)
+        if self._state == RowState.FOLLOWING:
+            self._yaw_hist.append((self._now, vals[2]))
+
+    def odom_yaw(self) -> float | None:
+        """The odometry yaw when fresh (at most ``follow_timeout`` old), else None."""
+        o = self._odom_pose
+        if o is None or self._now - o[0] > self.params.follow_timeout:
+            return None
+        return o[3]
 
     def on_row(self, det: RowDetection | None, now: float) -> RowState:
         """A CropRow arrived at ``now`` (``None``: a message that could not be decoded)."""
@@ -161,6 +183,8 @@ class RowStateMachine:
                 return ZERO  # no follow twist since (re)acquiring the row
             return safe_twist(*self._follow, limits)
         if self._state == RowState.EXITING and self._exit is not None:
+            if isinstance(self._exit, HeadingHoldExit):
+                return self._exit.command(self.exit_elapsed, self.odom_yaw())
             return self._exit.command(self.exit_elapsed)
         return ZERO
 
@@ -227,10 +251,25 @@ class RowStateMachine:
         if window > 0.0:
             recent = [w for t, w in self._follow_hist if t >= self._now - window]
             omega = sum(recent) / len(recent) if recent else omega
-        self._exit = ExitManoeuvre(v, omega, self.params.exit, self.params.limits)
+        hold = self._hold_heading(window)
+        if hold is not None:
+            self._exit = HeadingHoldExit(v, hold, self.params.exit, self.params.limits)
+            reason = f"end of row (holding heading {math.degrees(hold):+.2f} deg on odometry)"
+        else:
+            self._exit = ExitManoeuvre(v, omega, self.params.exit, self.params.limits)
+            reason = f"end of row (omega_EOR={omega:+.3f} rad/s)"
         self._exit_elapsed = 0.0
         self._exit_resumed = self._now
-        self._go(RowState.EXITING, f"end of row (omega_EOR={omega:+.3f} rad/s)")
+        self._go(RowState.EXITING, reason)
+
+    def _hold_heading(self, window: float) -> float | None:
+        """The row's heading in the odom frame for the hold exit: the mean odometry yaw over the
+        last ``window`` (at least 0.5 s) of following; None without fresh odometry."""
+        if self.params.exit.mode != "hold" or self.odom_yaw() is None:
+            return None
+        w = max(0.5, window)
+        recent = [yaw for t, yaw in self._yaw_hist if t >= self._now - w]
+        return circular_mean(recent) if len(recent) >= 3 else None
 
     def _watchdog(self) -> None:
         p, now, state = self.params, self._now, self._state

@@ -75,6 +75,7 @@ class TrialResult:
     renders: int = 0
     start: tuple = ()
     images: list = field(default_factory=list)
+    transitions: list = field(default_factory=list)
 
 
 def row_line_offsets(fld: Field, pose) -> tuple[float, float, float]:
@@ -158,6 +159,7 @@ def run_trial(scenario: Scenario, seed: int, perception, kind: str = "unet", law
         robot.step(dt)
         k += 1
     res.final_state = sm.state.value
+    res.transitions = list(sm.transitions)
     return res
 
 

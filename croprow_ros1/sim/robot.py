@@ -28,11 +28,10 @@ class Robot:
         self._cmd = (0.0, 0.0)
 
     def command(self, v: float, omega: float, t: float | None = None) -> None:
-        """A cmd_vel at time ``t`` (default: now); non-finite values are taken as zero."""
-        v = float(v) if math.isfinite(v) else 0.0
-        omega = float(omega) if math.isfinite(omega) else 0.0
+        """A cmd_vel at time ``t`` (default: now); a non-finite component zeroes the twist."""
+        v, omega = float(v), float(omega)
         if not (math.isfinite(v) and math.isfinite(omega)):
-            v = omega = 0.0
+            v = omega = 0.0  # a twist with an undefined half is not trusted at all
         self._queue.append((self.t if t is None else float(t), v, omega))
 
     def step(self, dt: float) -> None:

@@ -138,7 +138,7 @@ class RobotConfig:
     max_alpha: float = 3.0           # [rad/s^2]
     odom_v_scale: float = 0.01       # [-] wheel-odometry scale error on distance
     odom_omega_scale: float = 0.02   # [-] wheel-odometry scale error on yaw rate (skid steer)
-    odom_omega_bias: float = 0.002   # [rad/s] wheel-odometry yaw-rate bias
+    odom_omega_bias: float = 0.001   # [rad/s] wheel-odometry yaw-rate bias
     odom_noise: float = 0.005        # [rad/s] std of the odometry yaw-rate noise
 
     def __post_init__(self):
