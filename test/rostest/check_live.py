@@ -18,12 +18,13 @@ import cv2
 import rospy
 import rostest
 from croprow_ros1.msg import CropRow
-from croprow_ros1.nodes.ros_image import detection_to_msg, numpy_to_image
-from croprow_ros1.perception.detection import RowDetection
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from dynamic_reconfigure.client import Client
 from geometry_msgs.msg import Twist
 from sensor_msgs.msg import Image
+
+from croprow_ros1.nodes.ros_image import detection_to_msg, numpy_to_image
+from croprow_ros1.perception.detection import RowDetection
 
 NAMES = {'segmentation': 'segmentation: crop_row_mask', 'row_detector': 'row_detector: crop_row',
          'controller': 'controller: follow twist',
@@ -119,7 +120,7 @@ class LiveTuningTest(unittest.TestCase):
         start = time.monotonic()
         self.publish(3.0)
         for node in NAMES:
-            status, values = self.status_of(node, newer_than=start + 1.0)
+            status, _ = self.status_of(node, newer_than=start + 1.0)
             self.assertEqual(status.hardware_id, 'croprow_ros1')
             self.assertEqual(status.level, DiagnosticStatus.OK, f'{node}: {status.message}')
         _, seg = self.status_of('segmentation')

@@ -68,7 +68,7 @@ def test_every_tunable_default_is_inside_its_reconfigure_bounds(node):
     cls, _ = NODES[node]
     names = [name for name, *_ in tunable(cls)]
     assert names, node
-    for name, _kind, default, spec in tunable(cls):
+    for _name, _kind, default, spec in tunable(cls):
         assert spec.lo is None or default >= spec.lo
         assert spec.hi is None or default <= spec.hi
 
