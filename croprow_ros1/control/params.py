@@ -30,11 +30,13 @@ D435I_FOCAL_PX = 610.0
 EXIT_MODES = ("hold", "decay")
 
 
-def d435i_k(width: int = D435I_WIDTH) -> list[float]:
-    """Row-major K of the nominal D435i colour camera at ``width`` px (square pixels, focal
-    length scaled from 610 px at 640 px, principal point at the centre of a 4:3 image)."""
+def d435i_k(width: int = D435I_WIDTH, height: int | None = None) -> list[float]:
+    """Row-major K of the nominal D435i colour camera at ``width`` x ``height`` px (square
+    pixels, focal length scaled from 610 px at 640 px width, principal point at the image
+    centre; ``height`` defaults to the 4:3 one)."""
     f = D435I_FOCAL_PX * width / D435I_WIDTH
-    height = width * D435I_HEIGHT / D435I_WIDTH
+    if height is None:
+        height = width * D435I_HEIGHT / D435I_WIDTH
     return [f, 0.0, (width - 1) / 2.0, 0.0, f, (height - 1) / 2.0, 0.0, 0.0, 1.0]
 
 

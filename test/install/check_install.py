@@ -34,6 +34,7 @@ def main() -> int:
     from sensor_msgs.msg import CameraInfo, CompressedImage, Image
 
     import croprow_ros1
+    from croprow_ros1.control.params import d435i_k
 
     print('check_install: croprow_ros1 from', Path(croprow_ros1.__file__).parent, flush=True)
     rospy.init_node('check_install', anonymous=True)
@@ -73,8 +74,7 @@ def main() -> int:
         info = CameraInfo()
         info.header.stamp, info.header.frame_id = stamp, 'camera_color_optical_frame'
         info.width, info.height = w, h
-        f = 610.0 * w / 640.0
-        info.K = [f, 0.0, (w - 1) / 2.0, 0.0, f, (h - 1) / 2.0, 0.0, 0.0, 1.0]
+        info.K = d435i_k(w, h)
         info_pub.publish(info)
         if a.compressed:
             msg = CompressedImage()

@@ -7,7 +7,9 @@ once the bag's images are over (stale input), SAFE_STOP with zero twists from th
 
 Private parameters: ~image_topic, ~crop_row_topic, ~cmd_vel_topic, ~row_state_topic,
 ~image_dir (its image count is the expected number of frames), ~min_valid_share [0, 1],
-~max_v [m/s], ~max_omega [rad/s], ~timeout (wall-clock seconds to wait).
+~max_v [m/s], ~max_omega [rad/s], ~timeout (wall-clock seconds to wait), ~golden
+(golden_rows.yaml), ~golden_key, ~golden_tol_deg, ~golden_tol_px: every frame's row must be its
+image's golden row within these tolerances.
 """
 
 import math
@@ -20,6 +22,7 @@ import rospy
 import rostest
 from croprow_ros1.msg import CropRow, RowState
 from geometry_msgs.msg import Twist
+from golden_check import golden_mismatches
 from sensor_msgs.msg import Image
 from wall_wait import wait_until
 
@@ -29,7 +32,9 @@ class PipelineBagTest(unittest.TestCase):
     def setUpClass(cls):
         rospy.init_node('check_pipeline')
         get = rospy.get_param
-        image_dir = get('~image_dir')
+        image_dir = cls.image_dir = get('~image_dir')
+        cls.golden, cls.golden_key = get('~golden'), get('~golden_key')
+        cls.tol_deg, cls.tol_px = float(get('~golden_tol_deg')), float(get('~golden_tol_px'))
         cls.expected = len([f for f in os.listdir(image_dir)
                             if f.lower().endswith(('.jpg', '.jpeg', '.png'))])
         cls.min_valid_share = float(get('~min_valid_share', 0.75))
@@ -94,6 +99,14 @@ class PipelineBagTest(unittest.TestCase):
                          sorted(self.image_stamps))
         for r in self.rows:
             self.assertEqual((r.width, r.height), (512, 512))
+
+    def test_rows_are_the_golden_rows(self):
+        if not self.golden:
+            self.skipTest('no golden rows given (another model: golden:="")')
+        with self.lock:
+            bad = golden_mismatches(self.rows, self.image_stamps, self.image_dir, self.golden,
+                                    self.golden_key, self.tol_deg, self.tol_px)
+        self.assertFalse(bad, 'rows off their golden values:\n' + '\n'.join(bad))
 
     def test_valid_share(self):
         self.assertTrue(self.rows)

@@ -3,7 +3,9 @@
 
 Private parameters: ~image_topic (the camera topic the bag plays), ~crop_row_topic,
 ~image_dir (fixture images: their count is the expected number of frames), ~min_valid_share
-(lowest accepted share of valid detections, [0, 1]), ~timeout (wall-clock seconds to wait).
+(lowest accepted share of valid detections, [0, 1]), ~timeout (wall-clock seconds to wait),
+~golden (golden_rows.yaml), ~golden_key (its section), ~golden_tol_deg, ~golden_tol_px: every
+frame's row must be its image's golden row within these tolerances.
 """
 
 import math
@@ -15,6 +17,7 @@ import unittest
 import rospy
 import rostest
 from croprow_ros1.msg import CropRow
+from golden_check import golden_mismatches
 from sensor_msgs.msg import Image
 from wall_wait import wait_until
 
@@ -32,7 +35,12 @@ class RowDetectorBagTest(unittest.TestCase):
         image_dir = rospy.get_param('~image_dir')
         cls.expected = len([f for f in os.listdir(image_dir)
                             if f.lower().endswith(('.jpg', '.jpeg', '.png'))])
+        cls.image_dir = image_dir
         cls.min_valid_share = float(rospy.get_param('~min_valid_share', 0.5))
+        cls.golden = rospy.get_param('~golden')
+        cls.golden_key = rospy.get_param('~golden_key')
+        cls.tol_deg = float(rospy.get_param('~golden_tol_deg'))
+        cls.tol_px = float(rospy.get_param('~golden_tol_px'))
         timeout = float(rospy.get_param('~timeout', 60.0))
         cls.lock = threading.Lock()
         cls.image_stamps, cls.rows = [], []
@@ -77,6 +85,12 @@ class RowDetectorBagTest(unittest.TestCase):
             self.assertLessEqual(abs(r.lateral_offset_norm), 1.0)
             self.assertAlmostEqual(math.degrees(r.heading_error_rad), r.heading_error_deg, places=3)
             self.assertAlmostEqual(r.lateral_offset_px, r.bottom_x - r.width / 2.0, places=3)
+
+    def test_rows_are_the_golden_rows(self):
+        with self.lock:
+            bad = golden_mismatches(self.rows, self.image_stamps, self.image_dir, self.golden,
+                                    self.golden_key, self.tol_deg, self.tol_px)
+        self.assertFalse(bad, 'rows off their golden values:\n' + '\n'.join(bad))
 
     def test_valid_share(self):
         self.assertTrue(self.rows)

@@ -51,10 +51,11 @@ def image_stamps_ns(count: int, period: float, lead_in: float, start_ns: int = S
 
 
 def camera_matrix(width: int, height: int) -> list[float]:
-    """Row-major K of a RealSense D435i-like colour camera: fx = fy = 610 px at 640 px width,
-    scaled to the image width, principal point at the image centre."""
-    f = 610.0 * width / 640.0  # square pixels
-    return [f, 0.0, (width - 1) / 2.0, 0.0, f, (height - 1) / 2.0, 0.0, 0.0, 1.0]
+    """Row-major K of the nominal RealSense D435i colour camera (croprow_ros1's one definition:
+    fx = fy = 610 px at 640 px width, scaled; principal point at the image centre)."""
+    from croprow_ros1.control.params import d435i_k
+
+    return d435i_k(width, height)
 
 
 def write_bag(image_dir: str, bag_path: str, topic: str, period: float = 0.2,

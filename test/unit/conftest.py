@@ -2,22 +2,12 @@
 
 import importlib
 import os
+import sys
 from pathlib import Path
 
 import pytest
 
 FIXTURES = Path(__file__).resolve().parents[1] / "fixtures"
-
-
-@pytest.fixture(scope="session")
-def crdld_dir() -> Path:
-    return FIXTURES / "crdld"
-
-
-@pytest.fixture(scope="session")
-def maize_dir() -> Path:
-    return FIXTURES / "maize"
-
 
 # ---- required modules: a missing one is a failure, not a skip --------------------------------
 # run_tests.sh and CI set CROPROW_REQUIRE_ROS=1 and CROPROW_REQUIRE_VISP=1: there, the ROS Python
@@ -74,3 +64,14 @@ def pytest_runtest_makereport(item, call):
 def pytest_make_collect_report(collector):
     outcome = yield
     _fail_required_skip(outcome.get_result())
+
+
+@pytest.fixture(autouse=True)
+def _no_flush_to_zero_leak():
+    """segmentation.train sets torch's process-wide flush-denormal mode (for speed); reset it
+    after each test so that tests running later (hypothesis floats, IBVS) see IEEE arithmetic
+    whatever the order."""
+    yield
+    torch = sys.modules.get("torch")
+    if torch is not None:
+        torch.set_flush_denormal(False)

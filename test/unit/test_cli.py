@@ -1,6 +1,7 @@
 """The `croprow` command line end to end on CRDLD fixture images."""
 
 import csv
+import json
 import shutil
 import subprocess
 import sys
@@ -74,14 +75,34 @@ def test_evaluate_on_label_masks(crdld_dir, tmp_path, capsys):
     assert main(["evaluate", "--dataset", str(crdld_dir), "--masks", str(crdld_dir / "label"),
                  "--images-per-class", "2", "--out", str(out)]) == 0
     printed = capsys.readouterr().out
-    assert '"eps_paper"' in printed
-    assert (out / "report.md").exists() and (out / "per_image.csv").exists()
+    summary = json.loads(printed[printed.index("{"):printed.rindex("}") + 1])
+    assert (out / "report.md").exists()
+    with open(out / "per_image.csv", newline="") as f:
+        rows = list(csv.DictReader(f))
+    assert len(rows) == summary["n"] == 8 and summary["n_failures"] == 0
+    dth = [float(r["dtheta"]) for r in rows]
+    dp = [float(r["dp"]) for r in rows]
+    for r in rows:  # the errors are the detection against the ground truth
+        assert float(r["dtheta"]) == pytest.approx(
+            abs(float(r["det_theta_deg"]) - float(r["gt_theta_deg"])), abs=2e-4)
+        assert float(r["dp"]) == pytest.approx(
+            abs(float(r["det_bottom_x"]) - float(r["gt_bottom_x"])), abs=2e-3)
+    # eps_fixed (bounds 90 deg, 512 px) and eps_paper (the set's own maxima), from the rows
+    fixed = 1 - sum(t / 90 + p / 512 for t, p in zip(dth, dp)) / (2 * len(rows))
+    paper = 1 - sum(t / max(dth) + p / max(dp) for t, p in zip(dth, dp)) / (2 * len(rows))
+    assert summary["eps_fixed"] == pytest.approx(fixed, abs=1e-4)
+    assert summary["eps_paper"] == pytest.approx(paper, abs=1e-4)
+    assert summary["theta_max"] == pytest.approx(max(dth)) and summary["offset_max"] == \
+        pytest.approx(max(dp))
+    assert summary["theta_median"] < 1.0  # the scan on the label masks finds the labelled rows
 
 
 def test_bench_scan_prints_figures(capsys, tmp_path):
     assert main(["bench", "--stage", "scan", "--n", "50", "--json", str(tmp_path / "b.json")]) == 0
-    assert "median" in capsys.readouterr().out
-    assert "scan_ms" in (tmp_path / "b.json").read_text()
+    printed = capsys.readouterr().out
+    b = json.loads((tmp_path / "b.json").read_text())
+    assert b["n"] == 50 and 0.0 < b["scan_ms"] <= b["scan_ms_p90"] < 1000.0
+    assert f"median {b['scan_ms']:.3f} ms" in printed
 
 
 def test_console_entry_point_help():

@@ -14,6 +14,7 @@ from croprow_ros1.nodes.row_detector import (
     RowDetectorParams,
     draw_overlay,
 )
+from croprow_ros1.perception.pipeline import PerceptionConfig, RowPerception
 
 FIXTURES = Path(__file__).resolve().parents[2] / 'fixtures' / 'crdld'
 
@@ -94,16 +95,25 @@ def test_draw_overlay_on_invalid_detection():
     assert out.shape == (512, 512, 3) and not np.shares_memory(out, img)
 
 
-def test_unet_detector_segments_in_process(tiny_model):
-    params = RowDetectorParams(detector='unet', model=str(tiny_model), threads=1)
-    core = RowDetector(params)
-    assert core.perception.segmenter is not None and params.input_topic == 'image'
-    bgr = cv2.imread(str(sorted((FIXTURES / 'image').glob('*.jpg'))[-1]))
-    det, overlay = core.process(numpy_to_image(bgr, 'bgr8'))
-    assert (det.width, det.height) == (512, 512)
-    assert overlay.shape == (512, 512, 3) and overlay.dtype == np.uint8
-    for name in ('theta_rad', 'offset_px', 'anchor_x', 'bottom_x'):
-        assert math.isfinite(getattr(det, name)) or not det.valid
+def test_unet_detector_is_the_library_perception_on_the_shipped_model():
+    """The node's 'unet' path (shipped model, in-process) gives the library's rows: the same
+    numbers as RowPerception on the same frames, every frame valid, plus the EOR filter."""
+    core = RowDetector(RowDetectorParams(detector='unet', threads=1))
+    assert params_input_topic('unet') == 'image'
+    library = RowPerception(PerceptionConfig(detector='unet', threads=1))
+    for path in sorted((FIXTURES / 'image').glob('*.jpg')):
+        bgr = cv2.imread(str(path))
+        det, overlay = core.process(numpy_to_image(bgr, 'bgr8'))
+        _, ref = library.detect_image(bgr)
+        assert det.valid and ref.valid, path.name
+        assert (det.theta_rad, det.bottom_x, det.anchor_x) == pytest.approx(
+            (ref.theta_rad, ref.bottom_x, ref.anchor_x), abs=1e-9), path.name
+        assert overlay.shape == (512, 512, 3) and overlay.dtype == np.uint8
+        assert det.eor_detected is False and det.shifts == 0  # mid-row frames
+
+
+def params_input_topic(detector):
+    return RowDetectorParams(detector=detector).input_topic
 
 
 def test_unet_detector_missing_model_fails_fast(tmp_path):

@@ -61,8 +61,11 @@ def test_refine_is_closer_on_tilted_rows():
     truth = math.degrees(math.atan2(30, H - 1))
     plain = triangle_scan(m)
     refined = triangle_scan(m, ScanParams(refine_px=6))
-    assert abs(refined.theta_deg - truth) <= abs(plain.theta_deg - truth) + 1e-6
-    assert abs(refined.bottom_x - 300) <= 1.0
+    # the paper's scan is off by the anchor's column quantisation (0.34 deg here) ...
+    assert abs(plain.theta_deg - truth) > 0.2
+    # ... the refit to the mask pixels recovers the drawn row (top x 270, bottom x 300)
+    assert abs(refined.theta_deg - truth) < 0.05
+    assert abs(refined.anchor_x - 270) < 0.2 and abs(refined.bottom_x - 300) < 0.2
 
 
 def test_probability_and_binary_masks_agree():

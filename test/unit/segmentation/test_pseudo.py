@@ -35,3 +35,24 @@ def test_flip_disagreement_is_dropped():
 def test_empty_prediction_is_dropped():
     z = np.zeros((512, 512), np.float32)
     assert pseudo_label(z, z, PseudoLabelParams())[0] is None
+
+
+def test_low_confidence_scan_is_dropped():
+    # rows only in the bottom 112 px: no anchor band holds a row, the scan falls back to the
+    # paper's fixed anchor and its confidence (0.42) is below min_confidence (0.5)
+    prob = rows(y_top=400)
+    label, why = pseudo_label(prob, prob.copy(), PseudoLabelParams())
+    assert label is None and why == "low confidence"
+    label, why = pseudo_label(prob, prob.copy(), PseudoLabelParams(min_confidence=0.4))
+    assert why != "low confidence"
+
+
+def test_mask_not_explained_by_lines_is_dropped():
+    prob = rows()
+    rng = np.random.default_rng(0)
+    ys, xs = rng.integers(0, 512, (2, 6000))
+    prob[ys, xs] = 1.0            # speckle the straight lines do not explain
+    label, why = pseudo_label(prob, prob.copy(), PseudoLabelParams())
+    assert label is None and why == "mask not explained by straight lines"
+    label, why = pseudo_label(prob, prob.copy(), PseudoLabelParams(min_explained=0.3))
+    assert label is not None and why == "ok"

@@ -1,0 +1,21 @@
+# Golden rows per fixture image: [heading_error_deg, bottom_x (scan px)], from
+# test/rostest/golden_rows.py (the node cores offline). exg: row_detector_bag.test;
+# pipeline: pipeline_bag.test (segmentation -> mono8 mask -> row_detector mask).
+exg:
+  0.jpg: [0.614, 257.93]
+  123.jpg: [32.997, 292.25]
+  160.jpg: [0.555, 230.15]
+  17.jpg: [16.712, 320.02]
+  201.jpg: [-5.341, 260.27]
+  249.jpg: [-14.392, 256.19]
+  42.jpg: [15.969, 289.35]
+  88.jpg: [-18.335, 230.6]
+pipeline:
+  0.jpg: [4.623, 322.19]
+  123.jpg: [4.31, 335.24]
+  160.jpg: [-0.005, 228.85]
+  17.jpg: [-1.086, 272.77]
+  201.jpg: [2.782, 305.77]
+  249.jpg: [5.741, 329.61]
+  42.jpg: [4.639, 301.34]
+  88.jpg: [-1.832, 243.06]

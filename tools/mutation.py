@@ -1,0 +1,154 @@
+#!/usr/bin/env python3
+"""Mutation testing of the core modules with mutmut (outside CI: CPU-heavy, minutes per module).
+
+    tools/mutation.py [MODULE ...]       # default: every module below; one process each
+    tools/mutation.py --list
+
+For each module: a scratch copy of the tree in .mutation/<module>/ (git-ignored),
+a setup.cfg [mutmut] section that mutates only that file, `mutmut run --max-children 1`, and the
+kill rate (killed / (killed + survived); timeouts count as killed, "no tests" as survived)
+printed and written to .mutation/<module>/result.json; the surviving mutants are listed with
+`mutmut show`. The unit tests run as in run_tests.sh (CROPROW_REQUIRE_ROS/VISP set); the catkin
+devel space (messages, cfg, ViSP module) is reached through CROPROW_DEVEL_PYTHON (HOOK below).
+A baseline of an older commit: git archive COMMIT | tar -x -C DIR; tools/mutation.py --root DIR.
+Needs `source tools/env.sh` and mutmut (requirements-dev.txt).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import re
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+#: test/conftest.py of the scratch copy: the mutated copy of the package shadows the catkin devel
+#: space, so its generated modules (croprow_ros1.msg, .cfg) are added to the package's path;
+#: torch's process-wide flush-denormal mode (set by segmentation.train) is reset after each test.
+HOOK = '''import os
+import sys
+
+import pytest
+
+if os.environ.get("CROPROW_DEVEL_PYTHON"):
+    import croprow_ros1
+
+    _devel = os.path.join(os.environ["CROPROW_DEVEL_PYTHON"], "croprow_ros1")
+    if _devel not in croprow_ros1.__path__:
+        croprow_ros1.__path__.append(_devel)
+    sys.path.append(os.environ["CROPROW_DEVEL_PYTHON"])
+
+
+@pytest.fixture(autouse=True)
+def _reset_flush_denormal():
+    yield
+    if "torch" in sys.modules:
+        sys.modules["torch"].set_flush_denormal(False)
+'''
+#: module -> (file, the unit tests that exercise it; the closed-loop simulations are left out:
+#: they take minutes per mutant and assert the same laws more coarsely)
+MODULES = {
+    'scan': ('croprow_ros1/perception/scan.py',
+             ['test/unit/perception', 'test/unit/nodes/test_row_detector_node.py']),
+    'eor': ('croprow_ros1/perception/eor.py',
+            ['test/unit/perception', 'test/unit/nodes/test_row_detector_node.py']),
+    'metric': ('croprow_ros1/evaluation/metric.py',
+               ['test/unit/evaluation', 'test/unit/test_cli.py']),
+    'ground_truth': ('croprow_ros1/evaluation/ground_truth.py',
+                     ['test/unit/evaluation', 'test/unit/segmentation/test_pseudo.py']),
+    'plaw': ('croprow_ros1/control/plaw.py',
+             ['test/unit/control/test_plaw.py', 'test/unit/nodes/test_controller_node.py']),
+    'twist': ('croprow_ros1/control/twist.py',
+              ['test/unit/control/test_plaw.py', 'test/unit/control/test_state_machine.py']),
+    'exit': ('croprow_ros1/control/exit.py',
+             ['test/unit/control/test_state_machine.py', 'test/unit/control/test_exit_hold.py']),
+    'state_machine': ('croprow_ros1/control/state_machine.py',
+                      ['test/unit/control/test_state_machine.py',
+                       'test/unit/control/test_exit_hold.py',
+                       'test/unit/nodes/test_row_state_machine_node.py']),
+    'ros_image': ('croprow_ros1/nodes/ros_image.py', ['test/unit/nodes/test_ros_image.py']),
+}
+COPY = ('croprow_ros1', 'test', 'config', 'cfg', 'launch', 'docs', 'models', 'msg', 'rviz',
+        'scripts', 'src', 'README.md', 'CMakeLists.txt', 'package.xml', 'setup.py')
+STATUS = re.compile(r'^\s*(\S+): (killed|survived|no tests|timeout|suspicious|skipped|'
+                    r'not checked|segfault|check was interrupted by user|caught by type check)\s*$')
+
+
+def run_module(name: str, tests: list[str] | None = None, root: Path = ROOT,
+               out: Path = ROOT / '.mutation') -> dict:
+    path, default_tests = MODULES[name]
+    tests = [t for t in (tests or default_tests) if (root / t).exists()]
+    work = out / name
+    shutil.rmtree(work, ignore_errors=True)
+    work.mkdir(parents=True)
+    for item in COPY:  # what the tests read besides the package (configs, docs, model, ...)
+        src = root / item
+        if src.is_dir():
+            shutil.copytree(src, work / item, ignore=shutil.ignore_patterns('__pycache__'))
+        elif src.is_file():
+            shutil.copy2(src, work / item)
+    (work / 'test' / 'conftest.py').write_text(HOOK)
+    (work / 'setup.cfg').write_text(
+        '[mutmut]\nsource_paths=croprow_ros1\n'
+        f'only_mutate={path}\n'
+        'also_copy=\n' + ''.join(f'    {c}\n' for c in COPY if c != 'croprow_ros1') +
+        'pytest_add_cli_args_test_selection=\n' + ''.join(f'    {t}\n' for t in tests) +
+        'pytest_add_cli_args=-p no:cacheprovider -q -x\n')
+    env = dict(os.environ, OMP_NUM_THREADS='1', CROPROW_REQUIRE_ROS='1',
+               CROPROW_REQUIRE_VISP='1', MPLBACKEND='Agg',
+               CROPROW_DEVEL_PYTHON=str(ROOT / '.ws/devel/lib/python3/dist-packages'))
+    mutmut = [sys.executable, '-m', 'mutmut']
+    log = work / 'mutmut.log'
+    with log.open('w') as f:
+        subprocess.run([*mutmut, 'run', '--max-children', '1'], cwd=work, env=env, stdout=f,
+                       stderr=subprocess.STDOUT, check=False)
+    out = subprocess.run([*mutmut, 'results', '--all', 'true'], cwd=work, env=env,
+                         capture_output=True, text=True, check=False).stdout
+    counts: dict[str, int] = {}
+    survivors = []
+    for line in out.splitlines():
+        m = STATUS.match(line)
+        if m:
+            counts[m.group(2)] = counts.get(m.group(2), 0) + 1
+            if m.group(2) in ('survived', 'no tests'):
+                survivors.append(m.group(1))
+    killed = counts.get('killed', 0) + counts.get('timeout', 0)
+    total = killed + counts.get('survived', 0) + counts.get('no tests', 0)
+    result = {'module': name, 'file': path, 'tests': tests, 'counts': counts, 'killed': killed,
+              'total': total, 'kill_rate': round(killed / total, 4) if total else None,
+              'survivors': survivors}
+    diffs = []
+    for mutant in survivors:
+        diffs.append(subprocess.run([*mutmut, 'show', mutant], cwd=work, env=env,
+                                    capture_output=True, text=True, check=False).stdout)
+    (work / 'survivors.diff').write_text('\n'.join(diffs))
+    (work / 'result.json').write_text(json.dumps(result, indent=1))
+    return result
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument('modules', nargs='*', help=f'default: {" ".join(MODULES)}')
+    ap.add_argument('--tests', nargs='*', help='test paths to run (default: per module)')
+    ap.add_argument('--root', type=Path, default=ROOT,
+                    help='source tree to test (e.g. an exported older commit, for a baseline)')
+    ap.add_argument('--out', type=Path, default=ROOT / '.mutation', help='scratch folder')
+    ap.add_argument('--list', action='store_true')
+    args = ap.parse_args(argv)
+    if args.list:
+        print('\n'.join(f'{k}: {v[0]}  ({" ".join(v[1])})' for k, v in MODULES.items()))
+        return 0
+    for name in args.modules or list(MODULES):
+        r = run_module(name, args.tests, args.root.resolve(), args.out.resolve())
+        rate = 'n/a' if r['kill_rate'] is None else f"{100 * r['kill_rate']:.1f} %"
+        print(f"{name:14s} {r['killed']:4d} / {r['total']:4d} killed = {rate}  {r['counts']}",
+              flush=True)
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
