@@ -9,6 +9,17 @@ import pytest
 
 FIXTURES = Path(__file__).resolve().parents[1] / "fixtures"
 
+
+@pytest.fixture(scope="session")
+def crdld_dir() -> Path:
+    return FIXTURES / "crdld"
+
+
+@pytest.fixture(scope="session")
+def maize_dir() -> Path:
+    return FIXTURES / "maize"
+
+
 # ---- required modules: a missing one is a failure, not a skip --------------------------------
 # run_tests.sh and CI set CROPROW_REQUIRE_ROS=1 and CROPROW_REQUIRE_VISP=1: there, the ROS Python
 # modules (and this package's messages) and the ViSP servo module must import, and a test that
