@@ -48,6 +48,7 @@ catkin_install_python(
     scripts/row_detector_node
     scripts/row_state_machine_node
     scripts/segmentation_node
+    scripts/simulator_node
   DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION}
 )
 catkin_install_python(
@@ -55,7 +56,8 @@ catkin_install_python(
   DESTINATION ${CATKIN_GLOBAL_BIN_DESTINATION}
 )
 set(CROPROW_INSTALLED_SCRIPTS ${CATKIN_GLOBAL_BIN_DESTINATION}/croprow)
-foreach(script controller_node row_detector_node row_state_machine_node segmentation_node)
+foreach(script controller_node row_detector_node row_state_machine_node segmentation_node
+    simulator_node)
   list(APPEND CROPROW_INSTALLED_SCRIPTS ${CATKIN_PACKAGE_BIN_DESTINATION}/${script})
 endforeach()
 # DESTDIR is read when installing (staged installs, Debian packaging), not at configure time.

@@ -31,6 +31,9 @@
   <exec_depend>rospy</exec_depend>
   <exec_depend>python3-rospkg</exec_depend>
   <exec_depend>std_srvs</exec_depend>
+  <exec_depend>nav_msgs</exec_depend>
+  <exec_depend>rosgraph_msgs</exec_depend>
+  <exec_depend>rviz</exec_depend>
   <exec_depend>visp</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-opencv</exec_depend>

@@ -43,6 +43,14 @@ exit_decay: 0.01
 # exit manoeuvre duration T_e until HALTED. Live-tunable (dynamic_reconfigure). [s, (0, 600]]
 exit_duration: 20.0
 
+# exit mode: hold = hold the row heading on wheel odometry (needs odom; without fresh odom the
+# paper's exit runs), decay = the paper's omega_EOR * exp(-decay * t). [-, hold, decay]
+exit_mode: hold
+
+# hold exit: omega = gain * (held heading - odom yaw). Live-tunable (dynamic_reconfigure).
+# [1/s, (0, 20]]
+exit_heading_gain: 2.0
+
 # input subscriber queue (1 keeps only the newest message). [messages, >= 1]
 queue_size: 10
 

@@ -16,6 +16,9 @@
   <arg name="camera_info" default="/camera/color/camera_info"/>
   <!-- robot twist output: /cmd_vel (twist_mux input) or /husky_velocity_controller/cmd_vel -->
   <arg name="cmd_vel" default="/cmd_vel"/>
+  <!-- wheel odometry (nav_msgs/Odometry) for the heading-hold exit; Husky: /odometry/filtered or
+       /husky_velocity_controller/odom. Without it the state machine runs the paper's exit. -->
+  <arg name="odom" default="/odom"/>
   <!-- steering law: ibvs (ViSP visual servoing) or plaw (the paper's P law) -->
   <arg name="law" default="ibvs"/>
   <!-- segmentation model (.onnx for backend onnx, model.pt or a folder for torch) -->
@@ -63,6 +66,7 @@
           output="$(arg output)" required="$(arg required)">
       <rosparam command="load" file="$(arg state_machine_config)"/>
       <remap from="cmd_vel" to="$(arg cmd_vel)"/>
+      <remap from="odom" to="$(arg odom)"/>
     </node>
   </group>
 </launch>

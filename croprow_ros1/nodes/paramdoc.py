@@ -25,6 +25,7 @@ from croprow_ros1.nodes.controller import ControllerParams
 from croprow_ros1.nodes.row_detector import RowDetectorParams
 from croprow_ros1.nodes.row_state_machine import RowStateMachineParams
 from croprow_ros1.nodes.segmentation import SegmentationParams
+from croprow_ros1.nodes.simulator import SimulatorParams
 from croprow_ros1.params import iter_specs
 from croprow_ros1.perception.eor import EorParams
 from croprow_ros1.perception.scan import ScanParams
@@ -46,6 +47,9 @@ NODES = {
         'Husky: husky_velocity_controller stops after 0.25 s without a command and twist_mux',
         'inputs time out after 0.5 s, so cmd_vel is published at rate_hz (>= 10 Hz) in every',
         'state.']),
+    'simulator': (SimulatorParams, [
+        'The field, camera and robot come from the scenario YAML (croprow_ros1.sim.scenario,',
+        'docs/sim.md); run the other nodes with /use_sim_time (launch/sim.launch).']),
 }
 
 #: library parameter dataclasses with a table in docs/ (``<!-- params:ClassName -->``)

@@ -1,7 +1,8 @@
 """Row-end state machine node: follow twist + CropRow -> robot twist, at a fixed rate.
 
-Subscribes ``crop_row`` (croprow_ros1/CropRow) and ``cmd_vel_follow`` (geometry_msgs/Twist, from
-controller_node); on a ROS-time timer (``~rate_hz`` >= 10 Hz, works with /use_sim_time) publishes
+Subscribes ``crop_row`` (croprow_ros1/CropRow), ``cmd_vel_follow`` (geometry_msgs/Twist, from
+controller_node) and ``odom`` (nav_msgs/Odometry, optional: the heading-hold exit); on a ROS-time
+timer (``~rate_hz`` >= 10 Hz, works with /use_sim_time) publishes
 ``cmd_vel`` (geometry_msgs/Twist: the follow twist while FOLLOWING, the exit manoeuvre while
 EXITING, zero otherwise and whenever the input is stale or invalid) and ``row_state``
 (croprow_ros1/RowState). Service ``~reset`` (std_srvs/Empty): back to WAITING for the next row.
@@ -16,6 +17,7 @@ from dataclasses import dataclass
 
 import rospy
 from geometry_msgs.msg import Twist
+from nav_msgs.msg import Odometry
 from std_srvs.srv import Empty, EmptyResponse
 
 from croprow_ros1.control import ExitParams, RowStateMachine, StateMachineParams
@@ -44,6 +46,8 @@ class RowStateMachineParams:
     eor_omega_window: float = derived(StateMachineParams, 'eor_omega_window')
     exit_decay: float = derived(ExitParams, 'decay')
     exit_duration: float = derived(ExitParams, 'duration')
+    exit_mode: str = derived(ExitParams, 'mode')
+    exit_heading_gain: float = derived(ExitParams, 'heading_gain')
     queue_size: int = _params.queue_size(10)
     warn_period: float = _params.warn_period()
 
@@ -98,6 +102,17 @@ class RowStateMachineDriver:
         with self._lock:
             self.machine.on_follow(v, omega, now)
 
+    def on_odom(self, msg, now: float) -> None:
+        """nav_msgs/Odometry: base_link position and yaw in the odom frame (for the exit)."""
+        try:
+            p, q = msg.pose.pose.position, msg.pose.pose.orientation
+            x, y = float(p.x), float(p.y)
+            yaw = math.atan2(2.0 * (q.w * q.z + q.x * q.y), 1.0 - 2.0 * (q.y * q.y + q.z * q.z))
+        except (AttributeError, TypeError, ValueError):
+            x = y = yaw = math.nan
+        with self._lock:
+            self.machine.on_odom(x, y, now, yaw=yaw)
+
     def reset(self, now: float) -> None:
         with self._lock:
             self.machine.reset(now, 'reset service')
@@ -132,6 +147,7 @@ class RowStateMachineNode:
                                         queue_size=self.params.queue_size)
         self.follow_sub = rospy.Subscriber('cmd_vel_follow', Twist, self.on_follow,
                                            queue_size=self.params.queue_size)
+        self.odom_sub = rospy.Subscriber('odom', Odometry, self.on_odom, queue_size=10)
         self.reset_srv = rospy.Service('~reset', Empty, self.on_reset)
         rospy.on_shutdown(self.on_shutdown)
         # ROS time (sim time under /use_sim_time); reset=True survives a clock jumping back.
@@ -149,6 +165,9 @@ class RowStateMachineNode:
 
     def on_follow(self, msg):
         self.core.on_follow(msg, self._now())
+
+    def on_odom(self, msg):
+        self.core.on_odom(msg, self._now())
 
     def on_reset(self, _req):
         self.core.reset(self._now())

@@ -64,4 +64,5 @@ def test_pipeline_launch_runs_the_four_nodes_with_the_args():
             default = args[cfg[len('$(arg '):-1]]
             assert (ROOT / default.replace('$(find croprow_ros1)/', '')).is_file()
     sm = nodes['row_state_machine_node']
-    assert {r.get('from'): r.get('to') for r in sm.iter('remap')} == {'cmd_vel': '$(arg cmd_vel)'}
+    assert {r.get('from'): r.get('to') for r in sm.iter('remap')} == {'cmd_vel': '$(arg cmd_vel)',
+                                                                       'odom': '$(arg odom)'}

@@ -1,0 +1,49 @@
+"""simulator_node's ROS-free core: parameters, pacing of frames, the cmd_vel watchdog, the true
+row message."""
+
+import math
+
+import pytest
+
+from croprow_ros1.nodes.simulator import SimulatorCore, SimulatorParams, true_row_msg
+from croprow_ros1.params import ParamError
+
+
+def test_params_validate():
+    assert SimulatorParams().clock_rate == 100.0
+    with pytest.raises(ParamError):
+        SimulatorParams(real_time_factor=0.0)
+    with pytest.raises(ParamError):
+        SimulatorParams(start_heading_deg=90.0)
+
+
+def test_core_frames_odom_and_cmd_timeout(tmp_path):
+    sc = tmp_path / "s.yaml"
+    sc.write_text("field: {rows: 3, row_length: 3.0, headland: 1.0}\n")
+    core = SimulatorCore(SimulatorParams(scenario=str(sc), start_lateral=0.1))
+    due = [core.step(0.01) for _ in range(100)]  # 1 s at 100 Hz, 15 Hz camera
+    assert 14 <= sum(due) <= 16
+    img, gt, (s, lat, _head) = core.frame()
+    assert img.shape == (480, 640, 3) and gt is not None
+    assert lat == pytest.approx(0.1, abs=1e-6) and s == pytest.approx(0.0, abs=1e-6)
+    core.on_cmd(0.5, 0.0)
+    for _ in range(20):
+        core.step(0.01)
+    assert core.robot.v > 0.05
+    for _ in range(100):  # no further cmd_vel: stops after cmd_timeout (+ latency, braking)
+        core.step(0.01)
+    assert core.robot.stopped
+    assert core.robot.odom[0] > 0.01  # it moved, and odometry saw it
+
+
+def test_true_row_msg():
+    from std_msgs.msg import Header
+
+    from croprow_ros1.evaluation.ground_truth import GroundTruthRow
+
+    gt = GroundTruthRow(theta_deg=0.0, bottom_x=256.0, top_x=256.0, a=0.0, b=256.0,
+                        central_index=0)
+    msg = true_row_msg(gt, Header())
+    assert msg.valid and msg.bottom_x == pytest.approx(256.0)
+    assert not true_row_msg(None, Header()).valid
+    assert math.isnan(true_row_msg(None, Header()).bottom_x)
