@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # All tests: pytest test/unit, the rostests (catkin_make run_tests + catkin_test_results), then the
-# runtime-only install-space checks (test/install/install_space_test.sh).
+# runtime-only install-space checks (test/install/install_space_test.sh) and the Python 3.8 runtime
+# checks (test/install/py38_check.sh).
 # Last line: "N passed, N failed"; exit status non-zero when anything failed.
 set -euo pipefail
 REPO="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
@@ -31,10 +32,16 @@ ctr_rc=$?
 cat "$RESULTS/catkin_test_results.txt"
 
 # Scripted checks print "PASS name" / "FAIL name" lines; each line counts as one test.
-echo "== runtime-only venv + install space, checkout hidden (test/install/install_space_test.sh)"
-test/install/install_space_test.sh > "$RESULTS/install_space.txt" 2>&1
-install_rc=$?
-grep -E "^(PASS|FAIL) " "$RESULTS/install_space.txt" || tail -n 20 "$RESULTS/install_space.txt"
+script_rc=0
+for check in install_space py38; do
+  case $check in
+    install_space) echo "== runtime-only venv + install space, checkout hidden (test/install/install_space_test.sh)" ;;
+    py38) echo "== Python 3.8 runtime: imports, ROS-free unit tests, croprow detect (test/install/py38_check.sh)" ;;
+  esac
+  script="test/install/${check}_test.sh"; [ "$check" = py38 ] && script=test/install/py38_check.sh
+  "$script" > "$RESULTS/$check.txt" 2>&1 || script_rc=1
+  grep -E "^(PASS|FAIL) " "$RESULTS/$check.txt" || tail -n 20 "$RESULTS/$check.txt"
+done
 set -e
 
 read -r py_pass py_fail < <("$REPO/.venv/bin/python" - "$RESULTS/pytest.xml" <<'PY'
@@ -58,9 +65,9 @@ read -r ros_pass ros_fail < <(
 [ "$ctr_rc" -ne 0 ] && [ "$ros_fail" -eq 0 ] && ros_fail=1
 [ "$pytest_rc" -ne 0 ] && [ "$py_fail" -eq 0 ] && [ "$pytest_rc" -ne 5 ] && py_fail=1
 
-sh_pass=$(cat "$RESULTS"/install_space.txt | grep -c "^PASS " || true)
-sh_fail=$(cat "$RESULTS"/install_space.txt | grep -c "^FAIL " || true)
-[ "$install_rc" -ne 0 ] && [ "$sh_fail" -eq 0 ] && sh_fail=1
+sh_pass=$(cat "$RESULTS"/install_space.txt "$RESULTS"/py38.txt | grep -c "^PASS " || true)
+sh_fail=$(cat "$RESULTS"/install_space.txt "$RESULTS"/py38.txt | grep -c "^FAIL " || true)
+[ "$script_rc" -ne 0 ] && [ "$sh_fail" -eq 0 ] && sh_fail=1
 
 passed=$((py_pass + ros_pass + sh_pass))
 failed=$((py_fail + ros_fail + sh_fail))

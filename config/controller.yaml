@@ -35,3 +35,5 @@ publish_on_invalid: false
 queue_size: 1
 # Minimum period between repeated warnings. [s, > 0]
 warn_period: 5.0
+# ibvs: warn, naming the topic, when no camera_info arrived for this long. [s, > 0]
+input_timeout: 5.0

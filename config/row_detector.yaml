@@ -42,3 +42,8 @@ eor_band_start: 0.4
 eor_band_end: 0.6
 # Frames without an anchor shift (n = 0) after which the filter forgets its value. [frames, >= 1]
 eor_reset_after: 5
+# exg/unet: camera message type: "auto" (CompressedImage when the topic ends in /compressed, else
+# whatever the publisher sends), "raw" (sensor_msgs/Image) or "compressed" (JPEG/PNG). [string]
+image_transport: auto
+# Warn, naming the topic, when no image (mask for detector mask) arrived for this long. [s, > 0]
+input_timeout: 5.0

@@ -12,3 +12,9 @@ threads: 2
 queue_size: 1
 # Minimum period between repeated warnings about bad input. [s, > 0]
 warn_period: 5.0
+# Camera message type: "auto" (CompressedImage when the topic ends in /compressed, else whatever
+# the publisher sends: sensor_msgs/Image or CompressedImage), "raw" or "compressed" (JPEG/PNG,
+# decoded in the node with OpenCV). [string]
+image_transport: auto
+# Warn, naming the topic and what is published instead, when no image arrived for this long. [s, > 0]
+input_timeout: 5.0

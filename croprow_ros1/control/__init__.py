@@ -2,6 +2,8 @@
 machine with its watchdog. Pure Python (never imports rospy); the IBVS solve is in the C++ module
 ``croprow_visp_servo`` (src/visp_servo, built by catkin)."""
 
+from __future__ import annotations
+
 from .exit import ExitManoeuvre
 from .params import (
     HUSKY_MAX_OMEGA,

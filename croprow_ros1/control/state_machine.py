@@ -34,12 +34,17 @@ from .params import StateMachineParams
 from .twist import ZERO, Twist, safe_twist
 
 
-class RowState(enum.StrEnum):
+class RowState(str, enum.Enum):  # enum.StrEnum is 3.11+; the runtime supports Python 3.8
     WAITING = "WAITING"
     FOLLOWING = "FOLLOWING"
     EXITING = "EXITING"
     HALTED = "HALTED"
     SAFE_STOP = "SAFE_STOP"
+
+    def __str__(self) -> str:  # as StrEnum: str(RowState.X) == "X"
+        return self.value
+
+    __format__ = str.__format__
 
 
 class Transition(NamedTuple):

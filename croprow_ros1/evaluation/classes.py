@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import csv
 from dataclasses import dataclass
-from functools import cache
+from functools import lru_cache
 from pathlib import Path
 
 __all__ = [
@@ -64,7 +64,7 @@ class DataClass:
         return " ".join(self.categories)
 
 
-@cache
+@lru_cache(maxsize=None)  # functools.cache is 3.9+
 def load_classes(path: str | None = None) -> dict[int, DataClass]:
     """class id -> DataClass, from croprow_ros1/data/classes.csv (or ``path``)."""
     p = Path(path) if path else CLASSES_CSV

@@ -41,11 +41,13 @@ class ControllerParams:
     #                                    the state machine holds the last twist, then stops)
     queue_size: int = 1             # crop_row queue [messages], >= 1
     warn_period: float = 5.0        # minimum period of repeated warnings [s], > 0
+    input_timeout: float = 5.0      # ibvs: warn, naming the topic, while no camera_info [s], > 0
 
     def __post_init__(self):
         _params.require(self.law in LAWS, f"~law must be one of {LAWS}, got {self.law!r}")
         _params.require(self.queue_size >= 1, f"~queue_size must be >= 1, got {self.queue_size}")
         _params.in_range('warn_period', self.warn_period, 0.0, lo_open=True)
+        _params.in_range('input_timeout', self.input_timeout, 0.0, lo_open=True)
         _params.in_range('camera_tilt_deg', self.camera_tilt_deg, 0.0, 90.0, lo_open=True,
                          hi_open=True)
         # The library dataclasses check the rest (both laws); their messages name the field.
@@ -175,10 +177,22 @@ class ControllerNode:
                                          queue_size=1)
         self.row_sub = rospy.Subscriber('crop_row', CropRow, self.on_row,
                                         queue_size=self.params.queue_size)
-        rospy.loginfo('controller: law=%s v=%.2f m/s, %s -> %s', self.params.law, self.params.v,
-                      rospy.resolve_name('crop_row'), rospy.resolve_name('cmd_vel_follow'))
+        self.info_watchdog = None
+        if self.core.needs_camera_info:
+            from croprow_ros1.nodes.image_input import InputWatchdog
+
+            self.info_watchdog = InputWatchdog(rospy, 'controller', 'camera_info',
+                                               rospy.resolve_name('camera_info'),
+                                               self.params.input_timeout,
+                                               types=('sensor_msgs/CameraInfo',))
+        rospy.loginfo('controller: law=%s v=%.2f m/s, %s%s -> %s', self.params.law, self.params.v,
+                      rospy.resolve_name('crop_row'),
+                      f" + {rospy.resolve_name('camera_info')}" if self.core.needs_camera_info
+                      else '', rospy.resolve_name('cmd_vel_follow'))
 
     def on_camera_info(self, msg):
+        if self.info_watchdog is not None:
+            self.info_watchdog.tick()
         try:
             if self.core.set_camera_info(msg.K, msg.width, msg.height):
                 cam = self.core.camera

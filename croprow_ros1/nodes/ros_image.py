@@ -193,3 +193,79 @@ def msg_to_detection(msg):
         anchor_score=msg.anchor_score, line_score=msg.line_score, confidence=msg.confidence,
         width=int(msg.width), height=int(msg.height),
     )
+
+
+# ---- sensor_msgs/CompressedImage (JPEG / PNG, decoded with OpenCV) ---------------------------
+# Debian 12 has no compressed image_transport plugin: the nodes decode `.../compressed` topics
+# themselves. image_transport writes `format` as 'jpeg', 'png' or e.g. 'rgb8; jpeg compressed
+# bgr8' (the pixels were compressed as bgr8, so imdecode's BGR output is right).
+
+#: Upper bound of a decoded frame [pixels] (an 8K frame is 33 Mpx); larger is refused.
+MAX_DECODED_PIXELS = 50_000_000
+
+
+def is_compressed(msg) -> bool:
+    """True for a sensor_msgs/CompressedImage (``format`` + ``data``, no ``encoding``)."""
+    return hasattr(msg, 'format') and not hasattr(msg, 'encoding')
+
+
+def compressed_to_bgr8(msg) -> np.ndarray:
+    """Return the (H, W, 3) uint8 BGR array of a JPEG or PNG sensor_msgs/CompressedImage.
+
+    Raises ``ValueError`` for empty data, a compressedDepth or other non-JPEG/PNG payload, data
+    OpenCV cannot decode, or a frame larger than MAX_DECODED_PIXELS.
+    """
+    import cv2
+
+    fmt = str(getattr(msg, 'format', '')).lower()
+    if 'compresseddepth' in fmt:
+        raise ValueError(f"CompressedImage format {msg.format!r} is a depth image, not a colour frame")
+    data = msg.data
+    if isinstance(data, str):
+        data = data.encode('latin-1')
+    elif isinstance(data, (list, tuple)):
+        data = bytes(data)
+    buf = np.frombuffer(data, dtype=np.uint8)
+    if buf.size == 0:
+        raise ValueError(f"empty CompressedImage (format {msg.format!r})")
+    if buf[:3].tobytes() == b'\xff\xd8\xff':
+        kind = 'jpeg'
+    elif buf[:8].tobytes() == b'\x89PNG\r\n\x1a\n':
+        kind = 'png'
+    else:
+        raise ValueError(f"CompressedImage data ({buf.size} B, format {msg.format!r}) is neither "
+                         "JPEG nor PNG")
+    img = cv2.imdecode(buf, cv2.IMREAD_COLOR)
+    if img is None or img.ndim != 3 or img.shape[0] == 0 or img.shape[1] == 0:
+        raise ValueError(f"cannot decode the {kind} CompressedImage ({buf.size} B, format "
+                         f"{msg.format!r}): truncated or corrupt")
+    if img.shape[0] * img.shape[1] > MAX_DECODED_PIXELS:
+        raise ValueError(f"decoded frame {img.shape[1]}x{img.shape[0]} exceeds "
+                         f"{MAX_DECODED_PIXELS} px")
+    return img
+
+
+def any_to_bgr8(msg) -> np.ndarray:
+    """BGR array of a sensor_msgs/Image (:func:`to_bgr8`) or CompressedImage
+    (:func:`compressed_to_bgr8`)."""
+    return compressed_to_bgr8(msg) if is_compressed(msg) else to_bgr8(msg)
+
+
+def bgr8_to_compressed(bgr: np.ndarray, fmt: str = 'jpeg', header=None, quality: int = 90):
+    """sensor_msgs/CompressedImage of a BGR array (``fmt`` 'jpeg' or 'png'; tests, bags)."""
+    import cv2
+    from sensor_msgs.msg import CompressedImage
+
+    ext = {'jpeg': '.jpg', 'png': '.png'}.get(fmt)
+    if ext is None:
+        raise ValueError(f"format must be 'jpeg' or 'png', got {fmt!r}")
+    params = [cv2.IMWRITE_JPEG_QUALITY, int(quality)] if fmt == 'jpeg' else []
+    ok, enc = cv2.imencode(ext, np.ascontiguousarray(bgr), params)
+    if not ok:
+        raise ValueError(f"cannot encode a {bgr.shape} array as {fmt}")
+    msg = CompressedImage()
+    if header is not None:
+        msg.header = header
+    msg.format = fmt
+    msg.data = enc.tobytes()
+    return msg

@@ -18,7 +18,8 @@ import numpy as np
 
 from croprow_ros1 import SCAN_SIZE
 from croprow_ros1.nodes import _params
-from croprow_ros1.nodes.ros_image import detection_to_msg, numpy_to_image, to_bgr8, to_mask
+from croprow_ros1.nodes.image_input import TRANSPORTS
+from croprow_ros1.nodes.ros_image import any_to_bgr8, detection_to_msg, numpy_to_image, to_mask
 from croprow_ros1.perception.detection import RowDetection
 from croprow_ros1.perception.eor import EorParams
 from croprow_ros1.perception.overlay import draw_overlay
@@ -52,6 +53,9 @@ class RowDetectorParams:
     eor_band_start: float = 0.4      # exit band start [fraction of H], [0, 1)
     eor_band_end: float = 0.6        # exit band end [fraction of H], (band_start, 1]
     eor_reset_after: int = 5         # frames with n = 0 after which the EOR filter forgets, >= 1
+    image_transport: str = 'auto'    # exg/unet: 'auto' (by topic name / publisher type), 'raw',
+    #                                  'compressed' (sensor_msgs/CompressedImage, JPEG/PNG)
+    input_timeout: float = 5.0       # warn, naming the topic, after this long without input [s], > 0
 
     def __post_init__(self):
         if self.detector not in DETECTORS:
@@ -64,6 +68,9 @@ class RowDetectorParams:
             raise ValueError(f"~queue_size must be >= 1, got {self.queue_size}")
         if not (self.warn_period > 0 and math.isfinite(self.warn_period)):
             raise ValueError(f"~warn_period must be a finite number > 0, got {self.warn_period}")
+        _params.require(self.image_transport in TRANSPORTS,
+                        f"~image_transport must be one of {TRANSPORTS}, got {self.image_transport!r}")
+        _params.in_range('input_timeout', self.input_timeout, 0.0, lo_open=True)
         # The library dataclasses validate the rest; name the parameter in their message.
         for make, names in ((self.scan_params,
                              'roi_scale/anchor_threshold/max_shifts/eor_method/anchor_peaks/'
@@ -136,7 +143,7 @@ class RowDetector:
             with self._lock:
                 det = self.perception.process_mask(mask)
         else:
-            base = to_bgr8(msg)
+            base = any_to_bgr8(msg)
             with self._lock:
                 mask, det = self.perception.process(base)
         overlay = None
@@ -163,14 +170,20 @@ class RowDetectorNode:
         self.row_pub = rospy.Publisher('crop_row', CropRow, queue_size=10)
         self.overlay_pub = rospy.Publisher('overlay', Image, queue_size=2)
         self.reset_srv = rospy.Service('~reset', Empty, self.on_reset)
-        topic = self.params.input_topic
-        self.sub = rospy.Subscriber(topic, Image, self.callback, queue_size=self.params.queue_size,
-                                    buff_size=2 ** 24)
+        from croprow_ros1.nodes.image_input import ImageInput
+
+        mask = self.params.detector == 'mask'
+        self.input = ImageInput(rospy, 'row_detector', self.params.input_topic, self.callback,
+                                'raw' if mask else self.params.image_transport,
+                                self.params.queue_size, timeout=self.params.input_timeout,
+                                what='mask' if mask else 'image')
         from croprow_ros1.perception.pipeline import model_description
 
-        rospy.loginfo('row_detector: detector=%s (%s), input %s', self.params.detector,
-                      model_description(self.core.perception) if self.params.detector != 'mask'
-                      else 'triangle scan', rospy.resolve_name(topic))
+        rospy.loginfo('row_detector: detector=%s (%s), input %s (%s) -> %s, %s',
+                      self.params.detector,
+                      model_description(self.core.perception) if not mask else 'triangle scan',
+                      self.input.topic, self.input.describe(), rospy.resolve_name('crop_row'),
+                      rospy.resolve_name('overlay'))
 
     def on_reset(self, _req):
         from std_srvs.srv import EmptyResponse

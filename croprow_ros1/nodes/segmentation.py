@@ -1,6 +1,7 @@
 """Segmentation node: camera image -> crop-row mask (U-Net).
 
-Subscribes ``image`` (sensor_msgs/Image: rgb8, bgr8, bgra8, rgba8, mono8, ...), publishes
+Subscribes ``image`` (sensor_msgs/Image: rgb8, bgr8, bgra8, rgba8, mono8, ...; or
+sensor_msgs/CompressedImage JPEG/PNG, ``~image_transport``), publishes
 ``crop_row_mask`` (sensor_msgs/Image mono8, 512 x 512, probability * 255, the input's header).
 The network runs in the library (``croprow_ros1.segmentation.infer.load_segmenter``); this
 module only converts messages.
@@ -14,7 +15,8 @@ import numpy as np
 
 from croprow_ros1 import SCAN_SIZE
 from croprow_ros1.nodes import _params
-from croprow_ros1.nodes.ros_image import numpy_to_image, to_bgr8
+from croprow_ros1.nodes.image_input import TRANSPORTS
+from croprow_ros1.nodes.ros_image import any_to_bgr8, numpy_to_image
 
 BACKENDS = ('onnx', 'torch')
 
@@ -28,6 +30,8 @@ class SegmentationParams:
     threads: int = 2         # inference threads [threads], 1..64
     queue_size: int = 1      # input queue [messages], >= 1; 1 = newest frame only
     warn_period: float = 5.0  # minimum period of repeated warnings [s], > 0
+    image_transport: str = 'auto'  # 'auto' (by topic name / publisher type), 'raw', 'compressed'
+    input_timeout: float = 5.0  # warn, naming the topic, after this long without an image [s], > 0
 
     def __post_init__(self):
         _params.require(self.backend in BACKENDS,
@@ -35,6 +39,9 @@ class SegmentationParams:
         _params.require(1 <= self.threads <= 64, f"~threads must be in 1..64, got {self.threads}")
         _params.require(self.queue_size >= 1, f"~queue_size must be >= 1, got {self.queue_size}")
         _params.in_range('warn_period', self.warn_period, 0.0, lo_open=True)
+        _params.require(self.image_transport in TRANSPORTS,
+                        f"~image_transport must be one of {TRANSPORTS}, got {self.image_transport!r}")
+        _params.in_range('input_timeout', self.input_timeout, 0.0, lo_open=True)
 
     @classmethod
     def from_dict(cls, values: dict) -> SegmentationParams:
@@ -63,8 +70,8 @@ class Segmentation:
         self.segmenter = segmenter
 
     def process(self, msg) -> np.ndarray:
-        """Raises ValueError on an unusable message."""
-        return probability_to_mono8(self.segmenter(to_bgr8(msg)))
+        """sensor_msgs/Image or CompressedImage in; raises ValueError on an unusable message."""
+        return probability_to_mono8(self.segmenter(any_to_bgr8(msg)))
 
 
 class SegmentationNode:
@@ -74,16 +81,19 @@ class SegmentationNode:
         import rospy
         from sensor_msgs.msg import Image
 
+        from croprow_ros1.nodes.image_input import ImageInput
+
         self._rospy = rospy
         self.params = _params.load(SegmentationParams, rospy, 'segmentation')
         self.core = Segmentation(self.params)  # load the model before subscribing
         seg = self.core.segmenter
         self.pub = rospy.Publisher('crop_row_mask', Image, queue_size=2)
-        self.sub = rospy.Subscriber('image', Image, self.callback,
-                                    queue_size=self.params.queue_size, buff_size=2 ** 24)
-        rospy.loginfo('segmentation: %s model %s (input %s px, %d threads); %s -> %s',
+        self.input = ImageInput(rospy, 'segmentation', 'image', self.callback,
+                                self.params.image_transport, self.params.queue_size,
+                                timeout=self.params.input_timeout)
+        rospy.loginfo('segmentation: %s model %s (input %s px, %d threads); %s (%s) -> %s',
                       seg.backend, seg.path, seg.input_size, self.params.threads,
-                      rospy.resolve_name('image'), rospy.resolve_name('crop_row_mask'))
+                      self.input.topic, self.input.describe(), rospy.resolve_name('crop_row_mask'))
 
     def callback(self, msg):
         rospy = self._rospy

@@ -60,7 +60,7 @@ mkdir -p "$STAGE/fixtures" "$STAGE/venv" "$STAGE/install" "$STAGE/ros_home"
 cp "$REPO"/test/fixtures/crdld/image/*.jpg "$STAGE/fixtures/"
 cp "$REPO/test/install/check_install.py" "$STAGE/"
 PORT=$((20000 + RANDOM % 20000))
-MODES="image"
+MODES="image compressed"
 cat > "$STAGE/inside.sh" <<INSIDE
 set -uo pipefail
 export HOME=/tmp ROS_HOME="$STAGE/ros_home" ROS_LOG_DIR="$STAGE/ros_home/log"

@@ -20,7 +20,7 @@ import rospy
 import rostest
 from croprow_ros1.msg import CropRow, RowState
 from geometry_msgs.msg import Twist
-from sensor_msgs.msg import Image
+from sensor_msgs.msg import CompressedImage, Image
 from wall_wait import wait_until
 
 
@@ -38,7 +38,8 @@ class PipelineBagTest(unittest.TestCase):
         cls.lock = threading.Lock()
         cls.image_stamps, cls.rows = [], []
         cls.events = []  # ('cmd', Twist) / ('state', RowState) in arrival order
-        rospy.Subscriber(get('~image_topic', '/camera/color/image_raw'), Image, cls._on_image,
+        image_cls = CompressedImage if get('~compressed', False) else Image
+        rospy.Subscriber(get('~image_topic', '/camera/color/image_raw'), image_cls, cls._on_image,
                          queue_size=100, buff_size=2 ** 24)
         rospy.Subscriber(get('~crop_row_topic', '/crop_row'), CropRow, cls._on_row,
                          queue_size=100)

@@ -59,8 +59,10 @@ def camera_matrix(width: int, height: int) -> list[float]:
 
 def write_bag(image_dir: str, bag_path: str, topic: str, period: float = 0.2,
               lead_in: float = 2.0, frame_id: str = 'camera_color_optical_frame',
-              camera_info: str | None = None, tail: float = 0.0) -> list[int]:
-    """Write the bag; return the image stamps [ns]."""
+              camera_info: str | None = None, tail: float = 0.0,
+              compressed: str | None = None) -> list[int]:
+    """Write the bag; return the image stamps [ns]. ``compressed`` 'jpeg' or 'png': the images
+    as sensor_msgs/CompressedImage (what a RealSense driver's .../image_raw/compressed carries)."""
     import cv2
     import numpy as np
     from rosbags.rosbag1 import Writer
@@ -73,6 +75,7 @@ def write_bag(image_dir: str, bag_path: str, topic: str, period: float = 0.2,
     String = ts.types['std_msgs/msg/String']
     CameraInfo = ts.types['sensor_msgs/msg/CameraInfo']
     Roi = ts.types['sensor_msgs/msg/RegionOfInterest']
+    Compressed = ts.types['sensor_msgs/msg/CompressedImage']
     files = fixture_images(image_dir)
     if not files:
         raise SystemExit(f'no images in {image_dir}')
@@ -82,7 +85,8 @@ def write_bag(image_dir: str, bag_path: str, topic: str, period: float = 0.2,
         writer.write(start, START_NS, ts.serialize_ros1(String(data='start'), String.__msgtype__))
         info_conn = (writer.add_connection(camera_info, CameraInfo.__msgtype__, typestore=ts)
                      if camera_info else None)
-        conn = writer.add_connection(topic, Image.__msgtype__, typestore=ts)
+        img_type = Compressed.__msgtype__ if compressed else Image.__msgtype__
+        conn = writer.add_connection(topic, img_type, typestore=ts)
         for seq, (path, t_ns) in enumerate(zip(files, stamps)):
             bgr = cv2.imread(str(path), cv2.IMREAD_COLOR)
             if bgr is None:
@@ -99,9 +103,15 @@ def write_bag(image_dir: str, bag_path: str, topic: str, period: float = 0.2,
                     binning_x=0, binning_y=0,
                     roi=Roi(x_offset=0, y_offset=0, height=0, width=0, do_rectify=False))
                 writer.write(info_conn, t_ns, ts.serialize_ros1(info, CameraInfo.__msgtype__))
-            msg = Image(header=header, height=h, width=w, encoding='bgr8', is_bigendian=0,
-                        step=w * 3, data=bgr.reshape(-1))
-            writer.write(conn, t_ns, ts.serialize_ros1(msg, Image.__msgtype__))
+            if compressed:
+                ok, enc = cv2.imencode('.jpg' if compressed == 'jpeg' else '.png', bgr)
+                if not ok:
+                    raise SystemExit(f'cannot encode {path} as {compressed}')
+                msg = Compressed(header=header, format=compressed, data=enc.reshape(-1))
+            else:
+                msg = Image(header=header, height=h, width=w, encoding='bgr8', is_bigendian=0,
+                            step=w * 3, data=bgr.reshape(-1))
+            writer.write(conn, t_ns, ts.serialize_ros1(msg, img_type))
         if tail > 0:
             end_ns = stamps[-1] + round(tail * 1e9)
             writer.write(start, end_ns, ts.serialize_ros1(String(data='end'), String.__msgtype__))
@@ -146,6 +156,8 @@ def main(argv=None) -> int:
     ap.add_argument('--lead-in', type=float, default=2.0, help='clock time before the first image [s]')
     ap.add_argument('--tail', type=float, default=0.0, help='clock time after the last image [s]')
     ap.add_argument('--camera-info', metavar='TOPIC', help='also write a CameraInfo per image')
+    ap.add_argument('--compressed', choices=('none', 'jpeg', 'png'), default='none',
+                    help='jpeg/png: write sensor_msgs/CompressedImage instead of Image')
     ap.add_argument('--wait', action='append', default=[], metavar='TOPIC=N',
                     help='wait until TOPIC has N subscribers before playing (repeatable)')
     ap.add_argument('--wait-node', action='append', default=[], metavar='TOPIC=NODE',
@@ -157,7 +169,8 @@ def main(argv=None) -> int:
 
     if args.write_only:
         write_bag(args.images, args.write_only, args.topic, args.period, args.lead_in,
-                  camera_info=args.camera_info, tail=args.tail)
+                  camera_info=args.camera_info, tail=args.tail,
+                  compressed=None if args.compressed == 'none' else args.compressed)
         return 0
     wanted = {t: int(n) for t, _, n in (w.rpartition('=') for w in args.wait)}
     nodes = {t: n for t, _, n in (w.rpartition('=') for w in args.wait_node)}
@@ -165,7 +178,8 @@ def main(argv=None) -> int:
     try:
         bag = os.path.join(tmp, 'fixtures.bag')
         write_bag(args.images, bag, args.topic, args.period, args.lead_in,
-                  camera_info=args.camera_info, tail=args.tail)
+                  camera_info=args.camera_info, tail=args.tail,
+                  compressed=None if args.compressed == 'none' else args.compressed)
         clock = latch_start_clock()
         wait_for_subscribers(wanted, nodes, args.wait_timeout)
         clock.unregister()  # rosbag play publishes /clock from here on, starting at START_NS
