@@ -23,6 +23,25 @@ TRANSPORTS = ('auto', 'raw', 'compressed')
 IMAGE_TYPES = ('sensor_msgs/Image', 'sensor_msgs/CompressedImage')
 
 
+def image_transport_param(prefix: str = ''):
+    """The ``~image_transport`` node parameter (croprow_ros1.params spec)."""
+    from croprow_ros1.params import param
+
+    return param('auto', f"{prefix}camera message type: 'auto' = CompressedImage when the topic "
+                         "ends in /compressed, else whatever the publisher sends (Image or "
+                         "CompressedImage); 'raw' = Image; 'compressed' = CompressedImage "
+                         "(JPEG/PNG, decoded in the node with OpenCV)", choices=TRANSPORTS)
+
+
+def input_timeout_param(what: str):
+    """The ``~input_timeout`` node parameter (croprow_ros1.params spec)."""
+    from croprow_ros1.params import param
+
+    return param(5.0, f"warn, naming the topic and the topics published instead, when no {what} "
+                      "arrived for this long (at start and whenever it goes silent)", 's',
+                 lo=0.0, lo_open=True)
+
+
 def choose_transport(transport: str, resolved_topic: str) -> str:
     """'raw', 'compressed' or 'any' (decide per connection) for ~image_transport and a topic."""
     if transport not in TRANSPORTS:
