@@ -122,6 +122,10 @@ def _cmd_evaluate(a) -> int:
 def _cmd_bench(a) -> int:
     from .evaluation import bench
 
+    if a.ros:
+        from .nodes import bench_ros  # needs a sourced ROS workspace (rospy, roslaunch)
+
+        return bench_ros.main(a)
     if a.stage == "eor":
         res = bench.eor_accuracy(n=a.n)
         for method, r in res.items():
@@ -234,6 +238,17 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--backend", choices=("onnx", "torch"), default="onnx")
     b.add_argument("--threads", type=int, default=2)
     b.add_argument("--json", help="write the figures to this JSON file")
+    b.add_argument("--ros", action="store_true",
+                   help="the launched ROS pipeline on a private master: image->crop_row and "
+                        "image->cmd_vel latency, topic rates, drops, CPU and RSS per node")
+    b.add_argument("--bag", help="--ros: replay the camera frames of this bag (default: one written "
+                                 "from the field frames in test/fixtures)")
+    b.add_argument("--rate", type=float, default=15.0, help="--ros: camera rate [Hz]")
+    b.add_argument("--size", default="640x480", help="--ros: frame size WxH of the default bag")
+    b.add_argument("--seconds", type=float, default=20.0, help="--ros: measured time [s]")
+    b.add_argument("--compressed", action="store_true",
+                   help="--ros: JPEG sensor_msgs/CompressedImage frames instead of raw bgr8")
+    b.add_argument("--law", choices=("ibvs", "plaw"), default="ibvs", help="--ros: steering law")
     b.set_defaults(func=_cmd_bench)
 
     t = sub.add_parser("train", help="train the crop-row U-Net on CRDLD-layout folders")

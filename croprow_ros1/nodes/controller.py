@@ -156,7 +156,7 @@ class ControllerNode:
         self.info_sub = rospy.Subscriber('camera_info', CameraInfo, self.on_camera_info,
                                          queue_size=1)
         self.row_sub = rospy.Subscriber('crop_row', CropRow, self.on_row,
-                                        queue_size=self.params.queue_size)
+                                        queue_size=self.params.queue_size, tcp_nodelay=True)
         info = rospy.resolve_name('camera_info')
         self.info_watchdog = (InputWatchdog(rospy, 'controller', 'camera_info', info,
                                             self.params.input_timeout,

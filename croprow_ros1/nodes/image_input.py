@@ -129,8 +129,9 @@ class ImageInput:
         self._classes = {Image._type: Image, CompressedImage._type: CompressedImage}
         cls = {'raw': Image, 'compressed': CompressedImage, 'any': rospy.AnyMsg}[self.transport]
         self.watchdog = InputWatchdog(rospy, node, what, self.topic, timeout)
+        # tcp_nodelay: no Nagle delay on the hop (latency), queue_size 1: old frames are dropped
         self.sub = rospy.Subscriber(topic, cls, self._on_msg, queue_size=queue_size,
-                                    buff_size=buff_size)
+                                    buff_size=buff_size, tcp_nodelay=True)
 
     def describe(self) -> str:
         return {'raw': 'sensor_msgs/Image', 'compressed': 'sensor_msgs/CompressedImage',

@@ -129,9 +129,9 @@ class RowStateMachineNode:
         self.cmd_pub = rospy.Publisher('cmd_vel', Twist, queue_size=10)
         self.state_pub = rospy.Publisher('row_state', RowState, queue_size=10)
         self.row_sub = rospy.Subscriber('crop_row', CropRow, self.on_row,
-                                        queue_size=self.params.queue_size)
+                                        queue_size=self.params.queue_size, tcp_nodelay=True)
         self.follow_sub = rospy.Subscriber('cmd_vel_follow', Twist, self.on_follow,
-                                           queue_size=self.params.queue_size)
+                                           queue_size=self.params.queue_size, tcp_nodelay=True)
         self.reset_srv = rospy.Service('~reset', Empty, self.on_reset)
         rospy.on_shutdown(self.on_shutdown)
         # ROS time (sim time under /use_sim_time); reset=True survives a clock jumping back.
@@ -149,6 +149,9 @@ class RowStateMachineNode:
 
     def on_follow(self, msg):
         self.core.on_follow(msg, self._now())
+        # A fresh row's twist goes out at once (image -> cmd_vel latency), not on the next tick;
+        # the timer keeps the fixed-rate output (and the watchdog) between rows.
+        self.on_timer(None)
 
     def on_reset(self, _req):
         self.core.reset(self._now())

@@ -4,7 +4,8 @@
 #     requirements-py38-dev.txt (requirements-py38.txt + pytest/hypothesis/PyYAML);
 #  2. every runtime module of croprow_ros1 (library, nodes, CLI; not the torch training code)
 #     compiles and imports under 3.8;
-#  3. the ROS-free unit tests pass under 3.8 (tests needing rospy, ViSP or torch skip there);
+#  3. the ROS-free unit tests pass under 3.8 (all of test/unit but test/unit/nodes, the ROS
+#     wrappers; tests needing ViSP or torch skip there);
 #  4. `croprow detect` on the fixture images gives the rows the 3.11 runtime gives (same model).
 # Prints "PASS <name>" / "FAIL <name>" per check; exit 1 on a failure.
 set -uo pipefail
@@ -41,6 +42,11 @@ TRAINING = {'croprow_ros1.segmentation.train', 'croprow_ros1.segmentation.export
             'croprow_ros1.segmentation.dataset', 'croprow_ros1.segmentation.model',
             'croprow_ros1.segmentation.pseudo'}
 ok = compileall.compile_dir(croprow_ros1.__path__[0], quiet=1, force=True, legacy=False)
+# The ROS wrappers import rospy and the messages at module level: on a Noetic robot they come
+# from /opt/ros; here (no ROS for 3.8) those modules are compiled (above), not imported.
+ROS = ('rospy', 'rosgraph', 'genpy', 'sensor_msgs', 'std_msgs', 'std_srvs', 'geometry_msgs',
+       'croprow_ros1.msg', 'dynamic_reconfigure', 'diagnostic_updater', 'diagnostic_msgs',
+       'tf2_ros', 'visualization_msgs')
 bad = []
 for m in pkgutil.walk_packages(croprow_ros1.__path__, 'croprow_ros1.'):
     if m.name in TRAINING or m.name.startswith('croprow_ros1.msg'):
@@ -48,6 +54,11 @@ for m in pkgutil.walk_packages(croprow_ros1.__path__, 'croprow_ros1.'):
     try:
         importlib.import_module(m.name)
         print('ok', m.name)
+    except ModuleNotFoundError as exc:
+        if m.name.startswith('croprow_ros1.nodes.') and (exc.name or '').startswith(ROS):
+            print('ROS-only (compiled, not imported):', m.name, f'({exc.name})')
+        else:
+            bad.append(f'{m.name}: {type(exc).__name__}: {exc}')
     except Exception as exc:
         bad.append(f'{m.name}: {type(exc).__name__}: {exc}')
 print('\n'.join(bad))
@@ -57,7 +68,9 @@ PY
 rc=$?; [ "$rc" -ne 0 ] && tail -n 10 "$LOG/imports.log"
 result py38_runtime_modules_import "$rc"
 
-"$V/bin/python" -m pytest test/unit -q -p no:cacheprovider > "$LOG/pytest.log" 2>&1
+# test/unit/nodes tests the ROS wrappers (rospy + messages at import): not without ROS.
+"$V/bin/python" -m pytest test/unit -q -p no:cacheprovider --ignore=test/unit/nodes \
+  > "$LOG/pytest.log" 2>&1
 rc=$?; tail -n 3 "$LOG/pytest.log"
 result py38_unit_tests "$rc"
 

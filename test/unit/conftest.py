@@ -1,5 +1,7 @@
 """Shared fixtures: paths to the CRDLD images copied into test/fixtures (never ../shared)."""
 
+from __future__ import annotations
+
 import importlib
 import os
 from pathlib import Path

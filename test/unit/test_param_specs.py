@@ -1,5 +1,7 @@
 """croprow_ros1.params: the one checker, the specs, derived node fields and the name map."""
 
+from __future__ import annotations
+
 import math
 from dataclasses import dataclass
 
