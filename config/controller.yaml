@@ -68,3 +68,25 @@ warn_period: 5.0
 # warn, naming the topic and the topics published instead, when no camera_info (law ibvs) arrived
 # for this long (at start and whenever it goes silent). [s, > 0]
 input_timeout: 5.0
+
+# camera mounting source: 'auto' = tf (base_frame -> camera frame) when it exists within
+# tf_timeout, else the camera_* parameters; 'tf' = the same, warning loudly on the fallback;
+# 'params' = the camera_* parameters. [auto, tf, params]
+camera_pose: auto
+
+# robot base frame (tf, markers). [frame]
+base_frame: base_link
+
+# camera optical frame; '' = the frame_id of the first camera_info or crop_row. [frame]
+camera_frame: ""
+
+# how long to wait for the camera transform at start. [s, [0, 60]]
+tf_timeout: 3.0
+
+# when the pose comes from the parameters: broadcast it as a static transform base_frame -> camera
+# frame. [bool]
+publish_camera_tf: true
+
+# publish row_markers (visualization_msgs/MarkerArray: row, exit band, end-of-row line on the
+# ground). [bool]
+publish_markers: true

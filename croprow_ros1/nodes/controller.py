@@ -9,6 +9,7 @@ only converts messages. Every published twist is finite and within ``~max_v``/``
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import threading
 from dataclasses import dataclass
@@ -29,12 +30,14 @@ from croprow_ros1.control import (
 )
 from croprow_ros1.msg import CropRow
 from croprow_ros1.nodes import _params
+from croprow_ros1.nodes.camera_pose import CameraPose, RowMarkers, pose_params
 from croprow_ros1.nodes.image_input import InputWatchdog, input_timeout_param
 from croprow_ros1.nodes.ros_image import msg_to_detection
 from croprow_ros1.params import derived, param
 
 #: ~law values: ViSP image-based visual servoing, or the paper's proportional law.
 LAWS = ('ibvs', 'plaw')
+_POSE = pose_params()
 
 
 @dataclass(frozen=True)
@@ -65,6 +68,12 @@ class ControllerParams:
     queue_size: int = _params.queue_size(1)
     warn_period: float = _params.warn_period()
     input_timeout: float = input_timeout_param('camera_info (law ibvs)')
+    camera_pose: str = _POSE['camera_pose']
+    base_frame: str = _POSE['base_frame']
+    camera_frame: str = _POSE['camera_frame']
+    tf_timeout: float = _POSE['tf_timeout']
+    publish_camera_tf: bool = _POSE['publish_camera_tf']
+    publish_markers: bool = _POSE['publish_markers']
 
     def __post_init__(self):
         _params.validate(self)
@@ -103,6 +112,17 @@ class RowController:
     @property
     def needs_camera_info(self) -> bool:
         return self.params.law == 'ibvs'
+
+    def set_mounting(self, mount: CameraMounting) -> None:
+        """A new camera mounting (e.g. from tf): the IBVS law is rebuilt around it."""
+        if self.params.law != 'ibvs':
+            return
+        law = dataclasses.replace(self.params.law_params('ibvs'), mounting=mount)
+        new = IbvsController(law)
+        with self._lock:
+            if self.camera is not None:
+                new.set_camera(self.camera)
+            self.controller = new
 
     def set_camera_info(self, k, width: int, height: int) -> bool:
         """New camera intrinsics (row-major K, image size); True when they changed.
@@ -162,6 +182,17 @@ class ControllerNode:
                                             self.params.input_timeout,
                                             types=('sensor_msgs/CameraInfo',))
                               if self.core.needs_camera_info else None)
+        self.pose = CameraPose(self.params, self.core.set_mounting)
+        self.markers = None
+        if self.params.publish_markers:
+            from visualization_msgs.msg import MarkerArray
+
+            from croprow_ros1.perception.eor import EorParams
+
+            band = (rospy.get_param('row_detector/eor_band_start', EorParams().band_start),
+                    rospy.get_param('row_detector/eor_band_end', EorParams().band_end))
+            self.markers = RowMarkers(self.params.base_frame, band)
+            self.marker_pub = rospy.Publisher('row_markers', MarkerArray, queue_size=2)
         rospy.loginfo('controller: law=%s v=%.2f m/s, %s%s -> %s', self.params.law, self.params.v,
                       rospy.resolve_name('crop_row'),
                       f' + {info}' if self.core.needs_camera_info else '',
@@ -170,6 +201,7 @@ class ControllerNode:
     def on_camera_info(self, msg):
         if self.info_watchdog is not None:
             self.info_watchdog.tick()
+        self.pose.saw_frame(msg.header.frame_id)
         try:
             if self.core.set_camera_info(msg.K, msg.width, msg.height):
                 cam = self.core.camera
@@ -192,6 +224,13 @@ class ControllerNode:
             rospy.logwarn_throttle(self.params.warn_period, 'controller: %s', problem)
         if twist is not None:
             self.pub.publish(twist_to_msg(twist))
+        self.pose.saw_frame(msg.header.frame_id)
+        if self.markers is not None and self.marker_pub.get_num_connections() > 0:
+            try:
+                self.marker_pub.publish(self.markers.build(msg, self.pose.mounting,
+                                                           self.core.camera))
+            except Exception as exc:  # markers are a debugging aid: never stop the control
+                rospy.logwarn_throttle(self.params.warn_period, 'controller: markers: %s', exc)
 
 
 def main(argv=None):

@@ -81,6 +81,7 @@ class InputWatchdog:
         self._start = time.monotonic()
         self._last = None
         self._warned = -1e18
+        self._stopped = False
         self._thread = threading.Thread(target=self._run, name=f'{node}_{what}_watchdog',
                                         daemon=True)
         self._thread.start()
@@ -88,6 +89,9 @@ class InputWatchdog:
     def tick(self) -> None:
         self._last = time.monotonic()
         self.count += 1
+
+    def stop(self) -> None:
+        self._stopped = True
 
     def check(self, now: float | None = None) -> str | None:
         """The warning due at ``now`` (and mark it sent), or None."""
@@ -106,8 +110,10 @@ class InputWatchdog:
 
     def _run(self) -> None:
         rospy = self._rospy
-        while not rospy.is_shutdown():
+        while not rospy.is_shutdown() and not self._stopped:
             time.sleep(min(1.0, self.timeout / 2.0))
+            if self._stopped:
+                break
             msg = self.check()
             if msg:
                 rospy.logwarn(msg)
@@ -132,6 +138,10 @@ class ImageInput:
         # tcp_nodelay: no Nagle delay on the hop (latency), queue_size 1: old frames are dropped
         self.sub = rospy.Subscriber(topic, cls, self._on_msg, queue_size=queue_size,
                                     buff_size=buff_size, tcp_nodelay=True)
+
+    def unregister(self) -> None:
+        self.watchdog.stop()
+        self.sub.unregister()
 
     def describe(self) -> str:
         return {'raw': 'sensor_msgs/Image', 'compressed': 'sensor_msgs/CompressedImage',

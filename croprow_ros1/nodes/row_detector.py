@@ -10,6 +10,7 @@ algorithms live in the library (``croprow_ros1.perception``: ``pipeline.RowPerce
 
 from __future__ import annotations
 
+import collections
 import threading
 from dataclasses import dataclass
 
@@ -111,14 +112,16 @@ class RowDetector:
         with self._lock:
             self.perception.reset()
 
-    def process(self, msg, want_overlay: bool = True):
+    def process(self, msg, want_overlay: bool = True, frame=None):
         """Return (RowDetection, overlay or None); raises ValueError on an unusable message.
 
         The detection's ``eor_filtered``/``eor_detected`` come from the end-of-row filter; the
-        overlay is 512 x 512 bgr8 (croprow_ros1.perception.overlay.draw_overlay)."""
+        overlay is 512 x 512 bgr8 (croprow_ros1.perception.overlay.draw_overlay). ``frame``
+        (detector mask): the camera frame (BGR) the mask was segmented from, drawn under the
+        overlay (black without it)."""
         if self.params.detector == 'mask':
             mask = prepare_mask(to_mask(msg))
-            base = None
+            base = frame
             with self._lock:
                 det = self.perception.process_mask(mask)
         else:
@@ -143,6 +146,10 @@ class RowDetectorNode:
         self.overlay_pub = rospy.Publisher('overlay', Image, queue_size=2)
         self.reset_srv = rospy.Service('~reset', Empty, self.on_reset)
         mask = self.params.detector == 'mask'
+        # detector mask: the camera frames matched by stamp under the overlay (while watched)
+        self._frames = collections.deque(maxlen=30)
+        self._frames_lock = threading.Lock()
+        self._frame_input = None
         self.input = ImageInput(rospy, 'row_detector', self.params.input_topic, self.callback,
                                 'raw' if mask else self.params.image_transport,
                                 self.params.queue_size, timeout=self.params.input_timeout,
@@ -158,10 +165,51 @@ class RowDetectorNode:
         rospy.loginfo('row_detector: end-of-row filter reset')
         return EmptyResponse()
 
+    def _frames_for_overlay(self, want: bool) -> None:
+        """Detector mask: subscribe the camera (``image``) only while the overlay is watched."""
+        if want and self._frame_input is None:
+            self._frame_input = ImageInput(rospy, 'row_detector', 'image', self._on_frame,
+                                           self.params.image_transport, queue_size=2,
+                                           timeout=self.params.input_timeout,
+                                           what='camera frame for the overlay')
+        elif not want and self._frame_input is not None:
+            self._frame_input.unregister()
+            self._frame_input = None
+            self._frames.clear()
+
+    def _on_frame(self, msg):
+        with self._frames_lock:
+            self._frames.append(msg)
+
+    def _frame_for(self, stamp):
+        """BGR of the buffered camera frame with this stamp, else the newest one before it
+        (within 0.2 s), else None."""
+        with self._frames_lock:
+            frames = list(self._frames)
+        best = None
+        for f in frames:
+            dt = (stamp - f.header.stamp).to_sec()
+            if dt == 0.0:
+                best = f
+                break
+            if 0.0 < dt <= 0.2 and (best is None or f.header.stamp > best.header.stamp):
+                best = f
+        if best is None:
+            return None
+        try:
+            return any_to_bgr8(best)
+        except ValueError:
+            return None
+
     def callback(self, msg):
         want_overlay = self.params.publish_overlay and self.overlay_pub.get_num_connections() > 0
+        frame = None
+        if self.params.detector == 'mask':
+            self._frames_for_overlay(want_overlay)
+            if want_overlay:
+                frame = self._frame_for(msg.header.stamp)
         try:
-            det, overlay = self.core.process(msg, want_overlay)
+            det, overlay = self.core.process(msg, want_overlay, frame)
         except Exception as exc:  # a bad frame must not kill the node: invalid row instead
             rospy.logwarn_throttle(self.params.warn_period,
                                    'row_detector: cannot use image (%s: %s)',
