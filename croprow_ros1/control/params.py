@@ -26,6 +26,8 @@ FOLLOW_SPEED = 0.5
 #: arrives and by the simulator and the test bags; the real intrinsics come from camera_info.
 D435I_WIDTH, D435I_HEIGHT = 640, 480
 D435I_FOCAL_PX = 610.0
+#: exit manoeuvres: hold the row heading on odometry (default) or the paper's decaying omega
+EXIT_MODES = ("hold", "decay")
 
 
 def d435i_k(width: int = D435I_WIDTH) -> list[float]:
@@ -181,6 +183,13 @@ class ExitParams:
                          lo=0.0, hi=10.0, tunable=True)
     duration: float = param(20.0, "exit manoeuvre duration T_e until HALTED", "s",
                             lo=0.0, hi=600.0, lo_open=True, tunable=True)
+    mode: str = param("hold", "exit mode: hold = hold the row heading on wheel odometry (needs "
+                      "odom; without fresh odom the paper's exit runs), decay = the paper's "
+                      "omega_EOR * exp(-decay * t)", "-", choices=EXIT_MODES)
+    heading_gain: float = param(2.0, "hold exit: omega = gain * (held heading - odom yaw)", "1/s",
+                                lo=0.0, hi=20.0, lo_open=True, tunable=True)
+    hold_max_omega: float = param(0.5, "hold exit: |omega| limit", "rad/s", lo=0.0,
+                                  hi=HUSKY_MAX_OMEGA, lo_open=True)
 
     def __post_init__(self):
         check(self)

@@ -18,6 +18,7 @@ import rospy
 from geometry_msgs.msg import Twist
 from sensor_msgs.msg import CameraInfo
 
+from croprow_ros1.cfg import ControllerConfig
 from croprow_ros1.control import (
     ZERO,
     CameraIntrinsics,
@@ -29,7 +30,8 @@ from croprow_ros1.control import (
     RobotLimits,
 )
 from croprow_ros1.msg import CropRow
-from croprow_ros1.nodes import _params
+from croprow_ros1.nodes import _live, _params
+from croprow_ros1.nodes._live import Health, InputStats, LiveParams
 from croprow_ros1.nodes.camera_pose import CameraPose, RowMarkers, pose_params
 from croprow_ros1.nodes.image_input import InputWatchdog, input_timeout_param
 from croprow_ros1.nodes.ros_image import msg_to_detection
@@ -103,26 +105,37 @@ class RowController:
 
     def __init__(self, params: ControllerParams):
         self.params = params
-        law = params.law_params()
-        self.controller = PaperPController(law) if params.law == 'plaw' else IbvsController(law)
+        self.controller = self._make(params)
         self.camera = None           # scan-space CameraIntrinsics of the last camera_info
         self.last_problem = ''       # why the last compute returned None or a zero twist
+        self.mounting = None         # camera mounting from tf (None: the ~camera_* parameters)
         self._lock = threading.Lock()
+
+    @staticmethod
+    def _make(params: ControllerParams):
+        law = params.law_params()
+        return PaperPController(law) if params.law == 'plaw' else IbvsController(law)
+
+    def set_mounting(self, mount: CameraMounting) -> None:
+        """The camera mounting from tf: the IBVS law is rebuilt around it (and stays so)."""
+        self.mounting = mount
+        self.set_params(self.params)
+
+    def set_params(self, params: ControllerParams) -> None:
+        """New parameters (live tuning): a new law object with the current camera_info."""
+        if params.law == 'ibvs' and self.mounting is not None:
+            controller = IbvsController(dataclasses.replace(params.law_params('ibvs'),
+                                                            mounting=self.mounting))
+        else:
+            controller = self._make(params)
+        with self._lock:
+            if self.camera is not None and params.law == 'ibvs':
+                controller.set_camera(self.camera)
+            self.params, self.controller = params, controller
 
     @property
     def needs_camera_info(self) -> bool:
         return self.params.law == 'ibvs'
-
-    def set_mounting(self, mount: CameraMounting) -> None:
-        """A new camera mounting (e.g. from tf): the IBVS law is rebuilt around it."""
-        if self.params.law != 'ibvs':
-            return
-        law = dataclasses.replace(self.params.law_params('ibvs'), mounting=mount)
-        new = IbvsController(law)
-        with self._lock:
-            if self.camera is not None:
-                new.set_camera(self.camera)
-            self.controller = new
 
     def set_camera_info(self, k, width: int, height: int) -> bool:
         """New camera intrinsics (row-major K, image size); True when they changed.
@@ -167,7 +180,7 @@ def twist_to_msg(twist):
 
 
 class ControllerNode:
-    """The rospy driver: parameters, subscribers, publisher."""
+    """The rospy driver: parameters, subscribers, publisher, live tuning, /diagnostics."""
 
     def __init__(self):
         self.params = _params.load(ControllerParams, 'controller')
@@ -175,6 +188,9 @@ class ControllerNode:
         self.pub = rospy.Publisher('cmd_vel_follow', Twist, queue_size=10)
         self.info_sub = rospy.Subscriber('camera_info', CameraInfo, self.on_camera_info,
                                          queue_size=1)
+        self.rows = InputStats()
+        self.live = LiveParams('controller', ControllerConfig, self.params, self.reconfigure)
+        self.health = Health('controller', 'follow twist', self.fill_diagnostics)
         self.row_sub = rospy.Subscriber('crop_row', CropRow, self.on_row,
                                         queue_size=self.params.queue_size, tcp_nodelay=True)
         info = rospy.resolve_name('camera_info')
@@ -231,6 +247,28 @@ class ControllerNode:
                                                            self.core.camera))
             except Exception as exc:  # markers are a debugging aid: never stop the control
                 rospy.logwarn_throttle(self.params.warn_period, 'controller: markers: %s', exc)
+        self.rows.add(rospy.get_time(), _live.latency(msg.header.stamp),
+                      bool(det is not None and det.valid))
+
+    def reconfigure(self, params: ControllerParams) -> None:
+        self.params = params
+        self.core.set_params(params)
+
+    def fill_diagnostics(self, stat) -> None:
+        s = self.rows.summary(rospy.get_time())
+        level = _live.input_level('crop_row', s)
+        problem = self.core.last_problem
+        if level[0] == _live.OK and self.core.needs_camera_info and self.core.camera is None \
+                and self.params.wait_for_camera_info:
+            level = (_live.WARN, 'no camera_info yet: no follow twist')
+        elif level[0] == _live.OK and problem and problem != 'invalid row':
+            level = (_live.WARN, problem)
+        cam = self.core.camera
+        _live.fill_input(stat, 'crop_row', s, {
+            'law': self.params.law, 'v [m/s]': self.params.v,
+            'max_v [m/s]': self.params.max_v, 'max_omega [rad/s]': self.params.max_omega,
+            'camera_info': 'none' if cam is None else f'fx={cam.fx:.1f} fy={cam.fy:.1f} px',
+            'last problem': problem or 'none'}, level=level)
 
 
 def main(argv=None):

@@ -20,8 +20,10 @@ from sensor_msgs.msg import Image
 from std_srvs.srv import Empty, EmptyResponse
 
 from croprow_ros1 import SCAN_SIZE
+from croprow_ros1.cfg import RowDetectorConfig
 from croprow_ros1.msg import CropRow
-from croprow_ros1.nodes import _params
+from croprow_ros1.nodes import _live, _params
+from croprow_ros1.nodes._live import Health, InputStats, LiveParams
 from croprow_ros1.nodes.image_input import ImageInput, image_transport_param, input_timeout_param
 from croprow_ros1.nodes.ros_image import any_to_bgr8, detection_to_msg, numpy_to_image, to_mask
 from croprow_ros1.params import derived, param
@@ -63,7 +65,7 @@ class RowDetectorParams:
     eor_band_start: float = derived(EorParams, 'band_start')
     eor_band_end: float = derived(EorParams, 'band_end')
     eor_reset_after: int = derived(EorParams, 'reset_after')
-    image_transport: str = image_transport_param('exg/unet: ')
+    image_transport: str = image_transport_param('exg/unet, and the overlay frames of mask: ')
     input_timeout: float = input_timeout_param('image (mask for detector mask)')
 
     def __post_init__(self):
@@ -112,6 +114,14 @@ class RowDetector:
         with self._lock:
             self.perception.reset()
 
+    def set_params(self, params: RowDetectorParams) -> None:
+        """New scan and end-of-row parameters (live tuning); the filter's value stays."""
+        scan, eor = params.scan_params(), params.eor_params()
+        with self._lock:
+            self.params, self._scan_params = params, scan
+            self.perception.config.scan = scan
+            self.perception.eor.params = eor
+
     def process(self, msg, want_overlay: bool = True, frame=None):
         """Return (RowDetection, overlay or None); raises ValueError on an unusable message.
 
@@ -137,7 +147,8 @@ class RowDetector:
 
 
 class RowDetectorNode:
-    """The rospy driver: parameters, subscriber, publishers, ~reset service."""
+    """The rospy driver: parameters, subscriber, publishers, ~reset service, live tuning,
+    /diagnostics."""
 
     def __init__(self):
         self.params = _params.load(RowDetectorParams, 'row_detector')
@@ -145,20 +156,25 @@ class RowDetectorNode:
         self.row_pub = rospy.Publisher('crop_row', CropRow, queue_size=10)
         self.overlay_pub = rospy.Publisher('overlay', Image, queue_size=2)
         self.reset_srv = rospy.Service('~reset', Empty, self.on_reset)
+        topic = self.params.input_topic
+        self.model = (model_description(self.core.perception) if self.params.detector != 'mask'
+                      else 'triangle scan')
+        self.inputs = InputStats()
+        self.last = RowDetection.invalid()
+        self.live = LiveParams('row_detector', RowDetectorConfig, self.params, self.reconfigure)
+        self.health = Health('row_detector', 'crop_row', self.fill_diagnostics)
         mask = self.params.detector == 'mask'
         # detector mask: the camera frames matched by stamp under the overlay (while watched)
         self._frames = collections.deque(maxlen=30)
         self._frames_lock = threading.Lock()
         self._frame_input = None
-        self.input = ImageInput(rospy, 'row_detector', self.params.input_topic, self.callback,
+        self.input = ImageInput(rospy, 'row_detector', topic, self.callback,
                                 'raw' if mask else self.params.image_transport,
                                 self.params.queue_size, timeout=self.params.input_timeout,
                                 what='mask' if mask else 'image')
         rospy.loginfo('row_detector: detector=%s (%s), input %s (%s) -> %s, %s',
-                      self.params.detector,
-                      model_description(self.core.perception) if not mask else 'triangle scan',
-                      self.input.topic, self.input.describe(), rospy.resolve_name('crop_row'),
-                      rospy.resolve_name('overlay'))
+                      self.params.detector, self.model, self.input.topic, self.input.describe(),
+                      rospy.resolve_name('crop_row'), rospy.resolve_name('overlay'))
 
     def on_reset(self, _req):
         self.core.reset()
@@ -175,7 +191,8 @@ class RowDetectorNode:
         elif not want and self._frame_input is not None:
             self._frame_input.unregister()
             self._frame_input = None
-            self._frames.clear()
+            with self._frames_lock:
+                self._frames.clear()
 
     def _on_frame(self, msg):
         with self._frames_lock:
@@ -216,11 +233,28 @@ class RowDetectorNode:
                                    type(exc).__name__, exc)
             det, overlay = RowDetection.invalid(), None
         self.row_pub.publish(detection_to_msg(det, msg.header))
+        self.inputs.add(rospy.get_time(), _live.latency(msg.header.stamp), bool(det.valid))
+        self.last = det
         if overlay is not None:
             try:
                 self.overlay_pub.publish(numpy_to_image(overlay, 'bgr8', msg.header))
             except ValueError as exc:
                 rospy.logwarn_throttle(self.params.warn_period, 'row_detector: overlay: %s', exc)
+
+
+    def reconfigure(self, params: RowDetectorParams) -> None:
+        self.params = params
+        self.core.set_params(params)
+
+    def fill_diagnostics(self, stat) -> None:
+        s = self.inputs.summary(rospy.get_time())
+        det = self.last
+        _live.fill_input(stat, self.params.input_topic, s, {
+            'detector': self.params.detector, 'model': self.model,
+            'last row': (f'theta {det.theta_deg:+.1f} deg, dP {det.offset_px:+.0f} px, '
+                         f'confidence {det.confidence:.2f}' if det.valid else 'invalid'),
+            'shifts': det.shifts, 'eor_filtered [px]': f'{det.eor_filtered:.1f}',
+            'eor_detected': det.eor_detected, 'frames': self.inputs.total})
 
 
 def main(argv=None):
