@@ -63,3 +63,13 @@ eor_band_end: 0.6
 
 # frames with n = 0 after which the filter forgets its value. [frames, >= 1]
 eor_reset_after: 5
+
+# exg/unet, and the overlay frames of mask: camera message type: 'auto' = CompressedImage when the
+# topic ends in /compressed, else whatever the publisher sends (Image or CompressedImage); 'raw' =
+# Image; 'compressed' = CompressedImage (JPEG/PNG, decoded in the node with OpenCV).
+# [auto, raw, compressed]
+image_transport: auto
+
+# warn, naming the topic and the topics published instead, when no image (mask for detector mask)
+# arrived for this long (at start and whenever it goes silent). [s, > 0]
+input_timeout: 5.0
