@@ -43,12 +43,17 @@
   <exec_depend>python3-onnxruntime-pip</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>python3-tqdm</exec_depend>
+  <!-- camera pose from tf, its static transform, the row markers, rviz:=true, record:=true -->
+  <exec_depend>tf2_ros</exec_depend>
+  <exec_depend>visualization_msgs</exec_depend>
+  <exec_depend>rviz</exec_depend>
+  <exec_depend>rosbag</exec_depend>
 
   <test_depend>rostest</test_depend>
-  <test_depend>rosbag</test_depend>
   <test_depend>python3-pytest</test_depend>
   <test_depend>python3-hypothesis</test_depend>
-  <!-- rosbags (writes the test bags) has no rosdep key: pip install -r requirements-dev.txt -->
+  <!-- rosbags (writes the bags of croprow replay / bench and of the rostests) has no rosdep key:
+       pip install -r requirements.txt -->
 
   <export>
   </export>

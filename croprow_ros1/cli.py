@@ -192,6 +192,12 @@ def _cmd_pseudo(a) -> int:
     return 0
 
 
+def _cmd_replay(a) -> int:
+    from .nodes import replay  # needs a sourced ROS workspace (rospy, roslaunch)
+
+    return replay.main(a)
+
+
 def _cmd_simulate(a) -> int:
     from .control import sim
 
@@ -338,6 +344,19 @@ def build_parser() -> argparse.ArgumentParser:
                     help="render the scenario as given (default: vary crop, spacing, soil, light, ...)")
     sy.add_argument("--out", required=True, help="output folder")
     sy.set_defaults(func=_cmd_synth)
+
+    r = sub.add_parser("replay", help="replay a bag (default: CRDLD v2 fixture frames, compressed) "
+                                      "through the launched ROS pipeline: overlay contact sheet, "
+                                      "GIF and a timeline plot")
+    r.add_argument("--out", required=True, help="output folder")
+    r.add_argument("--bag", help="bag with sensor_msgs/Image or CompressedImage (+ CameraInfo)")
+    r.add_argument("--rate", type=float, default=10.0, help="camera rate [Hz]")
+    r.add_argument("--repeat", type=int, default=5,
+                   help="hold each bag frame for this many camera frames (scene for repeat/rate s)")
+    r.add_argument("--loops", type=int, default=1, help="play the bag this many times")
+    r.add_argument("--law", choices=("ibvs", "plaw"), default="ibvs")
+    r.add_argument("--rviz-screenshot", help="also run rviz under Xvfb and save a screenshot (PNG)")
+    r.set_defaults(func=_cmd_replay)
 
     e = sub.add_parser("export", help="export a checkpoint (model.pt) to ONNX")
     e.add_argument("--model", required=True, help="model.pt written by train")

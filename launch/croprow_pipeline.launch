@@ -33,10 +33,19 @@
   <arg name="output" default="screen"/>
   <!-- true: roslaunch stops everything when a node dies (the rostests use it to fail fast) -->
   <arg name="required" default="false"/>
+  <!-- true: roslaunch restarts a node that dies (field use; not together with required) -->
+  <arg name="respawn" default="false"/>
+  <!-- true: rviz with rviz/croprow.rviz in the namespace: the overlay on the camera frame, the
+       mask, the camera and a 3D view of the row markers in base_link -->
+  <arg name="rviz" default="false"/>
+  <!-- true: rosbag record of the inputs and outputs (bag name prefix record_prefix, relative to
+       ROS_HOME; compressed camera topics stay compressed) -->
+  <arg name="record" default="false"/>
+  <arg name="record_prefix" default="croprow"/>
 
   <group ns="$(arg ns)">
     <node pkg="croprow_ros1" type="segmentation_node" name="segmentation" output="$(arg output)"
-          required="$(arg required)">
+          required="$(arg required)" respawn="$(arg respawn)" respawn_delay="2">
       <rosparam command="load" file="$(arg segmentation_config)"/>
       <param name="model" value="$(arg model)"/>
       <param name="backend" value="$(arg backend)"/>
@@ -46,23 +55,37 @@
     </node>
 
     <node pkg="croprow_ros1" type="row_detector_node" name="row_detector" output="$(arg output)"
-          required="$(arg required)">
+          required="$(arg required)" respawn="$(arg respawn)" respawn_delay="2">
       <rosparam command="load" file="$(arg detector_config)"/>
       <param name="detector" value="mask"/>
       <param name="queue_size" value="$(arg queue_size)"/>
+      <!-- the camera frames under the overlay (subscribed only while the overlay is watched) -->
+      <remap from="image" to="$(arg image)"/>
     </node>
 
     <node pkg="croprow_ros1" type="controller_node" name="controller" output="$(arg output)"
-          required="$(arg required)">
+          required="$(arg required)" respawn="$(arg respawn)" respawn_delay="2">
       <rosparam command="load" file="$(arg controller_config)"/>
       <param name="law" value="$(arg law)"/>
       <remap from="camera_info" to="$(arg camera_info)"/>
     </node>
 
     <node pkg="croprow_ros1" type="row_state_machine_node" name="row_state_machine"
-          output="$(arg output)" required="$(arg required)">
+          output="$(arg output)" required="$(arg required)" respawn="$(arg respawn)" respawn_delay="2">
       <rosparam command="load" file="$(arg state_machine_config)"/>
       <remap from="cmd_vel" to="$(arg cmd_vel)"/>
     </node>
+
+    <node if="$(arg rviz)" pkg="rviz" type="rviz" name="rviz"
+          args="-d $(find croprow_ros1)/rviz/croprow.rviz">
+      <!-- rviz shows raw images only (Debian has no compressed image_transport plugin): for a
+           .../compressed camera its Camera panel shows the raw topic beside it, if published;
+           the Overlay panel is the camera frame either way -->
+      <remap from="image" to="$(eval arg('image')[:-len('/compressed')] if arg('image').endswith('/compressed') else arg('image'))"/>
+    </node>
+
+    <node if="$(arg record)" pkg="rosbag" type="record" name="record" output="$(arg output)"
+          args="-o $(arg record_prefix) $(arg image) $(arg camera_info) crop_row_mask crop_row
+                cmd_vel_follow row_state row_markers $(arg cmd_vel) /tf /tf_static /diagnostics"/>
   </group>
 </launch>

@@ -24,6 +24,7 @@ APT_PACKAGES=(
   python3-geometry-msgs libgeometry-msgs-dev python3-std-srvs ros-std-srvs libroscpp-dev libvisp-dev pybind11-dev catkin-lint
   python3-dynamic-reconfigure libdynamic-reconfigure-config-init-mutex-dev python3-diagnostic-updater
   python3-diagnostic-msgs xvfb python3-venv python3-roslaunch
+  python3-tf2-ros rviz x11-apps
 )
 installed="$(dpkg-query -W -f='${Package} ${Status}\n' "${APT_PACKAGES[@]}" 2>/dev/null \
   | awk '$NF == "installed" {print $1}' || true)"

@@ -224,44 +224,72 @@ def run(bag: str | None = None, rate: float = 15.0, size: str = '640x480', secon
 
         hh, ww = any_to_bgr8(images[0]).shape[:2]
         info = CameraInfo(width=ww, height=hh, K=camera_k(ww, hh))
+    launch, _ = launch_pipeline(topic, tmp, law=law, threads=threads, log=log)
+    try:
+        return _measure(launch, images, info, topic, rate, seconds, warmup, law, threads,
+                        bag, log, is_comp)
+    finally:
+        stop(launch)
+
+
+def launch_pipeline(topic: str, tmp: Path, law: str = 'ibvs', threads: int = 2, extra=(),
+                    log=print):
+    """``roslaunch -p PORT croprow_ros1 croprow_pipeline.launch`` on a free port, this process's
+    ROS_MASTER_URI pointed at it; returns (Popen, env)."""
     port = _free_port()
     env = dict(os.environ, ROS_MASTER_URI=f'http://127.0.0.1:{port}',
                ROS_HOME=str(tmp / 'ros_home'), ROS_LOG_DIR=str(tmp / 'ros_home' / 'log'))
     cmd = ['roslaunch', '-p', str(port), 'croprow_ros1', 'croprow_pipeline.launch',
            f'image:={topic}', f'camera_info:={INFO_TOPIC}', f'law:={law}', f'threads:={threads}',
-           'output:=log']
-    log('bench --ros: ' + ' '.join(cmd))
+           'output:=log', *extra]
+    log('launch: ' + ' '.join(cmd))
     launch = subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL,
                               stderr=open(tmp / 'roslaunch.err', 'w'))
     os.environ.update({k: env[k] for k in ('ROS_MASTER_URI', 'ROS_HOME', 'ROS_LOG_DIR')})
-    try:
-        return _measure(launch, images, info, topic, rate, seconds, warmup, law, threads,
-                        bag, log, is_comp)
-    finally:
-        if launch.poll() is None:
-            launch.send_signal(signal.SIGINT)
-            try:
-                launch.wait(timeout=20)
-            except subprocess.TimeoutExpired:
-                launch.kill()
+    return launch, env
+
+
+def stop(launch) -> None:
+    if launch.poll() is None:
+        launch.send_signal(signal.SIGINT)
+        try:
+            launch.wait(timeout=20)
+        except subprocess.TimeoutExpired:
+            launch.kill()
+
+
+def wait_for_pipeline(launch, topic: str, timeout: float = 60.0):
+    """Block until the master is up and the four nodes subscribe; returns rosgraph.Master."""
+    import rosgraph
+
+    deadline = time.monotonic() + timeout
+    while not rosgraph.is_master_online():
+        if launch.poll() is not None or time.monotonic() > deadline:
+            raise RuntimeError('the pipeline launch did not start a master')
+        time.sleep(0.2)
+    master = rosgraph.Master('/croprow_tool')
+    want = {topic: '/segmentation', '/crop_row_mask': '/row_detector', '/crop_row': '/controller',
+            '/cmd_vel_follow': '/row_state_machine'}
+    while True:
+        _, subs, _ = master.getSystemState()
+        by = {t: set(n) for t, n in subs}
+        if all(node in by.get(t, ()) for t, node in want.items()):
+            return master
+        if launch.poll() is not None or time.monotonic() > deadline:
+            raise RuntimeError(f'the pipeline nodes did not come up (have {by})')
+        time.sleep(0.2)
 
 
 def _measure(launch, images, info, topic, rate, seconds, warmup, law, threads, bag, log,
              is_comp) -> dict:
-    import rosgraph
     import rospy
     from geometry_msgs.msg import Twist
     from sensor_msgs.msg import CameraInfo, CompressedImage, Image
 
     from croprow_ros1.msg import CropRow
 
-    deadline = time.monotonic() + 60
-    while not rosgraph.is_master_online():
-        if launch.poll() is not None or time.monotonic() > deadline:
-            raise RuntimeError('the pipeline launch did not start a master')
-        time.sleep(0.2)
+    master = wait_for_pipeline(launch, topic)
     rospy.init_node('croprow_bench', anonymous=True, disable_signals=True)
-    master = rosgraph.Master('/croprow_bench')
     lock = threading.Lock()
     rec = {'crop_row': [], 'crop_row_mask': [], 'cmd_vel_follow': [], 'cmd_vel': []}
 
@@ -290,17 +318,6 @@ def _measure(launch, images, info, topic, rate, seconds, warmup, law, threads, b
 
     pub = rospy.Publisher(topic, CompressedImage if is_comp else Image, queue_size=1)
     info_pub = rospy.Publisher(INFO_TOPIC, CameraInfo, queue_size=1)
-    # wait for the nodes to subscribe
-    want = {topic: '/segmentation', '/crop_row_mask': '/row_detector', '/crop_row': '/controller',
-            '/cmd_vel_follow': '/row_state_machine'}
-    while True:
-        _, subs, _ = master.getSystemState()
-        by = {t: set(n) for t, n in subs}
-        if all(node in by.get(t, ()) for t, node in want.items()):
-            break
-        if launch.poll() is not None or time.monotonic() > deadline:
-            raise RuntimeError(f'the pipeline nodes did not come up (have {by})')
-        time.sleep(0.2)
     pids = {}
     for name in NODES:
         uri = master.lookupNode('/' + name)

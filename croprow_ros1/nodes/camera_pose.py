@@ -190,9 +190,9 @@ class RowMarkers:
         out.markers.append(m)
         t = self._marker(msg.header, 3, Marker.TEXT_VIEW_FACING, (1.0, 1.0, 1.0, 1.0))
         t.scale.z = 0.25
-        t.pose.position.x = mount.forward + 1.0
-        t.pose.position.y = 1.2
-        t.pose.position.z = 0.5
+        t.pose.position.x = mount.forward + 0.5
+        t.pose.position.y = 0.0
+        t.pose.position.z = 1.5
         t.text = (f'row {math.degrees(msg.heading_error_rad):+.1f} deg {msg.lateral_offset_px:+.0f} px'
                   f"{'  EOR' if msg.eor_detected else ''}" if msg.valid else 'no row')
         out.markers.append(t)

@@ -48,6 +48,9 @@ class OnnxSegmenter:
         so.intra_op_num_threads = threads
         so.inter_op_num_threads = 1
         so.execution_mode = ort.ExecutionMode.ORT_SEQUENTIAL
+        # No busy-waiting worker threads: on a shared CPU (the other nodes, a loaded robot PC)
+        # spinning threads cost 2x CPU and wall time (measured: croprow bench --ros, README).
+        so.add_session_config_entry("session.intra_op.allow_spinning", "0")
         so.graph_optimization_level = ort.GraphOptimizationLevel.ORT_ENABLE_ALL
         try:
             self.session = ort.InferenceSession(str(path), so, providers=["CPUExecutionProvider"])
