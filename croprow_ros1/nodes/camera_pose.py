@@ -7,7 +7,8 @@ seconds (a Husky's URDF via robot_state_publisher provides it); found, the heigh
 forward offset come from it (``croprow_ros1.control.ground.mounting_from_transform``). Otherwise
 (or with ``params``) the ``~camera_height/tilt_deg/forward`` parameters are used and, with
 ``~publish_camera_tf``, broadcast as a static transform so that rviz's fixed frame and the
-markers exist. Either way one log line says which was used.
+markers exist. Either way one log line says which was used, and ``~camera_pose_used`` holds it (source,
+frames, height, tilt_deg, forward).
 
 ``RowMarkers`` turns a CropRow into a visualization_msgs/MarkerArray in ``~base_frame``: the
 detected row on the ground (green), the exit band (orange) and the filtered end-of-row line
@@ -102,6 +103,7 @@ class CameraPose:
             else:
                 self.mounting, self.source = mount, 'tf'
                 self._on_mounting(mount)
+                self._record(frame)
                 rospy.loginfo('%s: camera pose from tf %s -> %s: height %.3f m, tilt %.1f deg, '
                               'forward %.3f m', self.node, p.base_frame, frame, mount.height,
                               math.degrees(mount.tilt), mount.forward)
@@ -116,6 +118,15 @@ class CameraPose:
             if p.publish_camera_tf else '')
         if p.publish_camera_tf:
             self._broadcast(frame)
+        self._record(frame)
+
+    def _record(self, frame: str) -> None:
+        """``~camera_pose_used``: what the node uses (for rosparam get, tests)."""
+        m = self.mounting
+        rospy.set_param('~camera_pose_used', {
+            'source': self.source, 'base_frame': self.p.base_frame, 'camera_frame': frame,
+            'height': float(m.height), 'tilt_deg': float(math.degrees(m.tilt)),
+            'forward': float(m.forward)})
 
     def _broadcast(self, frame: str) -> None:
         try:

@@ -55,8 +55,15 @@ def test_pipeline_launch_runs_the_four_nodes_with_the_args():
     args = {a.get('name'): a.get('default') for a in root.iter('arg')}
     assert args['image'] == '/camera/color/image_raw' and args['cmd_vel'] == '/cmd_vel'
     assert {'ns', 'camera_info', 'law', 'model'} <= set(args)
-    nodes = {n.get('type'): n for n in root.iter('node')}
+    nodes = {n.get('type'): n for n in root.iter('node') if n.get('pkg') == 'croprow_ros1'}
     assert set(nodes) == SCRIPTS
+    for node in nodes.values():
+        assert node.get('respawn') == '$(arg respawn)' and node.get('required') == '$(arg required)'
+    # rviz:=true and record:=true add rviz and rosbag record, off by default
+    tools = {n.get('type'): n for n in root.iter('node') if n.get('pkg') in ('rviz', 'rosbag')}
+    assert tools['rviz'].get('if') == '$(arg rviz)' and tools['record'].get('if') == '$(arg record)'
+    assert args['rviz'] == args['record'] == args['respawn'] == 'false'
+    assert 'croprow.rviz' in tools['rviz'].get('args')
     for node in nodes.values():
         for rosparam in node.iter('rosparam'):
             cfg = rosparam.get('file')
