@@ -170,30 +170,48 @@ class IbvsParams:
 
 @dataclass(frozen=True)
 class ExitParams:
-    """Exit manoeuvre (Sec. IV-E): omega(t) = omega_EOR * exp(-decay * t), v unchanged, halt at T_e."""
+    """Exit manoeuvre (Sec. IV-E): omega(t) = omega_EOR * exp(-decay * t), v unchanged, halt at
+    T_e or after ``distance`` metres, whichever comes first."""
 
     decay: float = 0.01        # [1/s] lambda of the exponential decay, [0, 10]
     duration: float = 20.0     # [s] T_e, time from the exit's start to the halt, (0, 600]
+    distance: float = 3.0      # [m] path length from the exit's start to the halt (wheel odometry
+    #                            when fresh, else v*t), (0, 50]; 3 m: base_link starts ~1.9 m
+    #                            before the row's end, so the Husky (0.99 m) clears it by ~0.6 m
 
     def __post_init__(self):
         _check_range("decay", self.decay, 0.0, 10.0)
         _check_range("duration", self.duration, 0.0, 600.0, lo_open=True)
+        _check_range("distance", self.distance, 0.0, 50.0, lo_open=True)
 
 
 @dataclass(frozen=True)
 class StateMachineParams:
-    """Row-end state machine and watchdog."""
+    """Row-end state machine and watchdog (docs/control.md, "Safety behaviour")."""
 
     rate_hz: float = 20.0          # [Hz] output rate of the command, [10, 1000] (Husky: 0.25 s timeout)
-    row_timeout: float = 0.3       # [s] no CropRow for longer -> SAFE_STOP, (0, 5]
+    row_timeout: float = 0.3       # [s] no fresh CropRow (by image stamp) for longer -> SAFE_STOP, (0, 5]
     follow_timeout: float = 0.5    # [s] no follow twist for longer -> SAFE_STOP (external follow
     #                                only: on_follow; the last one is held up to this age), (0, 5]
-    invalid_grace: float = 0.5     # [s] invalid rows for longer -> SAFE_STOP (while FOLLOWING), [0, 10]
-    min_confidence: float = 0.0    # [-] a row counts as good when valid and confidence >= this, [0, 1]
+    invalid_grace: float = 0.3     # [s] no good row (by image stamp) for longer -> SAFE_STOP (while
+    #                                FOLLOWING; the follow twist is held this long), [0, 10]
+    max_age: float = 0.25          # [s] a row whose image stamp is older (or newer) than this on
+    #                                arrival is stale: not a good row, not a fresh CropRow, (0, 5]
+    min_confidence: float = 0.1    # [-] a good row: valid, fresh, not the fallback anchor and
+    #                                confidence >= this, [0, 1] (measured, docs/control.md)
+    good_window: float = 1.0       # [s] window of the good-row share (arrival time), (0, 10]
+    stop_share: float = 0.5        # [-] good-row share below this -> SAFE_STOP; also needed to
+    #                                acquire and to recover, [0, 1]
+    full_share: float = 0.8        # [-] full speed at or above this share, linearly slower down to
+    #                                zero at stop_share, [stop_share, 1]
     acquire_frames: int = 3        # [frames] consecutive good rows to start FOLLOWING, >= 1
     recover_frames: int = 2        # [frames] consecutive good rows to leave SAFE_STOP, >= 1
     eor_band: tuple[float, float] = (0.4 * SCAN_SIZE, 0.6 * SCAN_SIZE)  # [px] [2h, 3h], h = 0.2*512
-    exit_confirm_frames: int = 1   # [frames] consecutive in-band filtered EORs to start EXITING
+    exit_confirm_frames: int = 3   # [frames] consecutive fresh in-band filtered EORs to start
+    #                                EXITING (measured, docs/control.md), >= 1
+    abort_frames: int = 3          # [frames] consecutive good full-length rows (shifts 0, no EOR)
+    #                                while EXITING -> back to FOLLOWING (a false end of row), >= 1
+    odom_timeout: float = 0.5      # [s] odometry older than this: the exit distance is v*t, (0, 5]
     eor_omega_window: float = 1.0  # [s] omega_EOR = mean follow omega over this window, [0, 10]
     #                                (0: the last follow command, as the paper; 1 s measured
     #                                better under detection noise, docs/control.md)
@@ -205,9 +223,14 @@ class StateMachineParams:
         _check_range("row_timeout", self.row_timeout, 0.0, 5.0, lo_open=True)
         _check_range("follow_timeout", self.follow_timeout, 0.0, 5.0, lo_open=True)
         _check_range("invalid_grace", self.invalid_grace, 0.0, 10.0)
+        _check_range("max_age", self.max_age, 0.0, 5.0, lo_open=True)
         _check_range("min_confidence", self.min_confidence, 0.0, 1.0)
+        _check_range("good_window", self.good_window, 0.0, 10.0, lo_open=True)
+        _check_range("stop_share", self.stop_share, 0.0, 1.0)
+        _check_range("full_share", self.full_share, self.stop_share, 1.0)
+        _check_range("odom_timeout", self.odom_timeout, 0.0, 5.0, lo_open=True)
         _check_range("eor_omega_window", self.eor_omega_window, 0.0, 10.0)
-        for name in ("acquire_frames", "recover_frames", "exit_confirm_frames"):
+        for name in ("acquire_frames", "recover_frames", "exit_confirm_frames", "abort_frames"):
             value = getattr(self, name)
             if isinstance(value, bool) or int(value) != value or value < 1:
                 raise ValueError(f"{name} must be an integer >= 1, got {value!r}")

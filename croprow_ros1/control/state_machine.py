@@ -1,21 +1,35 @@
 """Row-end state machine with the exit manoeuvre and a watchdog (pure, clock injected).
 
-States and transitions (``now`` is any monotonic time in seconds, e.g. ROS time):
+Times: ``now`` is the ROS time [s] (sim time under /use_sim_time), ``stamp`` the CropRow's image
+stamp on the same clock (None: taken as ``now``, for callers without stamps).
 
-- WAITING   -> FOLLOWING  after ``acquire_frames`` consecutive good rows (valid, finite, confident)
-- FOLLOWING -> EXITING    when the filtered EOR lies in ``eor_band`` (``eor_detected`` set) for
-                          ``exit_confirm_frames`` rows; omega_EOR and v are the follow command then
-- EXITING   -> HALTED     ``exit.duration`` (T_e) after the exit started (stopped time excluded)
+A row is *fresh* when |now - stamp| <= ``max_age`` on arrival, and *good* when it is fresh,
+valid, finite, not from the scan's fallback anchor (``shifts`` = 3: every anchor band failed)
+and ``confidence >= min_confidence``. The *share* is the fraction of good rows among the CropRows
+that arrived in the last ``good_window`` seconds.
+
+- WAITING   -> FOLLOWING  ``acquire_frames`` consecutive good rows and share >= ``stop_share``
+- FOLLOWING -> EXITING    ``exit_confirm_frames`` consecutive fresh rows with the filtered EOR in
+                          ``eor_band`` (``eor_detected`` set), and a good row within
+                          ``invalid_grace``; omega_EOR and v are the follow command then
+- EXITING   -> FOLLOWING  ``abort_frames`` consecutive good full-length rows (shifts 0, no EOR
+                          flag): the rows continue ahead, the end of row was false
+- EXITING   -> HALTED     ``exit.distance`` travelled (wheel odometry while it is fresh, else
+                          v*t of the commands) or ``exit.duration`` elapsed (stopped time excluded)
 - WAITING, FOLLOWING, EXITING -> SAFE_STOP
-                          no CropRow for ``row_timeout``; while FOLLOWING also no good row for
-                          ``invalid_grace`` or no follow twist for ``follow_timeout``
-- SAFE_STOP -> the state it interrupted, once input is good again (``recover_frames`` good rows to
-               resume FOLLOWING, any CropRow to resume WAITING or EXITING, whose clock was paused)
+                          no fresh CropRow for ``row_timeout`` (by image stamp); while
+                          FOLLOWING also no good row for ``invalid_grace``, a share below
+                          ``stop_share`` or (external follow) no follow twist for
+                          ``follow_timeout``
+- SAFE_STOP -> FOLLOWING  ``recover_frames`` consecutive good rows and share >= ``stop_share``
+               (also after an interrupted exit: an exit is never resumed blind, and an invalid
+               CropRow resumes nothing); -> WAITING on a fresh CropRow if it interrupted WAITING
 - any       -> WAITING    on ``reset()`` (for the next row) or when the clock jumps back
 
-Outputs: zero twist in WAITING, HALTED and SAFE_STOP; the latest follow twist in FOLLOWING (held
-through dropouts shorter than ``invalid_grace``); omega_EOR exp(-lambda t) at the follow speed in
-EXITING. Every output is finite and clamped to the limits. Call ``command(now)`` at ``rate_hz``.
+Outputs: zero twist in WAITING, HALTED and SAFE_STOP; in FOLLOWING the latest follow twist scaled
+by the share (1 at ``full_share``, 0 at ``stop_share``: same path, slower); omega_EOR
+exp(-lambda t) at the follow speed in EXITING. Every output is finite and clamped to the limits.
+Call ``command(now)`` at ``rate_hz``.
 """
 
 from __future__ import annotations
@@ -32,6 +46,9 @@ from ..perception.detection import RowDetection
 from .exit import ExitManoeuvre
 from .params import StateMachineParams
 from .twist import ZERO, Twist, safe_twist
+
+#: ``shifts`` of a row from the scan's fallback anchor (every anchor band failed); never good.
+FALLBACK_SHIFTS = 3
 
 
 class RowState(enum.StrEnum):
@@ -56,7 +73,7 @@ def _flag(x) -> bool:
 def _num(x) -> float:
     try:
         return float(x)
-    except (TypeError, ValueError):
+    except (TypeError, ValueError, OverflowError):
         return math.nan
 
 
@@ -83,11 +100,14 @@ class RowStateMachine:
         if prev is not None and prev != RowState.WAITING:
             self._log(prev, RowState.WAITING, reason)
         self._resume = RowState.WAITING
-        self._last_row = -math.inf
+        self._last_row = -math.inf        # newest fresh CropRow [stamp]
+        self._last_good = -math.inf       # newest good row [stamp]
         self._seen_row = False
-        self._bad_since: float | None = None
+        self._window: deque[tuple[float, bool]] = deque()  # (arrival, good)
         self._good_streak = 0
         self._eor_streak = 0
+        self._abort_streak = 0
+        self.last_problem = ""            # why the last row was not good ('' when it was)
         self._follow = ZERO
         self._follow_time = -math.inf
         self._follow_hist: deque[tuple[float, float]] = deque(maxlen=2000)
@@ -95,17 +115,31 @@ class RowStateMachine:
         self._exit: ExitManoeuvre | None = None
         self._exit_elapsed = 0.0
         self._exit_resumed = math.nan
+        self._exit_distance = 0.0
+        self._last_cmd: tuple[float, float] | None = None  # (time, v) of the last EXITING tick
+        self._odom: tuple[float, float, float] | None = None  # (time, x, y)
 
-    def on_row(self, det: RowDetection | None, now: float) -> RowState:
-        """A CropRow arrived at ``now`` (``None``: a message that could not be decoded)."""
+    def on_row(self, det: RowDetection | None, now: float, stamp: float | None = None
+               ) -> RowState:
+        """A CropRow arrived at ``now`` with image stamp ``stamp`` (``det`` None: a message that
+        could not be decoded)."""
         if not self._tick(now):
             return self._state
-        self._last_row = self._now
-        self._seen_row = True
-        good = self.is_good(det)
+        p = self.params
+        stamp_f = self._now if stamp is None else _num(stamp)
+        fresh = math.isfinite(stamp_f) and abs(self._now - stamp_f) <= p.max_age
+        if fresh:
+            self._last_row = max(self._last_row, min(stamp_f, self._now))
+            self._seen_row = True
+        good = fresh and self.is_good(det)
+        if not fresh:
+            age = self._now - stamp_f
+            self.last_problem = (f"stale row ({age:.2f} s old)" if math.isfinite(age)
+                                 else "row without a usable stamp")
+        self._window.append((self._now, good))
         if good:
             self._good_streak += 1
-            self._bad_since = None
+            self._last_good = max(self._last_good, min(stamp_f, self._now))
             if self.controller is not None:
                 try:
                     v, omega = self.controller(det)
@@ -114,26 +148,30 @@ class RowStateMachine:
                 self._set_follow(v, omega)
         else:
             self._good_streak = 0
-            if self._bad_since is None:
-                self._bad_since = self._now
-        self._eor_streak = self._eor_streak + 1 if self.eor_in_band(det) else 0
+        self._eor_streak = self._eor_streak + 1 if fresh and self.eor_in_band(det) else 0
+        full_row = (good and int(_num(getattr(det, "shifts", -1)) == 0)
+                    and not _flag(getattr(det, "eor_detected", False)))
+        self._abort_streak = self._abort_streak + 1 if full_row else 0
 
-        p = self.params
-        if self._state == RowState.WAITING and self._good_streak >= p.acquire_frames:
-            self._following_since = self._now
-            self._go(RowState.FOLLOWING, "row acquired")
-        elif self._state == RowState.FOLLOWING and self._eor_streak >= p.exit_confirm_frames:
-            self._start_exit()
+        share = self.good_share
+        if self._state == RowState.WAITING:
+            if self._good_streak >= p.acquire_frames and share >= p.stop_share:
+                self._start_following("row acquired")
+        elif self._state == RowState.FOLLOWING:
+            if (self._eor_streak >= p.exit_confirm_frames
+                    and self._now - self._last_good <= p.invalid_grace):
+                self._start_exit()
+        elif self._state == RowState.EXITING:
+            if self._abort_streak >= p.abort_frames:
+                self._pause_exit()
+                self._start_following(
+                    f"false end of row: {self._abort_streak} full rows ahead")
         elif self._state == RowState.SAFE_STOP:
-            if self._resume == RowState.FOLLOWING:
-                if self._good_streak >= p.recover_frames:
-                    self._following_since = self._now
-                    self._go(RowState.FOLLOWING, "good rows again")
-            elif self._resume == RowState.EXITING:
-                self._exit_resumed = self._now
-                self._go(RowState.EXITING, "crop_row again")
-            else:
-                self._go(RowState.WAITING, "crop_row again")
+            if self._resume == RowState.WAITING:
+                if fresh:
+                    self._go(RowState.WAITING, "crop_row again")
+            elif self._good_streak >= p.recover_frames and share >= p.stop_share:
+                self._start_following("good rows again")
         self._watchdog()
         return self._state
 
@@ -142,10 +180,28 @@ class RowStateMachine:
         if self._tick(now):
             self._set_follow(v, omega)
 
-    def update(self, det: RowDetection | None, now: float) -> RowState:
+    def on_odom(self, x: float, y: float, now: float) -> None:
+        """Wheel odometry: base_link position (x, y) [m] in the odom frame at ``now``; while
+        EXITING, the path length between fresh samples counts towards ``exit.distance``."""
+        if not self._tick(now):
+            return
+        x, y = _num(x), _num(y)
+        if not (math.isfinite(x) and math.isfinite(y)):
+            self._odom = None
+            return
+        prev = self._odom
+        if (prev is not None and self._state == RowState.EXITING
+                and self._now - prev[0] <= self.params.odom_timeout):
+            step = math.hypot(x - prev[1], y - prev[2])
+            if step < 10.0:  # a jump (odometry reset) is not travel
+                self._exit_distance += step
+        self._odom = (self._now, x, y)
+
+    def update(self, det: RowDetection | None, now: float, stamp: float | None = None
+               ) -> RowState:
         """One tick: ``det`` is the CropRow received since the last tick, or None if none came."""
         if det is not None:
-            return self.on_row(det, now)
+            return self.on_row(det, now, stamp)
         if self._tick(now):
             self._watchdog()
         return self._state
@@ -154,14 +210,18 @@ class RowStateMachine:
         """The twist to publish at ``now`` (call at ``params.rate_hz``); runs the timers first."""
         if not self._tick(now):
             return ZERO
+        self._integrate_exit()
         self._watchdog()
         limits = self.params.limits
         if self._state == RowState.FOLLOWING:
             if self._follow_time < self._following_since:
                 return ZERO  # no follow twist since (re)acquiring the row
-            return safe_twist(*self._follow, limits)
+            scale = self.speed_scale
+            return safe_twist(self._follow.v * scale, self._follow.omega * scale, limits)
         if self._state == RowState.EXITING and self._exit is not None:
-            return self._exit.command(self.exit_elapsed)
+            cmd = self._exit.command(self.exit_elapsed)
+            self._last_cmd = (self._now, cmd.v)
+            return cmd
         return ZERO
 
     # -- queries ------------------------------------------------------------------------------
@@ -176,6 +236,24 @@ class RowStateMachine:
         return self.transitions[-1].reason if self.transitions else "start"
 
     @property
+    def good_share(self) -> float:
+        """Share of good rows among the CropRows of the last ``good_window`` s (0 when none)."""
+        self._prune()
+        if not self._window:
+            return 0.0
+        return sum(g for _, g in self._window) / len(self._window)
+
+    @property
+    def speed_scale(self) -> float:
+        """Factor of the follow twist: 1 at a share >= full_share, 0 at stop_share."""
+        p, share = self.params, self.good_share
+        if share >= p.full_share:
+            return 1.0
+        if share < p.stop_share or p.full_share <= p.stop_share:
+            return 0.0
+        return (share - p.stop_share) / (p.full_share - p.stop_share)
+
+    @property
     def exit_elapsed(self) -> float:
         """Time spent EXITING [s] (pauses in SAFE_STOP excluded)."""
         if self._state == RowState.EXITING and math.isfinite(self._exit_resumed):
@@ -183,18 +261,37 @@ class RowStateMachine:
         return self._exit_elapsed
 
     @property
+    def exit_distance(self) -> float:
+        """Path length of the current or last exit [m] (odometry, or v*t without it)."""
+        return self._exit_distance
+
+    @property
     def exit_start_command(self) -> Twist | None:
         """(v, omega_EOR) of the current or last exit manoeuvre."""
         return None if self._exit is None else Twist(self._exit.v, self._exit.omega_eor)
 
     def is_good(self, det: RowDetection | None) -> bool:
-        """A row to follow: valid, finite, confidence >= ``min_confidence``."""
-        if det is None or not _flag(getattr(det, "valid", False)):
-            return False
+        """A row to follow (freshness aside): valid, finite, not from the fallback anchor,
+        confidence >= ``min_confidence``. Sets ``last_problem``."""
+        problem = self._row_problem(det)
+        self.last_problem = problem
+        return not problem
+
+    def _row_problem(self, det) -> str:
+        if det is None:
+            return "undecodable row"
+        if not _flag(getattr(det, "valid", False)):
+            return "invalid row"
         values = [_num(getattr(det, k, math.nan)) for k in
                   ("anchor_x", "anchor_y", "bottom_x", "bottom_y", "theta_rad", "offset_px")]
+        if not all(math.isfinite(x) for x in values):
+            return "non-finite row"
+        if _num(getattr(det, "shifts", math.nan)) == FALLBACK_SHIFTS:
+            return "row from the fallback anchor"
         conf = _num(getattr(det, "confidence", math.nan))
-        return all(math.isfinite(x) for x in values) and conf >= self.params.min_confidence
+        if not conf >= self.params.min_confidence:
+            return f"confidence {conf:.3f} < {self.params.min_confidence:g}"
+        return ""
 
     def eor_in_band(self, det: RowDetection | None) -> bool:
         """The filtered end of row has come down into the exit band."""
@@ -216,10 +313,20 @@ class RowStateMachine:
         self._now = max(self._now, now)
         return True
 
+    def _prune(self) -> None:
+        horizon = self._now - self.params.good_window
+        while self._window and self._window[0][0] < horizon:
+            self._window.popleft()
+
     def _set_follow(self, v: float, omega: float) -> None:
         self._follow = safe_twist(v, omega, self.params.limits)
         self._follow_time = self._now
         self._follow_hist.append((self._now, self._follow.omega))
+
+    def _start_following(self, reason: str) -> None:
+        self._following_since = self._now
+        self._eor_streak = 0
+        self._go(RowState.FOLLOWING, reason)
 
     def _start_exit(self) -> None:
         v, omega = self._follow
@@ -230,23 +337,51 @@ class RowStateMachine:
         self._exit = ExitManoeuvre(v, omega, self.params.exit, self.params.limits)
         self._exit_elapsed = 0.0
         self._exit_resumed = self._now
-        self._go(RowState.EXITING, f"end of row (omega_EOR={omega:+.3f} rad/s)")
+        self._exit_distance = 0.0
+        self._last_cmd = None
+        self._abort_streak = 0
+        self._go(RowState.EXITING, f"end of row (omega_EOR={omega:+.3f} rad/s, "
+                                   f"{self._eor_streak} frames)")
+
+    def _integrate_exit(self) -> None:
+        """v*t of the exit commands while the odometry is not fresh."""
+        if self._state != RowState.EXITING:
+            self._last_cmd = None
+            return
+        if self._last_cmd is not None:
+            t0, v = self._last_cmd
+            odom_fresh = (self._odom is not None
+                          and self._now - self._odom[0] <= self.params.odom_timeout)
+            if not odom_fresh:
+                self._exit_distance += abs(v) * max(0.0, self._now - t0)
+        self._last_cmd = None
 
     def _watchdog(self) -> None:
         p, now, state = self.params, self._now, self._state
-        if state == RowState.EXITING and self.exit_elapsed >= p.exit.duration:
-            self._pause_exit()
-            self._go(RowState.HALTED, "exit manoeuvre done")
-            return
+        if state == RowState.EXITING:
+            if self._exit_distance >= p.exit.distance:
+                self._pause_exit()
+                self._go(RowState.HALTED, f"exit done: {self._exit_distance:.2f} m")
+                return
+            if self.exit_elapsed >= p.exit.duration:
+                self._pause_exit()
+                self._go(RowState.HALTED, f"exit done: {p.exit.duration:g} s")
+                return
         if state not in (RowState.WAITING, RowState.FOLLOWING, RowState.EXITING):
             return
         if state == RowState.WAITING and not self._seen_row:
             return
         if now - self._last_row > p.row_timeout:
-            self._safe_stop(f"no crop_row for {p.row_timeout:g} s", self._last_row + p.row_timeout)
+            self._safe_stop(f"no fresh crop_row for {p.row_timeout:g} s",
+                            self._last_row + p.row_timeout)
         elif state == RowState.FOLLOWING:
-            if self._bad_since is not None and now - self._bad_since > p.invalid_grace:
-                self._safe_stop(f"no good row for {p.invalid_grace:g} s")
+            share = self.good_share
+            if now - self._last_good > p.invalid_grace:
+                why = f" (last: {self.last_problem})" if self.last_problem else ""
+                self._safe_stop(f"no good row for {p.invalid_grace:g} s{why}")
+            elif share < p.stop_share:
+                self._safe_stop(f"good-row share {share:.2f} < {p.stop_share:g} over "
+                                f"{p.good_window:g} s")
             elif (self.controller is None
                   and now - max(self._follow_time, self._following_since) > p.follow_timeout):
                 self._safe_stop(f"no follow twist for {p.follow_timeout:g} s")
@@ -257,11 +392,12 @@ class RowStateMachine:
             at = self._now if at is None else min(self._now, at)
             self._exit_elapsed += max(0.0, at - self._exit_resumed)
         self._exit_resumed = math.nan
+        self._last_cmd = None
 
     def _safe_stop(self, reason: str, since: float | None = None) -> None:
         if self._state == RowState.EXITING:
             self._pause_exit(since)
-        self._resume = self._state
+        self._resume = RowState.WAITING if self._state == RowState.WAITING else RowState.FOLLOWING
         self._good_streak = 0
         self._go(RowState.SAFE_STOP, reason)
 

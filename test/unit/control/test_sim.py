@@ -75,13 +75,16 @@ def test_row_end_exit_and_halt(law):
     states = [t.target for t in sm.transitions]
     assert states == [RowState.FOLLOWING, RowState.EXITING, RowState.HALTED]
     t_exit, t_halt = (t.time for t in list(sm.transitions)[1:])
-    assert t_halt - t_exit == pytest.approx(20.0, abs=1.5 / cfg.rate_hz)
+    # the exit is bounded by distance (3 m, v*t without odometry): 6 s at 0.5 m/s, not T_e
+    assert t_halt - t_exit == pytest.approx(3.0 / 0.5, abs=1.5 / cfg.rate_hz)
+    assert sm.exit_distance == pytest.approx(3.0, abs=0.5 / cfg.rate_hz)
     i_exit = tr.state.index("EXITING")
     # the exit starts before the row's end, with the end 1.5-2.5 m ahead of base_link
     assert 1.5 < 6.0 - tr.x[i_exit] < 2.5
-    # halted with zero twist, 10 m further (T_e = 20 s at 0.5 m/s), near the row line: the
+    # halted with zero twist 3 m further, past the row's end, near the row line: the
     # open-loop exit integrates omega_EOR, here the small residual of a 6 m row's convergence
     assert tr.state[-1] == "HALTED" and tr.v[-1] == 0.0 and tr.omega[-1] == 0.0
+    assert 0.5 < tr.x[-1] - 6.0 < 1.5
     print(law, f"halt: lateral {tr.y[-1]:.3f} m heading {math.degrees(tr.yaw[-1]):.2f} deg")
     assert abs(tr.y[-1]) < 0.2 and abs(math.degrees(tr.yaw[-1])) < 2.0
     # v unchanged during the exit, omega = omega_EOR exp(-lambda t) (applied one frame late)
