@@ -31,12 +31,22 @@
   <arg name="controller_config" default="$(find croprow_ros1)/config/controller.yaml"/>
   <arg name="state_machine_config" default="$(find croprow_ros1)/config/row_state_machine.yaml"/>
   <arg name="output" default="screen"/>
-  <!-- true: roslaunch stops everything when a node dies (the rostests use it to fail fast) -->
+  <!-- wheel odometry (nav_msgs/Odometry): bounds the exit manoeuvre by distance (v*t without it) -->
+  <arg name="odom" default="/husky_velocity_controller/odom"/>
+  <!-- true: roslaunch restarts a node that dies (after respawn_delay [s]); while it is down the
+       robot gets no cmd_vel and the Husky's velocity controller stops it after its 0.25 s command
+       timeout (the last line of defence, docs/control.md). Ignored when required is true. -->
+  <arg name="respawn" default="true"/>
+  <arg name="respawn_delay" default="1.0"/>
+  <!-- true: roslaunch stops everything when a node dies (the rostests use it to fail fast);
+       overrides respawn -->
   <arg name="required" default="false"/>
+  <arg name="_respawn" value="$(eval arg('respawn') and not arg('required'))"/>
 
   <group ns="$(arg ns)">
     <node pkg="croprow_ros1" type="segmentation_node" name="segmentation" output="$(arg output)"
-          required="$(arg required)">
+          required="$(arg required)"
+          respawn="$(arg _respawn)" respawn_delay="$(arg respawn_delay)">
       <rosparam command="load" file="$(arg segmentation_config)"/>
       <param name="model" value="$(arg model)"/>
       <param name="backend" value="$(arg backend)"/>
@@ -46,23 +56,27 @@
     </node>
 
     <node pkg="croprow_ros1" type="row_detector_node" name="row_detector" output="$(arg output)"
-          required="$(arg required)">
+          required="$(arg required)"
+          respawn="$(arg _respawn)" respawn_delay="$(arg respawn_delay)">
       <rosparam command="load" file="$(arg detector_config)"/>
       <param name="detector" value="mask"/>
       <param name="queue_size" value="$(arg queue_size)"/>
     </node>
 
     <node pkg="croprow_ros1" type="controller_node" name="controller" output="$(arg output)"
-          required="$(arg required)">
+          required="$(arg required)"
+          respawn="$(arg _respawn)" respawn_delay="$(arg respawn_delay)">
       <rosparam command="load" file="$(arg controller_config)"/>
       <param name="law" value="$(arg law)"/>
       <remap from="camera_info" to="$(arg camera_info)"/>
     </node>
 
     <node pkg="croprow_ros1" type="row_state_machine_node" name="row_state_machine"
-          output="$(arg output)" required="$(arg required)">
+          output="$(arg output)" required="$(arg required)"
+          respawn="$(arg _respawn)" respawn_delay="$(arg respawn_delay)">
       <rosparam command="load" file="$(arg state_machine_config)"/>
       <remap from="cmd_vel" to="$(arg cmd_vel)"/>
+      <remap from="odom" to="$(arg odom)"/>
     </node>
   </group>
 </launch>

@@ -18,9 +18,13 @@
   <!-- input queue [messages]: 1 keeps the newest frame; larger for lossless bag replay -->
   <arg name="queue_size" default="1"/>
   <arg name="output" default="screen"/>
+  <!-- true: roslaunch restarts the node when it dies, after respawn_delay [s] -->
+  <arg name="respawn" default="true"/>
+  <arg name="respawn_delay" default="1.0"/>
 
   <group ns="$(arg ns)">
-    <node pkg="croprow_ros1" type="row_detector_node" name="row_detector" output="$(arg output)">
+    <node pkg="croprow_ros1" type="row_detector_node" name="row_detector" output="$(arg output)"
+          respawn="$(arg respawn)" respawn_delay="$(arg respawn_delay)">
       <rosparam command="load" file="$(arg config)"/>
       <param name="detector" value="$(arg detector)"/>
       <param name="model" value="$(arg model)"/>

@@ -23,6 +23,7 @@ APT_PACKAGES=(
   libsensor-msgs-dev libvisualization-msgs-dev python3-sensor-msgs python3-visualization-msgs
   python3-geometry-msgs libgeometry-msgs-dev python3-std-srvs ros-std-srvs libroscpp-dev libvisp-dev pybind11-dev catkin-lint
   python3-dynamic-reconfigure python3-diagnostic-updater xvfb python3-venv python3-roslaunch
+  python3-nav-msgs ros-nav-msgs
 )
 installed="$(dpkg-query -W -f='${Package} ${Status}\n' "${APT_PACKAGES[@]}" 2>/dev/null \
   | awk '$NF == "installed" {print $1}' || true)"

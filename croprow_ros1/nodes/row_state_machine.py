@@ -1,7 +1,8 @@
 """Row-end state machine node: follow twist + CropRow -> robot twist, at a fixed rate.
 
-Subscribes ``crop_row`` (croprow_ros1/CropRow) and ``cmd_vel_follow`` (geometry_msgs/Twist, from
-controller_node); on a ROS-time timer (``~rate`` >= 10 Hz, works with /use_sim_time) publishes
+Subscribes ``crop_row`` (croprow_ros1/CropRow; freshness judged by its ``header.stamp``, the
+image's), ``cmd_vel_follow`` (geometry_msgs/Twist, from controller_node) and ``odom``
+(nav_msgs/Odometry, optional: the exit's distance; v*t without it); on a ROS-time timer (``~rate`` >= 10 Hz, works with /use_sim_time) publishes
 ``cmd_vel`` (geometry_msgs/Twist: the follow twist while FOLLOWING, the exit manoeuvre while
 EXITING, zero otherwise and whenever the input is stale or invalid) and ``row_state``
 (croprow_ros1/RowState). Service ``~reset`` (std_srvs/Empty): back to WAITING for the next row.
@@ -23,18 +24,30 @@ class RowStateMachineParams:
     """Private (~) parameters of row_state_machine_node. Units in brackets."""
 
     rate: float = 20.0              # cmd_vel / row_state publication rate [Hz], [10, 1000]
-    row_timeout: float = 0.3        # no CropRow for longer -> SAFE_STOP [s], (0, 5]
+    row_timeout: float = 0.3        # no fresh CropRow (image stamp) for longer -> SAFE_STOP [s], (0, 5]
     follow_timeout: float = 0.5     # no cmd_vel_follow for longer (FOLLOWING) -> SAFE_STOP [s], (0, 5]
-    invalid_grace: float = 0.5      # invalid rows for longer (FOLLOWING) -> SAFE_STOP [s], [0, 10]
-    min_confidence: float = 0.0     # a good row: valid and confidence >= this [-], [0, 1]
+    invalid_grace: float = 0.3      # no good row (image stamp) for longer (FOLLOWING) -> SAFE_STOP
+    #                                 [s], [0, 10]
+    max_age: float = 0.25           # a CropRow whose image stamp is older than this on arrival is
+    #                                 stale (not good) [s], (0, 5]
+    min_confidence: float = 0.1     # a good row: valid, fresh, not the fallback anchor, confidence
+    #                                 >= this [-], [0, 1]
+    good_window: float = 1.0        # window of the good-row share [s], (0, 10]
+    stop_share: float = 0.5         # good-row share below this -> SAFE_STOP [-], [0, 1]
+    full_share: float = 0.8         # full speed at or above this share, slower below [-],
+    #                                 [stop_share, 1]
     acquire_frames: int = 3         # consecutive good rows WAITING -> FOLLOWING [frames], >= 1
     recover_frames: int = 2         # consecutive good rows SAFE_STOP -> FOLLOWING [frames], >= 1
-    exit_confirm_frames: int = 1    # consecutive in-band filtered EORs -> EXITING [frames], >= 1
+    exit_confirm_frames: int = 3    # consecutive fresh in-band filtered EORs -> EXITING [frames], >= 1
+    abort_frames: int = 3           # consecutive good full rows while EXITING -> FOLLOWING
+    #                                 (false end of row) [frames], >= 1
     eor_band_start: float = 0.4     # exit band start [fraction of H = 512 px], [0, 1)
     eor_band_end: float = 0.6       # exit band end [fraction of H], (eor_band_start, 1]
     eor_omega_window: float = 1.0   # omega_EOR = mean follow omega over this window [s], [0, 10]
     exit_decay: float = 0.01        # exit manoeuvre decay lambda [1/s], [0, 10]
-    exit_duration: float = 20.0     # exit manoeuvre duration T_e until HALTED [s], (0, 600]
+    exit_duration: float = 20.0     # exit manoeuvre time bound T_e until HALTED [s], (0, 600]
+    exit_distance: float = 3.0      # exit manoeuvre distance bound until HALTED [m], (0, 50]
+    odom_timeout: float = 0.5       # odom older than this: exit distance by v*t [s], (0, 5]
     max_v: float = 1.0              # |v| limit [m/s], (0, 1.0] (Husky cap)
     max_omega: float = 2.0          # |omega| limit [rad/s], (0, 2.0] (Husky cap)
     queue_size: int = 10            # crop_row / cmd_vel_follow queues [messages], >= 1
@@ -50,7 +63,8 @@ class RowStateMachineParams:
             self.machine_params()
         except ValueError as exc:
             name = str(exc).split(' ', 1)[0]
-            table = {'rate_hz': 'rate', 'decay': 'exit_decay', 'duration': 'exit_duration'}
+            table = {'rate_hz': 'rate', 'decay': 'exit_decay', 'duration': 'exit_duration',
+                     'distance': 'exit_distance'}
             raise ValueError(f"~{table.get(name, name)}: {exc}") from None
 
     def machine_params(self):
@@ -58,12 +72,15 @@ class RowStateMachineParams:
 
         return StateMachineParams(
             rate_hz=self.rate, row_timeout=self.row_timeout, follow_timeout=self.follow_timeout,
-            invalid_grace=self.invalid_grace, min_confidence=self.min_confidence,
+            invalid_grace=self.invalid_grace, max_age=self.max_age,
+            min_confidence=self.min_confidence, good_window=self.good_window,
+            stop_share=self.stop_share, full_share=self.full_share,
             acquire_frames=self.acquire_frames, recover_frames=self.recover_frames,
             eor_band=(self.eor_band_start * SCAN_SIZE, self.eor_band_end * SCAN_SIZE),
-            exit_confirm_frames=self.exit_confirm_frames,
-            eor_omega_window=self.eor_omega_window,
-            exit=ExitParams(decay=self.exit_decay, duration=self.exit_duration),
+            exit_confirm_frames=self.exit_confirm_frames, abort_frames=self.abort_frames,
+            odom_timeout=self.odom_timeout, eor_omega_window=self.eor_omega_window,
+            exit=ExitParams(decay=self.exit_decay, duration=self.exit_duration,
+                            distance=self.exit_distance),
             limits=RobotLimits(max_v=self.max_v, max_omega=self.max_omega))
 
     @classmethod
@@ -95,15 +112,31 @@ class RowStateMachineDriver:
         self._since = math.nan
 
     def on_row(self, msg, now: float) -> None:
-        """A CropRow arrived (an undecodable one counts as an invalid row)."""
+        """A CropRow arrived at ROS time ``now``; its ``header.stamp`` (the image's) decides its
+        freshness. An undecodable one counts as an invalid row, a missing stamp as stale."""
         from croprow_ros1.nodes.ros_image import msg_to_detection
 
         try:
             det = msg_to_detection(msg)
         except Exception:
             det = None
+        try:
+            stamp = msg.header.stamp.to_sec()
+        except Exception:
+            stamp = float('nan')
+        if stamp == 0.0:  # an unset stamp is no time at all
+            stamp = float('nan')
         with self._lock:
-            self.machine.on_row(det, now)
+            self.machine.on_row(det, now, stamp)
+
+    def on_odom(self, msg, now: float) -> None:
+        """Wheel odometry (nav_msgs/Odometry): the position counts the exit's distance."""
+        try:
+            x, y = float(msg.pose.pose.position.x), float(msg.pose.pose.position.y)
+        except (AttributeError, TypeError, ValueError):
+            x, y = math.nan, math.nan
+        with self._lock:
+            self.machine.on_odom(x, y, now)
 
     def on_follow(self, msg, now: float) -> None:
         """A follow twist arrived (non-finite components are zeroed by the machine)."""
@@ -156,6 +189,13 @@ class RowStateMachineNode:
                                         queue_size=self.params.queue_size)
         self.follow_sub = rospy.Subscriber('cmd_vel_follow', Twist, self.on_follow,
                                            queue_size=self.params.queue_size)
+        self.odom_sub = None
+        try:
+            from nav_msgs.msg import Odometry
+        except ImportError:
+            rospy.logwarn('row_state_machine: nav_msgs missing, exit distance by v*t only')
+        else:
+            self.odom_sub = rospy.Subscriber('odom', Odometry, self.on_odom, queue_size=10)
         self.reset_srv = rospy.Service('~reset', Empty, self.on_reset)
         rospy.on_shutdown(self.on_shutdown)
         # ROS time (sim time under /use_sim_time); reset=True survives a clock jumping back.
@@ -173,6 +213,9 @@ class RowStateMachineNode:
 
     def on_follow(self, msg):
         self.core.on_follow(msg, self._now())
+
+    def on_odom(self, msg):
+        self.core.on_odom(msg, self._now())
 
     def on_reset(self, _req):
         from std_srvs.srv import EmptyResponse

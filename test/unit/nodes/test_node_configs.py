@@ -1,5 +1,6 @@
 """config/*.yaml and the launch files agree with the nodes' parameter dataclasses."""
 
+import os
 import xml.etree.ElementTree as ET
 from dataclasses import fields
 from pathlib import Path
@@ -72,4 +73,35 @@ def test_pipeline_launch_runs_the_four_nodes_with_the_args():
             default = args[cfg[len('$(arg '):-1]]
             assert (ROOT / default.replace('$(find croprow_ros1)/', '')).is_file()
     sm = nodes['row_state_machine_node']
-    assert {r.get('from'): r.get('to') for r in sm.iter('remap')} == {'cmd_vel': '$(arg cmd_vel)'}
+    assert {r.get('from'): r.get('to') for r in sm.iter('remap')} == {
+        'cmd_vel': '$(arg cmd_vel)', 'odom': '$(arg odom)'}
+
+
+def _launch_nodes(launch, argv):
+    """The nodes roslaunch itself would start from ``launch`` with ``argv`` (name:=value)."""
+    import sys
+
+    roslaunch_config = pytest.importorskip('roslaunch.config')
+    if not os.environ.get('ROS_PACKAGE_PATH'):
+        pytest.skip('needs the catkin devel space (source tools/env.sh)')
+    saved = sys.argv
+    sys.argv = ['roslaunch'] + argv
+    try:
+        cfg = roslaunch_config.load_config_default([str(ROOT / 'launch' / launch)], None)
+    finally:
+        sys.argv = saved
+    return {n.name: n for n in cfg.nodes}
+
+
+@pytest.mark.parametrize('launch', ['croprow_pipeline.launch', 'row_detector.launch'])
+def test_every_node_respawns_by_default(launch):
+    nodes = _launch_nodes(launch, [])
+    assert nodes and all(n.respawn and n.respawn_delay == 1.0 for n in nodes.values()), nodes
+    off = _launch_nodes(launch, ['respawn:=false'])
+    assert not any(n.respawn for n in off.values())
+
+
+def test_required_overrides_respawn():
+    """roslaunch refuses respawn together with required (the rostests' fail-fast mode)."""
+    nodes = _launch_nodes('croprow_pipeline.launch', ['required:=true'])
+    assert all(n.required and not n.respawn for n in nodes.values())

@@ -15,6 +15,17 @@ GOOD = detection_to_msg(RowDetection.from_points(250.0, 0.0, 270.0, 511.0, confi
 BAD = detection_to_msg(RowDetection.invalid())
 
 
+def stamped(msg, t):
+    """A copy of ``msg`` with header.stamp = t [s] (the image's stamp)."""
+    import copy
+
+    import genpy
+
+    out = copy.deepcopy(msg)
+    out.header.stamp = genpy.Time.from_sec(max(0.0, t))
+    return out
+
+
 def follow(v=0.5, omega=-0.2):
     t = Twist()
     t.linear.x, t.angular.z = v, omega
@@ -50,12 +61,14 @@ def test_bad_parameters_fail_fast(values, match):
         RowStateMachineParams.from_dict(values)
 
 
-def run(driver, t0, t1, rows=True, follows=True, dt=0.05, row_period=0.1, msg=GOOD):
-    """Simulate [t0, t1): rows every row_period (and a follow twist after each), ticks every dt."""
+def run(driver, t0, t1, rows=True, follows=True, dt=0.05, row_period=0.1, msg=GOOD,
+        latency=0.05):
+    """Simulate [t0, t1): rows every row_period (and a follow twist after each), ticks every dt;
+    each row arrives ``latency`` s after its image stamp."""
     ticks, t, next_row = [], t0, t0
     while t < t1 - 1e-9:
         if rows and t >= next_row - 1e-9:
-            driver.on_row(msg, t)
+            driver.on_row(stamped(msg, t - latency), t)
             if follows:
                 driver.on_follow(follow(), t + 0.01)
             next_row += row_period
@@ -120,12 +133,52 @@ def test_end_of_row_exit_then_reset_for_the_next_row():
     eor = RowDetection.from_points(250.0, 204.0, 270.0, 511.0, confidence=0.7, shifts=2,
                                    eor_raw=250.0)
     eor.eor_filtered, eor.eor_detected = 250.0, True
-    d.on_row(detection_to_msg(eor), 1.0)
+    for k in range(3):  # exit_confirm_frames
+        d.on_row(stamped(detection_to_msg(eor), 0.95 + 0.02 * k), 1.0 + 0.02 * k)
+    d.on_follow(follow(), 1.041)
     tick = d.tick(1.05)
     assert tick.state == 'EXITING' and tick.v == pytest.approx(0.5)
-    assert tick.omega == pytest.approx(-0.2 * math.exp(-0.01 * 0.05), rel=1e-3)
+    assert tick.omega == pytest.approx(-0.2 * math.exp(-0.01 * 0.01), rel=1e-3)
     assert d.tick(2.1).state == 'HALTED'
     d.reset(2.2)
     tick = d.tick(2.25)
     assert tick.state == 'WAITING' and (tick.v, tick.omega) == (0.0, 0.0)
     assert tick.reason == 'reset service'
+
+
+def test_freshness_is_judged_by_the_header_stamp():
+    """Rows that arrive on time but carry an old image stamp (a slow pipeline) stop the robot."""
+    d = RowStateMachineDriver(RowStateMachineParams())
+    assert run(d, 0.0, 1.0)[-1].state == 'FOLLOWING'
+    ticks = run(d, 1.0, 2.0, latency=0.4)
+    assert ticks[-1].state == 'SAFE_STOP' and (ticks[-1].v, ticks[-1].omega) == (0.0, 0.0)
+    zero = next(i for i, t in enumerate(ticks) if (t.v, t.omega) == (0.0, 0.0))
+    assert zero * 0.05 <= 0.35
+    # an unset stamp (0) is no time at all: never a good row
+    d2 = RowStateMachineDriver(RowStateMachineParams())
+    for k in range(10):
+        d2.on_row(GOOD, 100.0 + 0.1 * k)
+        d2.on_follow(follow(), 100.0 + 0.1 * k)
+    assert d2.tick(101.0).state == 'WAITING'
+
+
+def test_odometry_bounds_the_exit():
+    from nav_msgs.msg import Odometry
+
+    d = RowStateMachineDriver(RowStateMachineParams(exit_distance=1.0, exit_duration=60.0,
+                                                    row_timeout=5.0))
+    run(d, 0.0, 1.0)
+    eor = RowDetection.from_points(250.0, 204.0, 270.0, 511.0, confidence=0.7, shifts=2)
+    eor.eor_filtered, eor.eor_detected = 250.0, True
+    for k in range(3):
+        d.on_row(stamped(detection_to_msg(eor), 1.0 + 0.02 * k), 1.0 + 0.02 * k)
+    assert d.tick(1.05).state == 'EXITING'
+    odom = Odometry()
+    t, x = 1.05, 0.0
+    while d.tick(t).state == 'EXITING' and t < 10.0:
+        odom.pose.pose.position.x = x
+        d.on_odom(odom, t)
+        d.on_row(stamped(BAD, t - 0.02), t)
+        x += 2.0 * 0.05          # the wheels report 2 m/s: 1 m in 0.5 s
+        t += 0.05
+    assert d.tick(t).state == 'HALTED' and t - 1.05 == pytest.approx(0.5, abs=0.15)
