@@ -45,7 +45,8 @@ def image_to_numpy(msg) -> np.ndarray:
 
     Honours ``step`` (row padding) and ``is_bigendian``; the channel order is the message's
     (use :func:`to_bgr8` for a BGR image). Raises ``ValueError`` on an unsupported encoding,
-    a zero size, a ``step`` smaller than a row, or a data buffer shorter than ``step * height``.
+    a zero size, a ``step`` smaller than a row, or a data buffer shorter than ``step * height``
+    (the last row may come without its padding) or longer than it (a misdescribed frame).
     """
     height, width, step = int(msg.height), int(msg.width), int(msg.step)
     dtype, channels = _dtype(msg.encoding, bool(msg.is_bigendian))
@@ -69,7 +70,12 @@ def image_to_numpy(msg) -> np.ndarray:
             f"image data has {buf.size} B, expected at least {needed} B "
             f"({width}x{height}, step {step}, {msg.encoding})"
         )
-    if buf.size >= step * height:
+    if buf.size > step * height:
+        raise ValueError(
+            f"image data has {buf.size} B, more than step x height = {step * height} B "
+            f"({width}x{height}, step {step}, {msg.encoding}): the header misdescribes the frame"
+        )
+    if buf.size == step * height:
         rows = buf[: step * height].reshape(height, step)[:, :row_bytes]
     else:  # the last row comes without its padding
         rows = np.lib.stride_tricks.as_strided(buf, shape=(height, row_bytes), strides=(step, 1))
@@ -99,20 +105,29 @@ def to_bgr8(msg) -> np.ndarray:
     raise ValueError(f"cannot convert encoding {enc!r} to bgr8")
 
 
-def to_mask(msg) -> np.ndarray:
-    """Return the (H, W) array of a single-channel mask image (mono8, mono16 or 32FC1).
+#: Full scale of each mask encoding: the encoding, never the values, decides the scale (a faint
+#: mono8 prediction with a maximum of 1 is probability 1/255, not a 0/1 mask at full strength).
+MASK_FULL_SCALE = {'mono8': 255.0, '8UC1': 255.0, 'mono16': 65535.0, '16UC1': 65535.0,
+                   '32FC1': 1.0}
 
-    mono8 is returned as uint8 (0/255 or 0..255 probabilities); mono16 is scaled to 0..255
-    float32; 32FC1 is returned as float32 probabilities.
+
+def to_mask(msg) -> np.ndarray:
+    """Return the (H, W) float32 probability mask in [0, 1] of a single-channel mask image.
+
+    The scale comes from the encoding (:data:`MASK_FULL_SCALE`): mono8 / 8UC1 = probability x 255
+    (as segmentation_node publishes it), mono16 / 16UC1 x 65535, 32FC1 a probability (clipped to
+    [0, 1], NaN -> 0).
     """
-    if _ENCODINGS.get(msg.encoding, (None, 0))[1] != 1:
+    if msg.encoding not in MASK_FULL_SCALE:
         raise ValueError(
             f"a crop-row mask must be single-channel (mono8, mono16 or 32FC1), got {msg.encoding!r}"
         )
-    arr = image_to_numpy(msg)
-    if arr.dtype == np.uint16:
-        return arr.astype(np.float32) * (255.0 / 65535.0)
-    return arr
+    arr = image_to_numpy(msg).astype(np.float32)
+    scale = MASK_FULL_SCALE[msg.encoding]
+    if scale != 1.0:
+        arr *= np.float32(1.0 / scale)
+    arr = np.nan_to_num(arr, nan=0.0, posinf=1.0, neginf=0.0)
+    return np.clip(arr, 0.0, 1.0, out=arr)
 
 
 def numpy_to_image(arr: np.ndarray, encoding: str, header=None):

@@ -104,9 +104,13 @@ def test_to_bgr8_channel_orders():
 
 def test_to_mask():
     mono = _array('mono8')
-    np.testing.assert_array_equal(to_mask(_msg(mono, 'mono8')), mono)
+    out = to_mask(_msg(mono, 'mono8'))
+    assert out.dtype == np.float32
+    np.testing.assert_allclose(out, mono / 255.0, rtol=1e-6)
     m16 = np.array([[0, 65535]], np.uint16)
-    np.testing.assert_allclose(to_mask(_msg(m16, 'mono16')), [[0.0, 255.0]])
+    np.testing.assert_allclose(to_mask(_msg(m16, 'mono16')), [[0.0, 1.0]])
+    f = np.array([[np.nan, 2.0, -1.0, 0.25]], np.float32)
+    np.testing.assert_allclose(to_mask(_msg(f, '32FC1')), [[0.0, 1.0, 0.0, 0.25]])
     with pytest.raises(ValueError, match='single-channel'):
         to_mask(_msg(_array('bgr8'), 'bgr8'))
 
@@ -117,6 +121,8 @@ def test_to_mask():
     (lambda m: setattr(m, 'data', m.data[:-10]), 'expected at least'),
     (lambda m: setattr(m, 'height', 0), 'empty'),
     (lambda m: setattr(m, 'data', b''), 'expected at least'),
+    (lambda m: setattr(m, 'data', m.data + bytes(5)), 'misdescribes'),
+    (lambda m: setattr(m, 'height', m.height - 1), 'misdescribes'),
 ])
 def test_bad_input_raises_value_error(mutate, match):
     m = _msg(_array('bgr8'), 'bgr8')

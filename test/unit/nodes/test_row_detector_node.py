@@ -142,3 +142,16 @@ def test_empty_mask_gives_invalid_row_not_nan():
     det, overlay = RowDetector(RowDetectorParams(detector='mask')).process(
         numpy_to_image(np.zeros((64, 64), np.uint8), 'mono8'))
     assert not det.valid and overlay.shape == (512, 512, 3)
+
+
+def test_faint_mono8_mask_is_not_read_at_full_strength():
+    """segmentation_node publishes mono8 = probability x 255: a nearly empty prediction (maximum
+    1, probability 0.004) must stay nearly empty, not become a 0/1 mask at full strength."""
+    label = cv2.imread(str(FIXTURES / 'label' / '0.jpg'), cv2.IMREAD_GRAYSCALE)
+    strong, _ = RowDetector(RowDetectorParams(detector='mask')).process(
+        numpy_to_image(label, 'mono8'), want_overlay=False)
+    assert strong.valid
+    faint = (label > 127).astype(np.uint8)   # the same rows at probability 1/255
+    det, _ = RowDetector(RowDetectorParams(detector='mask')).process(
+        numpy_to_image(faint, 'mono8'), want_overlay=False)
+    assert not det.valid
