@@ -19,9 +19,34 @@ def list_images(folder: str | Path) -> list[Path]:
     return sorted(files, key=lambda p: (0, int(p.stem), "") if p.stem.isdigit() else (1, 0, p.stem))
 
 
+JPEG_SUFFIXES = (".jpg", ".jpeg")
+
+
+def check_jpeg_complete(data: bytes, name: str | Path = "image") -> None:
+    """Raise ValueError when JPEG bytes do not end with the end-of-image marker (FF D9).
+
+    libjpeg decodes a truncated file with only a warning ("Premature end of JPEG file"), filling
+    the missing part grey: such an image must be reported unreadable, not scored. In the entropy
+    coded data 0xFF is always stuffed (FF 00), so FF D9 in the file's tail is the real marker;
+    trailing padding (NUL bytes, as some cameras write) is allowed."""
+    if not data.startswith(b"\xff\xd8"):
+        raise ValueError(f"cannot read image {name}: not a JPEG file (no start-of-image marker)")
+    tail = data.rstrip(b"\x00")[-2:]
+    if tail != b"\xff\xd9":
+        raise ValueError(f"cannot read image {name}: truncated JPEG (no end-of-image marker)")
+
+
 def read_color(path: str | Path) -> np.ndarray:
-    """Read a BGR uint8 image; raise ValueError when the file is missing or not an image."""
-    img = cv2.imread(str(path), cv2.IMREAD_COLOR)
+    """Read a BGR uint8 image; raise ValueError when the file is missing, truncated or not an
+    image."""
+    path = Path(path)
+    try:
+        data = path.read_bytes()
+    except OSError as exc:
+        raise ValueError(f"cannot read image {path} ({exc.strerror or exc})") from None
+    if path.suffix.lower() in JPEG_SUFFIXES and data.startswith(b"\xff\xd8"):
+        check_jpeg_complete(data, path)
+    img = cv2.imdecode(np.frombuffer(data, np.uint8), cv2.IMREAD_COLOR) if data else None
     if img is None:
         raise ValueError(f"cannot read image {path} (missing, empty or not an image)")
     return img

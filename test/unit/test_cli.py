@@ -46,6 +46,22 @@ def test_detect_keeps_bad_images_as_invalid_rows(crdld_dir, tmp_path, capsys):
     assert "999.jpg" in capsys.readouterr().err
 
 
+def test_detect_reports_a_truncated_jpeg_as_unreadable(crdld_dir, tmp_path, capsys):
+    """libjpeg decodes a truncated JPEG with a warning only; it must not be scored as a row."""
+    images = tmp_path / "image"
+    images.mkdir()
+    data = (crdld_dir / "image" / "0.jpg").read_bytes()
+    (images / "0.jpg").write_bytes(data)
+    (images / "1.jpg").write_bytes(data[: len(data) * 2 // 3])
+    out = tmp_path / "d.csv"
+    assert main(["detect", "--images", str(images), "--detector", "exg", "--out", str(out)]) == 0
+    _, rows = _rows(out)
+    by_name = {r[0]: r for r in rows}
+    assert by_name["0.jpg"][1] == "1" and by_name["1.jpg"][1] == "0"
+    err = capsys.readouterr().err
+    assert "1.jpg" in err and "truncated" in err
+
+
 def test_detect_missing_mask_is_invalid_row(crdld_dir, tmp_path):
     masks = tmp_path / "masks"
     shutil.copytree(crdld_dir / "label", masks)
