@@ -17,6 +17,30 @@ def _fmt(v: float) -> str:
     return f"{v:.2f}" if math.isfinite(v) else ""
 
 
+def _out_file(path) -> Path:
+    """``--out`` as a file to write: a clear error when it is a folder or lies below a file."""
+    out = Path(path)
+    if out.is_dir():
+        raise ValueError(f"--out {out} is a folder; give a file name (e.g. {out / 'rows.csv'})")
+    for parent in out.parents:
+        if parent.exists():
+            if not parent.is_dir():
+                raise ValueError(f"--out {out}: {parent} is a file, not a folder")
+            break
+    return out
+
+
+def _out_dir(path) -> Path:
+    """``--out`` as a folder: a clear error when it is a file or lies below one."""
+    out = Path(path)
+    for p in (out, *out.parents):
+        if p.exists():
+            if not p.is_dir():
+                raise ValueError(f"--out {out}: {p} is a file, not a folder")
+            break
+    return out
+
+
 def _scan_params(a):
     """Scan settings: the paper's scan on mask files, the measured refit on network masks."""
     from .perception.pipeline import UNET_REFINE_PX
@@ -70,9 +94,9 @@ def _cmd_detect(a) -> int:
     images = list_images(a.images)
     if not images:
         raise FileNotFoundError(f"no images in {a.images}")
+    out = _out_file(a.out)
     perception = _perception(a)
     detect = _detect_fn(a, perception)
-    out = Path(a.out)
     out.parent.mkdir(parents=True, exist_ok=True)
     if a.overlays:
         Path(a.overlays).mkdir(parents=True, exist_ok=True)
@@ -91,6 +115,7 @@ def _cmd_detect(a) -> int:
             w.writerow([path.name, int(det.valid), _fmt(det.anchor_x), _fmt(det.anchor_y), _fmt(det.bottom_x),
                         _fmt(det.bottom_y), _fmt(det.theta_deg), _fmt(det.offset_px), det.shifts,
                         _fmt(det.eor_raw)])
+            f.flush()  # row by row: an interrupted run keeps what it computed
             if a.overlays:
                 try:
                     bgr = read_color(path)
@@ -107,6 +132,7 @@ def _cmd_detect(a) -> int:
 def _cmd_evaluate(a) -> int:
     from .evaluation.report import evaluate_dataset
 
+    _out_dir(a.out)
     perception = _perception(a)
     detect = _detect_fn(a, perception)
     summary = evaluate_dataset(a.dataset, lambda p: detect(Path(p))[1], a.out,

@@ -109,6 +109,10 @@ def _mean(xs) -> float:
     return float(np.mean(xs)) if xs else math.nan
 
 
+PER_IMAGE_FIELDS = ["image", "class", "crop", "gt_theta_deg", "gt_bottom_x", "det_valid",
+                    "det_theta_deg", "det_bottom_x", "dtheta", "dp", "failure", "error"]
+
+
 def _write_csv(path: Path, rows: list[dict]) -> None:
     if not rows:
         path.write_text("")
@@ -156,44 +160,50 @@ def evaluate_dataset(dataset_dir: str | Path, detect_fn: Callable[[Path], RowDet
     numeric = all(p.stem.isdigit() for p, _ in pairs)
 
     rows: list[dict] = []
-    t0 = time.perf_counter()
-    for pos, ((img, _), gt) in enumerate(tqdm(list(zip(pairs, gts)), desc="evaluate",
-                                              unit="img", disable=not progress)):
-        cid = None
-        if images_per_class:
-            idx = int(img.stem) if numeric else pos
-            c = class_of_index(idx, images_per_class)
-            cid = c if c in classes else None
-        err = ""
-        det = None
-        if cv2.imread(str(img), cv2.IMREAD_UNCHANGED) is None:
-            err = "unreadable image"
-        else:
-            try:
-                det = detect_fn(img)
-            except Exception as e:  # a crashing detector is a failure, reported per image
-                err = f"{type(e).__name__}: {e}"
-        dth, dp = row_errors(det, gt)
-        fail = not (math.isfinite(dth) and math.isfinite(dp))
-        if fail and not err:
-            err = "no detection"
-        valid = bool(det is not None and det.valid)
-        rows.append({
-            "image": img.name,
-            "class": cid,
-            "crop": classes[cid].crop if cid else None,
-            "gt_theta_deg": round(gt.theta_deg, 4),
-            "gt_bottom_x": round(gt.bottom_x, 3),
-            "det_valid": int(valid),
-            "det_theta_deg": round(det.theta_deg, 4) if valid else None,
-            "det_bottom_x": round(det.bottom_x, 3) if valid else None,
-            "dtheta": None if fail else round(dth, 4),
-            "dp": None if fail else round(dp, 3),
-            "failure": int(fail),
-            "error": err,
-        })
+    # per_image.csv is written and flushed row by row: an interrupted run keeps what it computed
+    with open(out / "per_image.csv", "w", newline="") as per_image:
+        writer = csv.DictWriter(per_image, fieldnames=PER_IMAGE_FIELDS)
+        writer.writeheader()
+        per_image.flush()
+        t0 = time.perf_counter()
+        for pos, ((img, _), gt) in enumerate(tqdm(list(zip(pairs, gts)), desc="evaluate",
+                                                  unit="img", disable=not progress)):
+            cid = None
+            if images_per_class:
+                idx = int(img.stem) if numeric else pos
+                c = class_of_index(idx, images_per_class)
+                cid = c if c in classes else None
+            err = ""
+            det = None
+            if cv2.imread(str(img), cv2.IMREAD_UNCHANGED) is None:
+                err = "unreadable image"
+            else:
+                try:
+                    det = detect_fn(img)
+                except Exception as e:  # a crashing detector is a failure, reported per image
+                    err = f"{type(e).__name__}: {e}"
+            dth, dp = row_errors(det, gt)
+            fail = not (math.isfinite(dth) and math.isfinite(dp))
+            if fail and not err:
+                err = "no detection"
+            valid = bool(det is not None and det.valid)
+            rows.append({
+                "image": img.name,
+                "class": cid,
+                "crop": classes[cid].crop if cid else None,
+                "gt_theta_deg": round(gt.theta_deg, 4),
+                "gt_bottom_x": round(gt.bottom_x, 3),
+                "det_valid": int(valid),
+                "det_theta_deg": round(det.theta_deg, 4) if valid else None,
+                "det_bottom_x": round(det.bottom_x, 3) if valid else None,
+                "dtheta": None if fail else round(dth, 4),
+                "dp": None if fail else round(dp, 3),
+                "failure": int(fail),
+                "error": err,
+            })
+            writer.writerow({k: ("" if v is None else v) for k, v in rows[-1].items()})
+            per_image.flush()
     elapsed = time.perf_counter() - t0
-    _write_csv(out / "per_image.csv", rows)
 
     def errs(sel):
         t = np.array([math.nan if r["dtheta"] is None else r["dtheta"] for r in sel], float)
