@@ -17,8 +17,52 @@ from .preprocess import postprocess, preprocess
 DEFAULT_MODEL = Path(__file__).resolve().parents[2] / "models" / "unet16" / "model.onnx"
 
 
+def _dim_ok(dim, value: int) -> bool:
+    """A fixed ONNX dimension equal to ``value``, or a symbolic one (str / None)."""
+    return not isinstance(dim, int) or dim == value
+
+
+def check_onnx_contract(session, path) -> tuple[str, int]:
+    """The segmentation model contract, checked once at load: one float32 input N x 3 x S x S
+    (batch symbolic or 1, S fixed), one float32 output N x 1 x S' x S'. Returns (input name, S);
+    raises one ValueError naming the model and every problem found."""
+    problems = []
+    inputs, outputs = session.get_inputs(), session.get_outputs()
+    name, size = "", 0
+    if len(inputs) != 1:
+        problems.append(f"{len(inputs)} inputs, expected 1")
+    if inputs:
+        inp = inputs[0]
+        name, shape = inp.name, list(inp.shape)
+        if inp.type != "tensor(float)":
+            problems.append(f"input dtype {inp.type}, expected tensor(float) (float32)")
+        if len(shape) != 4 or not _dim_ok(shape[1], 3) or not isinstance(shape[2], int) \
+                or shape[2] != shape[3] or shape[2] < 1:
+            problems.append(f"input shape {shape}, expected N x 3 x S x S with a fixed S")
+        else:
+            size = int(shape[2])
+            if not _dim_ok(shape[0], 1):
+                problems.append(f"input batch fixed at {shape[0]}, expected 1 or dynamic")
+    if not outputs:
+        problems.append("no output")
+    else:
+        out = outputs[0]
+        shape = list(out.shape)
+        if out.type != "tensor(float)":
+            problems.append(f"output dtype {out.type}, expected tensor(float) (float32)")
+        if len(shape) != 4 or not _dim_ok(shape[1], 1) or (
+                isinstance(shape[2], int) and isinstance(shape[3], int) and shape[2] != shape[3]):
+            problems.append(f"output shape {shape}, expected N x 1 x S' x S'")
+    if problems:
+        raise ValueError(f"ONNX model {path} does not fit the segmentation contract: "
+                         + "; ".join(problems))
+    return name, size
+
+
 class OnnxSegmenter:
-    """ONNX Runtime CPU inference with a fixed thread count."""
+    """ONNX Runtime CPU inference with a fixed thread count; the model is checked once at load
+    (``check_onnx_contract`` and a finite probe inference), so a wrong model fails at start with
+    one clear ValueError instead of on every image."""
 
     backend = "onnx"
 
@@ -41,15 +85,34 @@ class OnnxSegmenter:
             self.session = ort.InferenceSession(str(path), so, providers=["CPUExecutionProvider"])
         except Exception as exc:  # ORT raises its own exception types for corrupt files
             raise ValueError(f"cannot load ONNX model {path}: {exc}") from exc
-        inp = self.session.get_inputs()[0]
-        self.input_name = inp.name
-        shape = inp.shape
-        if len(shape) != 4 or shape[1] != 3 or not isinstance(shape[2], int) or shape[2] != shape[3]:
-            raise ValueError(f"ONNX model {path} has input shape {shape}, expected N x 3 x S x S")
-        self.input_size = int(shape[2])
+        self.path = path
+        self.input_name, self.input_size = check_onnx_contract(self.session, path)
         meta = self.session.get_modelmeta().custom_metadata_map
         self.config = json.loads(meta[CONFIG_KEY]) if CONFIG_KEY in meta else {}
-        self.path = path
+        self.output_size = self._probe()
+
+    def _probe(self) -> int:
+        """One inference on a mid-grey image at load: the output must be 1 x 1 x S' x S' finite
+        probabilities in [0, 1]; returns S'. Raises one ValueError naming the model otherwise."""
+        x = np.zeros((1, 3, self.input_size, self.input_size), np.float32)
+        try:
+            out = self.session.run(None, {self.input_name: x})[0]
+        except Exception as exc:  # ORT raises its own exception types
+            raise ValueError(f"ONNX model {self.path}: the probe inference failed: {exc}") from None
+        out = np.asarray(out)
+        if out.ndim != 4 or out.shape[:2] != (1, 1) or out.shape[2] != out.shape[3]:
+            raise ValueError(f"ONNX model {self.path}: output shape {out.shape} for one image, "
+                             "expected 1 x 1 x S' x S' (a square probability map)")
+        if out.dtype != np.float32:
+            raise ValueError(f"ONNX model {self.path}: output dtype {out.dtype}, expected float32")
+        if not np.all(np.isfinite(out)):
+            raise ValueError(f"ONNX model {self.path}: the probe inference gave non-finite "
+                             "values (NaN or inf)")
+        if out.min() < -1e-6 or out.max() > 1.0 + 1e-6:
+            raise ValueError(f"ONNX model {self.path}: outputs in [{out.min():.3g}, "
+                             f"{out.max():.3g}], expected probabilities in [0, 1] (sigmoid "
+                             "inside the model, as `croprow export` writes it)")
+        return int(out.shape[2])
 
     def infer(self, x: np.ndarray) -> np.ndarray:
         """Network input (N x 3 x S x S float32) -> probabilities N x 1 x S' x S'."""
