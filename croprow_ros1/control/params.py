@@ -49,6 +49,47 @@ class RobotLimits:
         _check_range("max_omega", self.max_omega, 0.0, HUSKY_MAX_OMEGA, lo_open=True)
 
 
+#: Plausible camera_info: the smallest image side, the field-of-view range and the largest
+#: fx/fy ratio a real pinhole camera (lens distortion aside) can have.
+MIN_CAMERA_SIDE = 32        # [px]
+FOV_RANGE_DEG = (5.0, 170.0)  # [deg] horizontal and vertical
+MAX_PIXEL_ASPECT = 2.0      # [-] max(fx/fy, fy/fx)
+
+
+def check_camera_info(k, width: int, height: int) -> None:
+    """Raise ValueError unless the row-major ``K`` and the image size describe a plausible camera:
+    finite, K = [fx 0 cx; 0 fy cy; 0 0 1] with fx, fy > 0, both sides >= MIN_CAMERA_SIDE, the
+    principal point inside the image, horizontal and vertical fields of view in FOV_RANGE_DEG
+    and square-ish pixels. A 2x2 camera_info with a 640x480 K, or K entries of 1e-9, would
+    otherwise steer the robot through nonsense intrinsics."""
+    k = [float(x) for x in k]
+    if len(k) != 9 or not all(math.isfinite(x) for x in k):
+        raise ValueError(f"camera_info K must be 9 finite numbers, got {k}")
+    try:
+        w, h = int(width), int(height)
+    except (TypeError, ValueError):
+        raise ValueError(f"camera_info size must be integers, got {width!r}x{height!r}") from None
+    if w < MIN_CAMERA_SIDE or h < MIN_CAMERA_SIDE:
+        raise ValueError(f"camera_info size {w}x{h} is implausible (min side {MIN_CAMERA_SIDE} px)")
+    fx, fy, cx, cy = k[0], k[4], k[2], k[5]
+    if not (fx > 0 and fy > 0):
+        raise ValueError(f"camera_info K has fx={fx:g}, fy={fy:g}; both must be > 0 "
+                         "(an uncalibrated camera publishes zeros)")
+    if abs(k[8] - 1.0) > 1e-6 or any(abs(k[i]) > 1e-6 for i in (3, 6, 7)):
+        raise ValueError(f"camera_info K is not [fx s cx; 0 fy cy; 0 0 1]: {k}")
+    if not (-0.5 <= cx <= w - 0.5 and -0.5 <= cy <= h - 0.5):
+        raise ValueError(f"camera_info principal point ({cx:g}, {cy:g}) lies outside the "
+                         f"{w}x{h} image: K and the size do not belong together")
+    lo, hi = FOV_RANGE_DEG
+    for axis, size, f in (("horizontal", w, fx), ("vertical", h, fy)):
+        fov = math.degrees(2.0 * math.atan(size / (2.0 * f)))
+        if not lo <= fov <= hi:
+            raise ValueError(f"camera_info {axis} field of view {fov:.1f} deg (f = {f:g} px for "
+                             f"{size} px) is outside [{lo:g}, {hi:g}] deg")
+    if max(fx / fy, fy / fx) > MAX_PIXEL_ASPECT:
+        raise ValueError(f"camera_info fx/fy = {fx / fy:.3g} is implausible")
+
+
 @dataclass(frozen=True)
 class CameraIntrinsics:
     """Pinhole intrinsics in the scan space (the full image resized to ``width`` x ``height``)."""
@@ -77,8 +118,7 @@ class CameraIntrinsics:
         k = [float(x) for x in k]
         if len(k) != 9:
             raise ValueError(f"K must have 9 elements, got {len(k)}")
-        if int(width) < 2 or int(height) < 2:
-            raise ValueError(f"camera_info size must be >= 2x2, got {width}x{height}")
+        check_camera_info(k, width, height)
         sx, sy = scan_size / float(width), scan_size / float(height)
         return cls(fx=k[0] * sx, fy=k[4] * sy, cx=(k[2] + 0.5) * sx - 0.5,
                    cy=(k[5] + 0.5) * sy - 0.5, width=scan_size, height=scan_size)

@@ -65,3 +65,29 @@ def test_camera_info_scaled_to_scan_space():
         CameraIntrinsics.from_camera_info([1, 2, 3], 640, 480)
     with pytest.raises(ValueError):
         CameraIntrinsics.from_camera_info([0, 0, 0, 0, 0, 0, 0, 0, 1], 640, 480)
+
+
+D435I = [610.0, 0.0, 319.5, 0.0, 610.0, 239.5, 0.0, 0.0, 1.0]
+
+
+@pytest.mark.parametrize("k, size, match", [
+    (D435I, (2, 2), "implausible"),                         # 2x2 px with a 640x480 K
+    ([1e-9, 0, 319.5, 0, 1e-9, 239.5, 0, 0, 1], (640, 480), "field of view"),
+    ([5.0, 0, 319.5, 0, 5.0, 239.5, 0, 0, 1], (640, 480), "field of view"),   # 176 deg
+    ([1e6, 0, 319.5, 0, 1e6, 239.5, 0, 0, 1], (640, 480), "field of view"),   # 0.04 deg
+    (D435I, (100, 100), "principal point"),                  # K of a bigger image
+    ([610, 0, 319.5, 0, 610, 239.5, 0, 0, 0], (640, 480), "not \\[fx"),
+    ([610, 0, 319.5, 0, 150, 239.5, 0, 0, 1], (640, 480), "fx/fy"),
+    ([610, 0, math.nan, 0, 610, 239.5, 0, 0, 1], (640, 480), "finite"),
+    ([0.0] * 8 + [1.0], (640, 480), "uncalibrated"),
+])
+def test_implausible_camera_info_is_rejected(k, size, match):
+    with pytest.raises(ValueError, match=match):
+        CameraIntrinsics.from_camera_info(k, *size)
+
+
+def test_plausible_camera_infos_pass():
+    for k, size in ((D435I, (640, 480)), ([900, 0, 639.5, 0, 900, 359.5, 0, 0, 1], (1280, 720)),
+                    ([3000, 0, 2000, 0, 3000, 1500, 0, 0, 1], (4000, 3000)),
+                    ([200, 0, 320, 0, 200, 240, 0, 0, 1], (640, 480))):   # 116 deg wide angle
+        CameraIntrinsics.from_camera_info(k, *size)

@@ -128,6 +128,20 @@ def test_bad_camera_info_is_rejected_and_the_old_one_kept():
     assert core.camera == before and core.compute(ROW_RIGHT) is not None
 
 
+def test_implausible_camera_info_does_not_flip_the_steering():
+    """A 2x2 camera_info with a 640x480 K once turned omega from -0.02 to +0.81; K entries of 1e-9
+    raised inside ViSP. Both are rejected and the steering keeps its sign."""
+    ibvs()
+    core = RowController(ControllerParams())
+    core.set_camera_info(D435I_K, 640, 480)
+    good = core.compute(ROW_RIGHT).omega
+    for k, w, h in ((D435I_K, 2, 2), ([1e-9, 0, 319.5, 0, 1e-9, 239.5, 0, 0, 1], 640, 480)):
+        with pytest.raises(ValueError):
+            core.set_camera_info(k, w, h)
+        assert core.compute(ROW_RIGHT).omega == pytest.approx(good)
+    assert good < 0
+
+
 def test_omega_is_clamped_to_the_limits():
     core = RowController(ControllerParams(law='p', p_alpha=-100.0, max_omega=0.5))
     assert core.compute(ROW_RIGHT).omega == pytest.approx(-0.5)
