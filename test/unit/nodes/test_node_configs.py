@@ -85,7 +85,7 @@ def _launch_nodes(launch, argv):
     if not os.environ.get('ROS_PACKAGE_PATH'):
         pytest.skip('needs the catkin devel space (source tools/env.sh)')
     saved = sys.argv
-    sys.argv = ['roslaunch'] + argv
+    sys.argv = ['roslaunch', *argv]
     try:
         cfg = roslaunch_config.load_config_default([str(ROOT / 'launch' / launch)], None)
     finally:
