@@ -249,7 +249,7 @@ class StateMachineParams:
     eor_band: tuple[float, float] = (0.4 * SCAN_SIZE, 0.6 * SCAN_SIZE)  # [px] [2h, 3h], h = 0.2*512
     exit_confirm_frames: int = 3   # [frames] consecutive fresh in-band filtered EORs to start
     #                                EXITING (measured, docs/control.md), >= 1
-    abort_frames: int = 3          # [frames] consecutive good full-length rows (shifts 0, no EOR)
+    abort_frames: int = 3          # [frames] consecutive good full-length rows (shifts 0)
     #                                while EXITING -> back to FOLLOWING (a false end of row), >= 1
     odom_timeout: float = 0.5      # [s] odometry older than this: the exit distance is v*t, (0, 5]
     eor_omega_window: float = 1.0  # [s] omega_EOR = mean follow omega over this window, [0, 10]

@@ -10,10 +10,11 @@ that arrived in the last ``good_window`` seconds.
 
 - WAITING   -> FOLLOWING  ``acquire_frames`` consecutive good rows and share >= ``stop_share``
 - FOLLOWING -> EXITING    ``exit_confirm_frames`` consecutive fresh rows with the filtered EOR in
-                          ``eor_band`` (``eor_detected`` set), and a good row within
+                          ``eor_band`` (``eor_detected`` set, shifts 1 or 2), and a good row within
                           ``invalid_grace``; omega_EOR and v are the follow command then
-- EXITING   -> FOLLOWING  ``abort_frames`` consecutive good full-length rows (shifts 0, no EOR
-                          flag): the rows continue ahead, the end of row was false
+- EXITING   -> FOLLOWING  ``abort_frames`` consecutive good full-length rows (shifts 0: the
+                          anchor band at the image top finds the row): the rows continue ahead,
+                          the end of row was false
 - EXITING   -> HALTED     ``exit.distance`` travelled (wheel odometry while it is fresh, else
                           v*t of the commands) or ``exit.duration`` elapsed (stopped time excluded)
 - WAITING, FOLLOWING, EXITING -> SAFE_STOP
@@ -149,8 +150,7 @@ class RowStateMachine:
         else:
             self._good_streak = 0
         self._eor_streak = self._eor_streak + 1 if fresh and self.eor_in_band(det) else 0
-        full_row = (good and int(_num(getattr(det, "shifts", -1)) == 0)
-                    and not _flag(getattr(det, "eor_detected", False)))
+        full_row = good and _num(getattr(det, "shifts", math.nan)) == 0
         self._abort_streak = self._abort_streak + 1 if full_row else 0
 
         share = self.good_share
@@ -294,8 +294,12 @@ class RowStateMachine:
         return ""
 
     def eor_in_band(self, det: RowDetection | None) -> bool:
-        """The filtered end of row has come down into the exit band."""
+        """The filtered end of row has come down into the exit band, and this frame's anchor ROI
+        was shifted (shifts 1 or 2: the row ends in view; a full row, shifts 0, contradicts the
+        lagging filter)."""
         if det is None or not _flag(getattr(det, "eor_detected", False)):
+            return False
+        if _num(getattr(det, "shifts", math.nan)) not in (1, 2):
             return False
         eor = _num(getattr(det, "eor_filtered", math.nan))
         lo, hi = self.params.eor_band

@@ -360,6 +360,12 @@ def test_false_end_of_row_aborts_back_to_following():
     t, out = run(sm, [good()] * 3, t)
     assert sm.state == RowState.FOLLOWING and "false end of row" in sm.reason
     assert out[-1] == FOLLOW
+    # the detector's EOR filter lags (it forgets after a few quiet frames): full rows that still
+    # carry its in-band value do not start the exit again
+    lagging = good()
+    lagging.eor_detected, lagging.eor_filtered = True, 250.0
+    run(sm, [lagging] * 6, t)
+    assert sm.state == RowState.FOLLOWING
 
 
 def test_exit_is_bounded_by_distance_without_odometry():
