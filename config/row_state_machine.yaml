@@ -29,6 +29,10 @@ recover_frames: 2
 # Consecutive fresh rows with the filtered end of row in the exit band to start EXITING (measured,
 # docs/control.md). [frames, >= 1]
 exit_confirm_frames: 3
+# The scan puts the end of row in the exit band when every anchor band fails (shifts 3): such
+# end-of-row frames right after good rows with the end in view (shifts >= 1) hold the follow twist
+# up to this long after the last good row while the end of row is confirmed. [s, 0 .. 5]
+end_hold: 1.0
 # Consecutive good full-length rows (shifts 0, no EOR) while EXITING -> back to FOLLOWING: a false
 # end of row. [frames, >= 1]
 abort_frames: 3

@@ -249,6 +249,9 @@ class StateMachineParams:
     eor_band: tuple[float, float] = (0.4 * SCAN_SIZE, 0.6 * SCAN_SIZE)  # [px] [2h, 3h], h = 0.2*512
     exit_confirm_frames: int = 3   # [frames] consecutive fresh in-band filtered EORs to start
     #                                EXITING (measured, docs/control.md), >= 1
+    end_hold: float = 1.0          # [s] end-of-row frames (shifts 3 right after good rows with the
+    #                                end in view) hold the follow twist up to this long after the
+    #                                last good row, to confirm the end of row, [0, 5]
     abort_frames: int = 3          # [frames] consecutive good full-length rows (shifts 0)
     #                                while EXITING -> back to FOLLOWING (a false end of row), >= 1
     odom_timeout: float = 0.5      # [s] odometry older than this: the exit distance is v*t, (0, 5]
@@ -269,6 +272,7 @@ class StateMachineParams:
         _check_range("stop_share", self.stop_share, 0.0, 1.0)
         _check_range("full_share", self.full_share, self.stop_share, 1.0)
         _check_range("odom_timeout", self.odom_timeout, 0.0, 5.0, lo_open=True)
+        _check_range("end_hold", self.end_hold, 0.0, 5.0)
         _check_range("eor_omega_window", self.eor_omega_window, 0.0, 10.0)
         for name in ("acquire_frames", "recover_frames", "exit_confirm_frames", "abort_frames"):
             value = getattr(self, name)

@@ -10,8 +10,12 @@ that arrived in the last ``good_window`` seconds.
 
 - WAITING   -> FOLLOWING  ``acquire_frames`` consecutive good rows and share >= ``stop_share``
 - FOLLOWING -> EXITING    ``exit_confirm_frames`` consecutive fresh rows with the filtered EOR in
-                          ``eor_band`` (``eor_detected`` set, shifts 1 or 2), and a good row within
-                          ``invalid_grace``; omega_EOR and v are the follow command then
+                          ``eor_band`` (``eor_detected`` set, shifts >= 1), and a good row with
+                          the end in view (shifts >= 1) within ``end_hold``; omega_EOR and v are the follow command then. The scan
+                          reaches the band [2h, 3h] when every anchor band fails (shifts 3):
+                          such *end-of-row frames* right after good rows with the end in view
+                          (shifts >= 1) hold the follow twist up to ``end_hold`` and do not count
+                          in the share, while the end of row is confirmed
 - EXITING   -> FOLLOWING  ``abort_frames`` consecutive good full-length rows (shifts 0: the
                           anchor band at the image top finds the row): the rows continue ahead,
                           the end of row was false
@@ -103,6 +107,8 @@ class RowStateMachine:
         self._resume = RowState.WAITING
         self._last_row = -math.inf        # newest fresh CropRow [stamp]
         self._last_good = -math.inf       # newest good row [stamp]
+        self._last_good_shifts = 0        # its anchor shifts (>= 1: the row's end is in view)
+        self._approach = False            # the last row was an end-of-row frame
         self._seen_row = False
         self._window: deque[tuple[float, bool]] = deque()  # (arrival, good)
         self._good_streak = 0
@@ -137,10 +143,14 @@ class RowStateMachine:
             age = self._now - stamp_f
             self.last_problem = (f"stale row ({age:.2f} s old)" if math.isfinite(age)
                                  else "row without a usable stamp")
-        self._window.append((self._now, good))
+        end_frame = fresh and not good and self._end_of_row_frame(det)
+        self._approach = end_frame
+        if not end_frame:
+            self._window.append((self._now, good))
         if good:
             self._good_streak += 1
             self._last_good = max(self._last_good, min(stamp_f, self._now))
+            self._last_good_shifts = int(_num(getattr(det, "shifts", 0)))
             if self.controller is not None:
                 try:
                     v, omega = self.controller(det)
@@ -158,8 +168,8 @@ class RowStateMachine:
             if self._good_streak >= p.acquire_frames and share >= p.stop_share:
                 self._start_following("row acquired")
         elif self._state == RowState.FOLLOWING:
-            if (self._eor_streak >= p.exit_confirm_frames
-                    and self._now - self._last_good <= p.invalid_grace):
+            if (self._eor_streak >= p.exit_confirm_frames and self._last_good_shifts >= 1
+                    and self._now - self._last_good <= p.end_hold):
                 self._start_exit()
         elif self._state == RowState.EXITING:
             if self._abort_streak >= p.abort_frames:
@@ -293,13 +303,26 @@ class RowStateMachine:
             return f"confidence {conf:.3f} < {self.params.min_confidence:g}"
         return ""
 
+    def _end_of_row_frame(self, det) -> bool:
+        """A frame of the row's end coming down the image: every anchor band failed (shifts 3)
+        with the end of row measured (finite ``eor_raw``), right after good rows whose end was
+        already in view (shifts >= 1) and while FOLLOWING, within ``end_hold`` of the last good
+        row. Not a good row, but it neither counts against the share nor stops the robot before
+        ``end_hold``: the end of row is being confirmed. A sudden shifts-3 frame (a photo, an
+        occlusion) after full rows is no end of row."""
+        return (self._state == RowState.FOLLOWING and det is not None
+                and self._last_good_shifts >= 1
+                and self._now - self._last_good <= self.params.end_hold
+                and _num(getattr(det, "shifts", math.nan)) == FALLBACK_SHIFTS
+                and math.isfinite(_num(getattr(det, "eor_raw", math.nan))))
+
     def eor_in_band(self, det: RowDetection | None) -> bool:
         """The filtered end of row has come down into the exit band, and this frame's anchor ROI
-        was shifted (shifts 1 or 2: the row ends in view; a full row, shifts 0, contradicts the
+        was shifted (shifts >= 1: the row ends in view; a full row, shifts 0, contradicts the
         lagging filter)."""
         if det is None or not _flag(getattr(det, "eor_detected", False)):
             return False
-        if _num(getattr(det, "shifts", math.nan)) not in (1, 2):
+        if _num(getattr(det, "shifts", math.nan)) not in (1, 2, 3):
             return False
         eor = _num(getattr(det, "eor_filtered", math.nan))
         lo, hi = self.params.eor_band
@@ -380,9 +403,11 @@ class RowStateMachine:
                             self._last_row + p.row_timeout)
         elif state == RowState.FOLLOWING:
             share = self.good_share
-            if now - self._last_good > p.invalid_grace:
-                why = f" (last: {self.last_problem})" if self.last_problem else ""
-                self._safe_stop(f"no good row for {p.invalid_grace:g} s{why}")
+            grace = p.end_hold if self._approach else p.invalid_grace
+            if now - self._last_good > grace:
+                why = (" (end of row not confirmed)" if self._approach else
+                       f" (last: {self.last_problem})" if self.last_problem else "")
+                self._safe_stop(f"no good row for {grace:g} s{why}")
             elif share < p.stop_share:
                 self._safe_stop(f"good-row share {share:.2f} < {p.stop_share:g} over "
                                 f"{p.good_window:g} s")

@@ -40,6 +40,8 @@ class RowStateMachineParams:
     acquire_frames: int = 3         # consecutive good rows WAITING -> FOLLOWING [frames], >= 1
     recover_frames: int = 2         # consecutive good rows SAFE_STOP -> FOLLOWING [frames], >= 1
     exit_confirm_frames: int = 3    # consecutive fresh in-band filtered EORs -> EXITING [frames], >= 1
+    end_hold: float = 1.0           # end-of-row frames (shifts 3 after good rows with the end in
+    #                                 view) hold the follow twist this long to confirm it [s], [0, 5]
     abort_frames: int = 3           # consecutive good full rows while EXITING -> FOLLOWING
     #                                 (false end of row) [frames], >= 1
     eor_band_start: float = 0.4     # exit band start [fraction of H = 512 px], [0, 1)
@@ -79,6 +81,7 @@ class RowStateMachineParams:
             acquire_frames=self.acquire_frames, recover_frames=self.recover_frames,
             eor_band=(self.eor_band_start * SCAN_SIZE, self.eor_band_end * SCAN_SIZE),
             exit_confirm_frames=self.exit_confirm_frames, abort_frames=self.abort_frames,
+            end_hold=self.end_hold,
             odom_timeout=self.odom_timeout, eor_omega_window=self.eor_omega_window,
             exit=ExitParams(decay=self.exit_decay, duration=self.exit_duration,
                             distance=self.exit_distance),

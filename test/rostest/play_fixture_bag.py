@@ -19,6 +19,10 @@ the --wait topics have N subscribers (the test node is up), then plays the bag w
     play_fixture_bag.py --images DIR --topic /camera/color/image_raw \
         --wait-node /camera/color/image_raw=/row_detector --wait /crop_row=1
     play_fixture_bag.py --images DIR --write-only out.bag      # just write the bag
+
+``--frames N`` writes N frames cycling through the images (a longer sequence from few fixtures);
+``--play-rate R`` replays at R x real time (rosbag play -r: sim time runs slower than the wall
+clock, so a loaded test machine's processing latency shrinks in sim time).
 """
 
 from __future__ import annotations
@@ -59,7 +63,8 @@ def camera_matrix(width: int, height: int) -> list[float]:
 
 def write_bag(image_dir: str, bag_path: str, topic: str, period: float = 0.2,
               lead_in: float = 2.0, frame_id: str = 'camera_color_optical_frame',
-              camera_info: str | None = None, tail: float = 0.0) -> list[int]:
+              camera_info: str | None = None, tail: float = 0.0, frames: int = 0,
+              pattern: str = '') -> list[int]:
     """Write the bag; return the image stamps [ns]."""
     import cv2
     import numpy as np
@@ -73,10 +78,13 @@ def write_bag(image_dir: str, bag_path: str, topic: str, period: float = 0.2,
     String = ts.types['std_msgs/msg/String']
     CameraInfo = ts.types['sensor_msgs/msg/CameraInfo']
     Roi = ts.types['sensor_msgs/msg/RegionOfInterest']
-    files = fixture_images(image_dir)
+    files = [f for f in fixture_images(image_dir) if not pattern or f.name == pattern]
     if not files:
-        raise SystemExit(f'no images in {image_dir}')
+        raise SystemExit(f'no images in {image_dir}' + (f' named {pattern}' if pattern else ''))
+    if frames > 0:
+        files = [files[i % len(files)] for i in range(frames)]
     stamps = image_stamps_ns(len(files), period, lead_in)
+    decoded = {}
     with Writer(bag_path) as writer:
         start = writer.add_connection('/croprow_test/bag_start', String.__msgtype__, typestore=ts)
         writer.write(start, START_NS, ts.serialize_ros1(String(data='start'), String.__msgtype__))
@@ -84,7 +92,9 @@ def write_bag(image_dir: str, bag_path: str, topic: str, period: float = 0.2,
                      if camera_info else None)
         conn = writer.add_connection(topic, Image.__msgtype__, typestore=ts)
         for seq, (path, t_ns) in enumerate(zip(files, stamps)):
-            bgr = cv2.imread(str(path), cv2.IMREAD_COLOR)
+            bgr = decoded.get(path)
+            if bgr is None:
+                bgr = decoded[path] = cv2.imread(str(path), cv2.IMREAD_COLOR)
             if bgr is None:
                 raise SystemExit(f'cannot read {path}')
             h, w = bgr.shape[:2]
@@ -153,11 +163,16 @@ def main(argv=None) -> int:
     ap.add_argument('--wait-timeout', type=float, default=60.0, help='[s]')
     ap.add_argument('--delay', type=float, default=1.0, help='rosbag play -d: after advertising [s]')
     ap.add_argument('--write-only', metavar='BAG', help='write the bag to BAG and exit')
+    ap.add_argument('--frames', type=int, default=0,
+                    help='write this many frames, cycling through the images (0: each once)')
+    ap.add_argument('--only', default='', metavar='NAME', help='use only the image of this name')
+    ap.add_argument('--play-rate', type=float, default=1.0, help='rosbag play -r [x real time]')
     args = ap.parse_args(argv)
 
     if args.write_only:
         write_bag(args.images, args.write_only, args.topic, args.period, args.lead_in,
-                  camera_info=args.camera_info, tail=args.tail)
+                  camera_info=args.camera_info, tail=args.tail, frames=args.frames,
+                  pattern=args.only)
         return 0
     wanted = {t: int(n) for t, _, n in (w.rpartition('=') for w in args.wait)}
     nodes = {t: n for t, _, n in (w.rpartition('=') for w in args.wait_node)}
@@ -165,11 +180,13 @@ def main(argv=None) -> int:
     try:
         bag = os.path.join(tmp, 'fixtures.bag')
         write_bag(args.images, bag, args.topic, args.period, args.lead_in,
-                  camera_info=args.camera_info, tail=args.tail)
+                  camera_info=args.camera_info, tail=args.tail, frames=args.frames,
+                  pattern=args.only)
         clock = latch_start_clock()
         wait_for_subscribers(wanted, nodes, args.wait_timeout)
         clock.unregister()  # rosbag play publishes /clock from here on, starting at START_NS
-        cmd = ['rosbag', 'play', '--clock', '-d', str(args.delay), '--quiet', bag]
+        cmd = ['rosbag', 'play', '--clock', '-d', str(args.delay), '-r', str(args.play_rate),
+               '--quiet', bag]
         print('play_fixture_bag:', ' '.join(cmd), flush=True)
         player = subprocess.Popen(cmd)
         try:

@@ -118,7 +118,7 @@ def test_exit_omega_window_averages_the_follow_commands():
     omegas = iter([0.1, 0.3, 0.2, 0.6])
     sm = RowStateMachine(StateMachineParams(acquire_frames=1, eor_omega_window=0.12),
                          controller=lambda det: Twist(0.5, next(omegas)))
-    run(sm, [good()] * 4)  # follow omegas at t = 0, .05, .1, .15
+    run(sm, [good(shifts=1)] * 4)  # follow omegas at t = 0, .05, .1, .15 (the end in view)
     sm.on_row(eor(valid=False), 0.2)
     sm.on_row(eor(valid=False), 0.2)
     sm.on_row(eor(valid=False), 0.2)
@@ -339,6 +339,46 @@ def test_end_of_row_is_confirmed_over_several_frames():
     assert sm.state == RowState.FOLLOWING
     run(sm, [eor()] * 3, t)
     assert sm.state == RowState.EXITING
+
+
+def _scan_like_end_of_row(raw_eors, shifts_of):
+    """Detections as the triangle scan and the EOR filter report a row's end coming down the
+    image: shifts 1-2 while an anchor band still finds the row, then shifts 3 (every band
+    failed, the end of row in [2h, 3h]) without a row to follow."""
+    from croprow_ros1.perception.eor import EndOfRowFilter
+
+    flt, out = EndOfRowFilter(), []
+    for raw in raw_eors:
+        n = shifts_of(raw)
+        det = good(shifts=n) if n < 3 else RowDetection.invalid(shifts=3)
+        det.eor_raw = raw
+        out.append(flt.update(det))
+    return out
+
+
+def test_a_real_end_of_row_sequence_exits():
+    """The filtered EOR lags the raw one by ~4 frames: the shifts-3 frames before it reaches the
+    band hold the follow twist (end_hold) instead of stopping the robot."""
+    sm = machine()
+    t = follow(sm)
+    raws = [60.0 + 8.0 * k for k in range(40)]           # the end comes down 8 px a frame
+    dets = _scan_like_end_of_row(raws, lambda y: 1 if y < 102.4 else 2 if y < 204.8 else 3)
+    states = []
+    for det in dets:
+        sm.on_row(det, t)
+        sm.command(t)
+        states.append(sm.state)
+        t += DT
+        if sm.state == RowState.EXITING:
+            break
+    assert sm.state == RowState.EXITING, [tr.reason for tr in sm.transitions]
+    assert RowState.SAFE_STOP not in states
+    # sudden shifts-3 frames after full rows (a photo, an occlusion) are no end of row
+    sm2 = machine()
+    t = follow(sm2)
+    run(sm2, _scan_like_end_of_row([250.0] * 12, lambda y: 3), t)
+    assert sm2.state == RowState.SAFE_STOP
+    assert all(tr.target != RowState.EXITING for tr in sm2.transitions)
 
 
 def test_exiting_needs_a_recent_good_row():
