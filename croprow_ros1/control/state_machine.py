@@ -174,6 +174,8 @@ class RowStateMachine:
         elif self._state == RowState.EXITING:
             if self._abort_streak >= p.abort_frames:
                 self._pause_exit()
+                # the exit's headland frames say nothing about the rows now ahead
+                self._window = deque(x for x in self._window if x[1])
                 self._start_following(
                     f"false end of row: {self._abort_streak} full rows ahead")
         elif self._state == RowState.SAFE_STOP:

@@ -11,8 +11,10 @@ pipeline reads). ``~phases`` is a list of [name, duration s]; phase k covers the
   and bgr8 data announced as mono8, i.e. data longer than step * height)
 - ``stale``: the frame with its stamp ``~stale_by`` s older (a slow driver / pipeline)
 - ``intermittent``: one frame in ``~intermittent_every`` passes, the others are black (no row)
-- ``false_eor``: the top ``~eor_blank`` of the frame blacked out: the rows seem to end, while
-  the next frames show them continuing (a gap in the crop)
+- ``false_eor``: the top of the frame blacked out, from ``~eor_blank_start`` of the height
+  growing to ``~eor_blank`` over ``~eor_ramp_frames`` frames, then held: the rows seem to end
+  (the end comes down the image as at a real row's end), while the next phase's frames show
+  them continuing (a gap in the crop, a false end of row)
 
 Each phase start is announced on ``fault_phase`` (std_msgs/String "NAME START_STAMP_S
 LAST_FRAME_BEFORE_S"), the last with "end END_S LAST_S"; stamps are the bag's (sim) time.
@@ -33,7 +35,9 @@ class FaultInjector:
         self.phases = [(str(n), float(d)) for n, d in rospy.get_param('~phases')]
         self.stale_by = float(rospy.get_param('~stale_by', 0.6))
         self.every = int(rospy.get_param('~intermittent_every', 3))
-        self.blank = float(rospy.get_param('~eor_blank', 0.45))
+        self.blank = float(rospy.get_param('~eor_blank', 0.58))
+        self.blank_start = float(rospy.get_param('~eor_blank_start', 0.2))
+        self.ramp = int(rospy.get_param('~eor_ramp_frames', 15))
         self.pub = rospy.Publisher('~output', Image, queue_size=10)
         self.phase_pub = rospy.Publisher('fault_phase', String, queue_size=50)
         self.lock = threading.Lock()
@@ -99,7 +103,9 @@ class FaultInjector:
             return msg
         if name == 'false_eor':
             rows = np.frombuffer(msg.data, np.uint8).reshape(msg.height, msg.step).copy()
-            rows[: int(round(self.blank * msg.height))] = 0
+            a = min(1.0, k / max(1, self.ramp - 1))
+            frac = self.blank_start + (self.blank - self.blank_start) * a
+            rows[: int(round(frac * msg.height))] = 0
             msg.data = rows.tobytes()
             return msg
         raise ValueError(f'unknown fault {name!r}')
