@@ -4,7 +4,7 @@
 # (sim time under /use_sim_time); a row's age is now - its image stamp (CropRow header.stamp).
 
 # Publication rate of cmd_vel and row_state (ROS time; sim time under /use_sim_time). [Hz, 10 .. 1000]
-rate: 20.0
+rate: 30.0
 # Watchdog: no fresh crop_row (by image stamp) for longer -> SAFE_STOP (zero twist). [s, (0, 5]]
 row_timeout: 0.3
 # Watchdog while FOLLOWING: no cmd_vel_follow for longer -> SAFE_STOP. [s, (0, 5]]

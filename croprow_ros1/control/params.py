@@ -229,7 +229,8 @@ class ExitParams:
 class StateMachineParams:
     """Row-end state machine and watchdog (docs/control.md, "Safety behaviour")."""
 
-    rate_hz: float = 20.0          # [Hz] output rate of the command, [10, 1000] (Husky: 0.25 s timeout)
+    rate_hz: float = 30.0          # [Hz] output rate of the command, [10, 1000] (Husky: 0.25 s
+    #                                timeout; a stop comes at most 1/rate after its deadline)
     row_timeout: float = 0.3       # [s] no fresh CropRow (by image stamp) for longer -> SAFE_STOP, (0, 5]
     follow_timeout: float = 0.5    # [s] no follow twist for longer -> SAFE_STOP (external follow
     #                                only: on_follow; the last one is held up to this age), (0, 5]

@@ -24,7 +24,7 @@ from croprow_ros1.nodes import _params
 class RowStateMachineParams:
     """Private (~) parameters of row_state_machine_node. Units in brackets."""
 
-    rate: float = 20.0              # cmd_vel / row_state publication rate [Hz], [10, 1000]
+    rate: float = 30.0              # cmd_vel / row_state publication rate [Hz], [10, 1000]
     row_timeout: float = 0.3        # no fresh CropRow (image stamp) for longer -> SAFE_STOP [s], (0, 5]
     follow_timeout: float = 0.5     # no cmd_vel_follow for longer (FOLLOWING) -> SAFE_STOP [s], (0, 5]
     invalid_grace: float = 0.3      # no good row (image stamp) for longer (FOLLOWING) -> SAFE_STOP

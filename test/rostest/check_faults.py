@@ -52,7 +52,16 @@ class FaultTest(unittest.TestCase):
         with cls.lock:
             cls.phases, cls.cmds = list(cls.phases), list(cls.cmds)
             cls.states, cls.rows = list(cls.states), list(cls.rows)
-        cls.report = []
+        cls.report = {}
+        cls.report_path = get('~report', '')
+
+    @classmethod
+    def tearDownClass(cls):
+        if cls.report_path:
+            import json
+
+            with open(cls.report_path, 'w') as f:
+                json.dump(cls.report, f, indent=1, sort_keys=True)
 
     @classmethod
     def _on_phase(cls, msg):
@@ -118,6 +127,7 @@ class FaultTest(unittest.TestCase):
             self.assertIsNotNone(zero, f'{name} at {start:.2f}: cmd_vel not zero through the '
                                  f'fault: {self.cmds_between(last, end)[-5:]}')
             times.append(zero - last)
+            self.report.setdefault(name, {})['zero_after_last_good_s'] = round(zero - last, 4)
             print(f'FAULT {name}: zero twist {zero - last:.3f} s after the last good image '
                   f'(stamp {last:.3f}), {zero - start:.3f} s after the fault began', flush=True)
             self.assertLessEqual(zero - last, limit,
@@ -137,6 +147,7 @@ class FaultTest(unittest.TestCase):
             self.assertTrue(self.moving_in(follow[0], stop), f'{name}: not moving after recovery')
             print(f'FAULT {name}: FOLLOWING again {follow[0] - end:.3f} s after good images '
                   'returned', flush=True)
+            self.report.setdefault(name, {})['following_again_s'] = round(follow[0] - end, 4)
 
     # -- tests -----------------------------------------------------------------------------
 
@@ -177,6 +188,8 @@ class FaultTest(unittest.TestCase):
             self.assertTrue(back, f'false_eor: not back to FOLLOWING: {sorted(set(names))}')
             self.assertIn('false end of row', back[0][1])
             self.assertNotIn('HALTED', names)
+            self.report['false_eor'] = {'exiting_after_s': round(states[i][0] - start, 4),
+                                        'following_again_s': round(back[0][0] - end, 4)}
             print(f'FAULT false_eor: EXITING at {states[i][0] - start:.3f} s, FOLLOWING again '
                   f'{back[0][0] - end:.3f} s after the full rows returned', flush=True)
 

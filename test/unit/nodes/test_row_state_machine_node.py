@@ -40,7 +40,7 @@ def test_defaults_match_the_library():
     lib = StateMachineParams()
     assert m == lib.__class__(**{**lib.__dict__, 'eor_band': m.eor_band})
     assert m.eor_band == pytest.approx(lib.eor_band)
-    assert m.rate_hz == p.rate == 20.0 and m.eor_band == pytest.approx((204.8, 307.2))
+    assert m.rate_hz == p.rate == 30.0 and m.eor_band == pytest.approx((204.8, 307.2))
     assert (m.limits.max_v, m.limits.max_omega) == (1.0, 2.0)
 
 
