@@ -105,7 +105,7 @@ class FaultInjector:
             rows = np.frombuffer(msg.data, np.uint8).reshape(msg.height, msg.step).copy()
             a = min(1.0, k / max(1, self.ramp - 1))
             frac = self.blank_start + (self.blank - self.blank_start) * a
-            rows[: int(round(frac * msg.height))] = 0
+            rows[: round(frac * msg.height)] = 0
             msg.data = rows.tobytes()
             return msg
         raise ValueError(f'unknown fault {name!r}')
