@@ -10,7 +10,7 @@ that arrived in the last ``good_window`` seconds.
 
 - WAITING   -> FOLLOWING  ``acquire_frames`` consecutive good rows and share >= ``stop_share``
 - FOLLOWING -> EXITING    ``exit_confirm_frames`` consecutive fresh rows with the filtered EOR in
-                          ``eor_band`` (``eor_detected`` set, shifts >= 1), and a good row with
+                          the exit band (``eor_detected`` set, shifts >= 1), and a good row with
                           the end in view (shifts >= 1) within ``end_hold``; omega_EOR and v
                           are the follow command then. The scan reaches the band [2h, 3h] when every anchor band fails (shifts 3):
                           such *end-of-row frames* right after good rows with the end in view
@@ -48,7 +48,7 @@ from typing import NamedTuple
 import numpy as np
 
 from ..perception.detection import RowDetection
-from .exit import ExitManoeuvre
+from .exit import ExitManoeuvre, HeadingHoldExit, circular_mean
 from .params import StateMachineParams
 from .twist import ZERO, Twist, safe_twist
 
@@ -125,6 +125,8 @@ class RowStateMachine:
         self._exit_distance = 0.0
         self._last_cmd: tuple[float, float] | None = None  # (time, v) of the last EXITING tick
         self._odom: tuple[float, float, float] | None = None  # (time, x, y)
+        self._odom_pose: tuple[float, float, float, float] | None = None  # (time, x, y, yaw)
+        self._yaw_hist: deque[tuple[float, float]] = deque(maxlen=2000)  # FOLLOWING odom yaw
 
     def on_row(self, det: RowDetection | None, now: float, stamp: float | None = None
                ) -> RowState:
@@ -192,14 +194,17 @@ class RowStateMachine:
         if self._tick(now):
             self._set_follow(v, omega)
 
-    def on_odom(self, x: float, y: float, now: float) -> None:
-        """Wheel odometry: base_link position (x, y) [m] in the odom frame at ``now``; while
-        EXITING, the path length between fresh samples counts towards ``exit.distance``."""
+    def on_odom(self, x: float, y: float, now: float, yaw: float | None = None) -> None:
+        """Wheel odometry at ``now``: base_link (x, y) [m] and ``yaw`` [rad] in the odom frame.
+        While EXITING, the path length between fresh samples counts towards ``exit.distance``;
+        while FOLLOWING the yaw is kept for the heading-hold exit (``exit.mode`` "hold")."""
         if not self._tick(now):
             return
         x, y = _num(x), _num(y)
+        yaw_f = _num(yaw) if yaw is not None else math.nan
         if not (math.isfinite(x) and math.isfinite(y)):
             self._odom = None
+            self._odom_pose = None
             return
         prev = self._odom
         if (prev is not None and self._state == RowState.EXITING
@@ -208,6 +213,19 @@ class RowStateMachine:
             if step < 10.0:  # a jump (odometry reset) is not travel
                 self._exit_distance += step
         self._odom = (self._now, x, y)
+        if not math.isfinite(yaw_f):
+            self._odom_pose = None
+            return
+        self._odom_pose = (self._now, x, y, yaw_f)
+        if self._state == RowState.FOLLOWING:
+            self._yaw_hist.append((self._now, yaw_f))
+
+    def odom_yaw(self) -> float | None:
+        """The odometry yaw when fresh (at most ``odom_timeout`` old), else None."""
+        o = self._odom_pose
+        if o is None or self._now - o[0] > self.params.odom_timeout:
+            return None
+        return o[3]
 
     def update(self, det: RowDetection | None, now: float, stamp: float | None = None
                ) -> RowState:
@@ -231,7 +249,10 @@ class RowStateMachine:
             scale = self.speed_scale
             return safe_twist(self._follow.v * scale, self._follow.omega * scale, limits)
         if self._state == RowState.EXITING and self._exit is not None:
-            cmd = self._exit.command(self.exit_elapsed)
+            if isinstance(self._exit, HeadingHoldExit):
+                cmd = self._exit.command(self.exit_elapsed, self.odom_yaw())
+            else:
+                cmd = self._exit.command(self.exit_elapsed)
             self._last_cmd = (self._now, cmd.v)
             return cmd
         return ZERO
@@ -319,16 +340,15 @@ class RowStateMachine:
                 and math.isfinite(_num(getattr(det, "eor_raw", math.nan))))
 
     def eor_in_band(self, det: RowDetection | None) -> bool:
-        """The filtered end of row has come down into the exit band, and this frame's anchor ROI
-        was shifted (shifts >= 1: the row ends in view; a full row, shifts 0, contradicts the
-        lagging filter)."""
+        """The filtered end of row has come down into the exit band: the detector's
+        ``eor_detected`` (the band is the end-of-row filter's, ``EorParams``) with a finite
+        ``eor_filtered`` behind it, and this frame's anchor ROI was shifted (shifts >= 1: the row
+        ends in view; a full row, shifts 0, contradicts the lagging filter)."""
         if det is None or not _flag(getattr(det, "eor_detected", False)):
             return False
         if _num(getattr(det, "shifts", math.nan)) not in (1, 2, 3):
             return False
-        eor = _num(getattr(det, "eor_filtered", math.nan))
-        lo, hi = self.params.eor_band
-        return math.isfinite(eor) and lo <= eor <= hi
+        return math.isfinite(_num(getattr(det, "eor_filtered", math.nan)))
 
     # -- internals ----------------------------------------------------------------------------
 
@@ -363,14 +383,29 @@ class RowStateMachine:
         if window > 0.0:
             recent = [w for t, w in self._follow_hist if t >= self._now - window]
             omega = sum(recent) / len(recent) if recent else omega
-        self._exit = ExitManoeuvre(v, omega, self.params.exit, self.params.limits)
+        hold = self._hold_heading(window)
+        if hold is not None:
+            self._exit = HeadingHoldExit(v, hold, self.params.exit, self.params.limits)
+            reason = (f"end of row (holding heading {math.degrees(hold):+.2f} deg on odometry, "
+                      f"{self._eor_streak} frames)")
+        else:
+            self._exit = ExitManoeuvre(v, omega, self.params.exit, self.params.limits)
+            reason = f"end of row (omega_EOR={omega:+.3f} rad/s, {self._eor_streak} frames)"
         self._exit_elapsed = 0.0
         self._exit_resumed = self._now
         self._exit_distance = 0.0
         self._last_cmd = None
         self._abort_streak = 0
-        self._go(RowState.EXITING, f"end of row (omega_EOR={omega:+.3f} rad/s, "
-                                   f"{self._eor_streak} frames)")
+        self._go(RowState.EXITING, reason)
+
+    def _hold_heading(self, window: float) -> float | None:
+        """The row's heading in the odom frame for the hold exit: the mean odometry yaw over the
+        last ``window`` (at least 0.5 s) of following; None without fresh odometry."""
+        if self.params.exit.mode != "hold" or self.odom_yaw() is None:
+            return None
+        w = max(0.5, window)
+        recent = [yaw for t, yaw in self._yaw_hist if t >= self._now - w]
+        return circular_mean(recent) if len(recent) >= 3 else None
 
     def _integrate_exit(self) -> None:
         """v*t of the exit commands while the odometry is not fresh."""
