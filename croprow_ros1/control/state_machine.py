@@ -12,8 +12,8 @@ that arrived in the last ``good_window`` seconds.
 - FOLLOWING -> EXITING    ``exit_confirm_frames`` consecutive fresh rows with the filtered EOR in
                           the exit band (``eor_detected`` set, shifts >= 1), and a good row with
                           the end in view (shifts >= 1) within ``end_hold``; omega_EOR and v
-                          are the follow command then. The scan reaches the band [2h, 3h] when every anchor band fails (shifts 3):
-                          such *end-of-row frames* right after good rows with the end in view
+                          are the follow command then. The scan reaches the band [2h, 3h] when
+                          every anchor band fails (shifts 3): such *end-of-row frames* right after good rows with the end in view
                           (shifts >= 1) hold the follow twist up to ``end_hold`` and do not count
                           in the share, while the end of row is confirmed
 - EXITING   -> FOLLOWING  ``abort_frames`` consecutive good full-length rows (shifts 0: the

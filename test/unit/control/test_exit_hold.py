@@ -31,7 +31,7 @@ def test_circular_mean_wraps():
 
 @pytest.mark.parametrize("mode", ["hold", "decay"])
 def test_state_machine_holds_heading_with_odometry(mode):
-    p = StateMachineParams(rate_hz=20.0, exit=ExitParams(mode=mode))
+    p = StateMachineParams(rate_hz=20.0, exit_confirm_frames=1, exit=ExitParams(mode=mode))
     sm = RowStateMachine(p, controller=lambda det: Twist(0.5, 0.3))  # a noisy last omega
     det = RowDetection.from_points(256.0, 0.0, 256.0, 511.0, confidence=1.0)
     t = 0.0
@@ -57,7 +57,8 @@ def test_state_machine_holds_heading_with_odometry(mode):
 
 
 def test_without_odometry_the_paper_exit_runs():
-    sm = RowStateMachine(StateMachineParams(rate_hz=20.0), controller=lambda det: Twist(0.5, 0.2))
+    sm = RowStateMachine(StateMachineParams(rate_hz=20.0, exit_confirm_frames=1),
+                         controller=lambda det: Twist(0.5, 0.2))
     det = RowDetection.from_points(256.0, 0.0, 256.0, 511.0, confidence=1.0)
     t = 0.0
     for _ in range(10):

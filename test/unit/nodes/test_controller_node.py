@@ -122,7 +122,6 @@ def test_bad_camera_info_is_rejected_and_the_old_one_kept():
 def test_implausible_camera_info_does_not_flip_the_steering():
     """A 2x2 camera_info with a 640x480 K once turned omega from -0.02 to +0.81; K entries of 1e-9
     raised inside ViSP. Both are rejected and the steering keeps its sign."""
-    ibvs()
     core = RowController(ControllerParams())
     core.set_camera_info(D435I_K, 640, 480)
     good = core.compute(ROW_RIGHT).omega

@@ -100,11 +100,14 @@ def test_row_detector_set_params_reaches_the_scan_and_the_eor_filter():
 
 
 def test_state_machine_set_params_keeps_the_state():
+    import genpy
+
     d = RowStateMachineDriver(RowStateMachineParams(acquire_frames=1))
     good = detection_to_msg(ROW_RIGHT)
-    d.on_row(good, 0.0)
-    assert d.tick(0.05).state == 'FOLLOWING'
+    good.header.stamp = genpy.Time.from_sec(100.0)  # freshness is judged by the image stamp
+    d.on_row(good, 100.0)
+    assert d.tick(100.05).state == 'FOLLOWING'
     d.set_params(RowStateMachineParams(acquire_frames=1, min_confidence=0.9))
-    assert d.tick(0.06).state == 'FOLLOWING'          # the state stays ...
+    assert d.tick(100.06).state == 'FOLLOWING'          # the state stays ...
     assert d.machine.params.min_confidence == 0.9     # ... the new threshold applies
     assert not d.machine.is_good(ROW_RIGHT)
