@@ -13,9 +13,10 @@ that arrived in the last ``good_window`` seconds.
                           the exit band (``eor_detected`` set, shifts >= 1), and a good row with
                           the end in view (shifts >= 1) within ``end_hold``; omega_EOR and v
                           are the follow command then. The scan reaches the band [2h, 3h] when
-                          every anchor band fails (shifts 3): such *end-of-row frames* right after good rows with the end in view
-                          (shifts >= 1) hold the follow twist up to ``end_hold`` and do not count
-                          in the share, while the end of row is confirmed
+                          every anchor band fails (shifts 3): such *end-of-row frames* right
+                          after good rows with the end in view hold the follow twist up to
+                          ``end_hold`` and do not count in the share, while the end of row is
+                          confirmed
 - EXITING   -> FOLLOWING  ``abort_frames`` consecutive good full-length rows (shifts 0: the
                           anchor band at the image top finds the row): the rows continue ahead,
                           the end of row was false

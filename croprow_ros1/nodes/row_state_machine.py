@@ -5,7 +5,8 @@ the image's), ``cmd_vel_follow`` (geometry_msgs/Twist, from controller_node) and
 (nav_msgs/Odometry, optional: the exit's distance and heading hold; v*t without it); on a
 ROS-time timer (``~rate_hz`` >= 10 Hz, works with /use_sim_time) publishes ``cmd_vel``
 (geometry_msgs/Twist: the follow twist while FOLLOWING, the exit manoeuvre while EXITING, zero
-otherwise and whenever the input is stale or invalid) and ``row_state`` (croprow_ros1/RowState). Service ``~reset`` (std_srvs/Empty): back to WAITING for the next row.
+otherwise and whenever the input is stale or invalid) and ``row_state`` (croprow_ros1/RowState).
+Service ``~reset`` (std_srvs/Empty): back to WAITING for the next row.
 The logic is ``croprow_ros1.control.RowStateMachine``; this module only converts messages.
 """
 
