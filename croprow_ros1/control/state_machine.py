@@ -445,7 +445,7 @@ class RowStateMachine:
             if now - self._last_good > grace:
                 why = (" (end of row not confirmed)" if self._approach else
                        f" (last: {self.last_problem})" if self.last_problem else "")
-                self._safe_stop(f"no good row for {grace:g} s{why}")
+                self._safe_stop(f"no good crop_row for {grace:g} s{why}")
             elif share < p.stop_share:
                 self._safe_stop(f"good-row share {share:.2f} < {p.stop_share:g} over "
                                 f"{p.good_window:g} s")

@@ -290,7 +290,7 @@ def test_intermittent_rows_stop_the_robot():
             t += DT
         assert sm.state == RowState.SAFE_STOP, period
         assert all(tuple(c) == (0.0, 0.0) for c in cmds[-30:]), period
-        assert "share" in sm.reason or "no good row" in sm.reason
+        assert "share" in sm.reason or "no good crop_row" in sm.reason
 
 
 def test_the_robot_slows_down_as_the_share_falls():
