@@ -19,3 +19,12 @@ queue_size: 1
 
 # minimum period of repeated warnings. [s, > 0]
 warn_period: 5.0
+
+# camera message type: 'auto' = CompressedImage when the topic ends in /compressed, else whatever
+# the publisher sends (Image or CompressedImage); 'raw' = Image; 'compressed' = CompressedImage
+# (JPEG/PNG, decoded in the node with OpenCV). [auto, raw, compressed]
+image_transport: auto
+
+# warn, naming the topic and the topics published instead, when no image arrived for this long (at
+# start and whenever it goes silent). [s, > 0]
+input_timeout: 5.0

@@ -57,12 +57,17 @@ from .twist import ZERO, Twist, safe_twist
 FALLBACK_SHIFTS = 3
 
 
-class RowState(enum.StrEnum):
+class RowState(str, enum.Enum):  # enum.StrEnum is 3.11+; the runtime supports Python 3.8
     WAITING = "WAITING"
     FOLLOWING = "FOLLOWING"
     EXITING = "EXITING"
     HALTED = "HALTED"
     SAFE_STOP = "SAFE_STOP"
+
+    def __str__(self) -> str:  # as StrEnum: str(RowState.X) == "X"
+        return self.value
+
+    __format__ = str.__format__
 
 
 class Transition(NamedTuple):

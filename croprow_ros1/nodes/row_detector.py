@@ -10,6 +10,7 @@ algorithms live in the library (``croprow_ros1.perception``: ``pipeline.RowPerce
 
 from __future__ import annotations
 
+import collections
 import threading
 from dataclasses import dataclass
 
@@ -23,7 +24,8 @@ from croprow_ros1.cfg import RowDetectorConfig
 from croprow_ros1.msg import CropRow
 from croprow_ros1.nodes import _live, _params
 from croprow_ros1.nodes._live import Health, InputStats, LiveParams
-from croprow_ros1.nodes.ros_image import detection_to_msg, numpy_to_image, to_bgr8, to_mask
+from croprow_ros1.nodes.image_input import ImageInput, image_transport_param, input_timeout_param
+from croprow_ros1.nodes.ros_image import any_to_bgr8, detection_to_msg, numpy_to_image, to_mask
 from croprow_ros1.params import derived, param
 from croprow_ros1.perception.detection import RowDetection
 from croprow_ros1.perception.eor import EorParams
@@ -63,6 +65,8 @@ class RowDetectorParams:
     eor_band_start: float = derived(EorParams, 'band_start')
     eor_band_end: float = derived(EorParams, 'band_end')
     eor_reset_after: int = derived(EorParams, 'reset_after')
+    image_transport: str = image_transport_param('exg/unet, and the overlay frames of mask: ')
+    input_timeout: float = input_timeout_param('image (mask for detector mask)')
 
     def __post_init__(self):
         _params.validate(self)
@@ -118,18 +122,20 @@ class RowDetector:
             self.perception.config.scan = scan
             self.perception.eor.params = eor
 
-    def process(self, msg, want_overlay: bool = True):
+    def process(self, msg, want_overlay: bool = True, frame=None):
         """Return (RowDetection, overlay or None); raises ValueError on an unusable message.
 
         The detection's ``eor_filtered``/``eor_detected`` come from the end-of-row filter; the
-        overlay is 512 x 512 bgr8 (croprow_ros1.perception.overlay.draw_overlay)."""
+        overlay is 512 x 512 bgr8 (croprow_ros1.perception.overlay.draw_overlay). ``frame``
+        (detector mask): the camera frame (BGR) the mask was segmented from, drawn under the
+        overlay (black without it)."""
         if self.params.detector == 'mask':
             mask = prepare_mask(to_mask(msg))
-            base = None
+            base = frame
             with self._lock:
                 det = self.perception.process_mask(mask)
         else:
-            base = to_bgr8(msg)
+            base = any_to_bgr8(msg)
             with self._lock:
                 mask, det = self.perception.process(base)
         overlay = None
@@ -157,20 +163,70 @@ class RowDetectorNode:
         self.last = RowDetection.invalid()
         self.live = LiveParams('row_detector', RowDetectorConfig, self.params, self.reconfigure)
         self.health = Health('row_detector', 'crop_row', self.fill_diagnostics)
-        self.sub = rospy.Subscriber(topic, Image, self.callback, queue_size=self.params.queue_size,
-                                    buff_size=2 ** 24)
-        rospy.loginfo('row_detector: detector=%s (%s), input %s', self.params.detector,
-                      self.model, rospy.resolve_name(topic))
+        mask = self.params.detector == 'mask'
+        # detector mask: the camera frames matched by stamp under the overlay (while watched)
+        self._frames = collections.deque(maxlen=30)
+        self._frames_lock = threading.Lock()
+        self._frame_input = None
+        self.input = ImageInput(rospy, 'row_detector', topic, self.callback,
+                                'raw' if mask else self.params.image_transport,
+                                self.params.queue_size, timeout=self.params.input_timeout,
+                                what='mask' if mask else 'image')
+        rospy.loginfo('row_detector: detector=%s (%s), input %s (%s) -> %s, %s',
+                      self.params.detector, self.model, self.input.topic, self.input.describe(),
+                      rospy.resolve_name('crop_row'), rospy.resolve_name('overlay'))
 
     def on_reset(self, _req):
         self.core.reset()
         rospy.loginfo('row_detector: end-of-row filter reset')
         return EmptyResponse()
 
+    def _frames_for_overlay(self, want: bool) -> None:
+        """Detector mask: subscribe the camera (``image``) only while the overlay is watched."""
+        if want and self._frame_input is None:
+            self._frame_input = ImageInput(rospy, 'row_detector', 'image', self._on_frame,
+                                           self.params.image_transport, queue_size=2,
+                                           timeout=self.params.input_timeout,
+                                           what='camera frame for the overlay')
+        elif not want and self._frame_input is not None:
+            self._frame_input.unregister()
+            self._frame_input = None
+            with self._frames_lock:
+                self._frames.clear()
+
+    def _on_frame(self, msg):
+        with self._frames_lock:
+            self._frames.append(msg)
+
+    def _frame_for(self, stamp):
+        """BGR of the buffered camera frame with this stamp, else the newest one before it
+        (within 0.2 s), else None."""
+        with self._frames_lock:
+            frames = list(self._frames)
+        best = None
+        for f in frames:
+            dt = (stamp - f.header.stamp).to_sec()
+            if dt == 0.0:
+                best = f
+                break
+            if 0.0 < dt <= 0.2 and (best is None or f.header.stamp > best.header.stamp):
+                best = f
+        if best is None:
+            return None
+        try:
+            return any_to_bgr8(best)
+        except ValueError:
+            return None
+
     def callback(self, msg):
         want_overlay = self.params.publish_overlay and self.overlay_pub.get_num_connections() > 0
+        frame = None
+        if self.params.detector == 'mask':
+            self._frames_for_overlay(want_overlay)
+            if want_overlay:
+                frame = self._frame_for(msg.header.stamp)
         try:
-            det, overlay = self.core.process(msg, want_overlay)
+            det, overlay = self.core.process(msg, want_overlay, frame)
         except Exception as exc:  # a bad frame must not kill the node: invalid row instead
             rospy.logwarn_throttle(self.params.warn_period,
                                    'row_detector: cannot use image (%s: %s)',
