@@ -16,6 +16,10 @@
   <arg name="camera_info" default="/camera/color/camera_info"/>
   <!-- robot twist output: /cmd_vel (twist_mux input) or /husky_velocity_controller/cmd_vel -->
   <arg name="cmd_vel" default="/cmd_vel"/>
+  <!-- wheel odometry (nav_msgs/Odometry) for the heading-hold exit and the exit's distance bound;
+       Husky: /odometry/filtered or /husky_velocity_controller/odom. Without it the state machine
+       runs the paper's exit, bounded by v*t. -->
+  <arg name="odom" default="/odom"/>
   <!-- steering law: ibvs (ViSP visual servoing) or plaw (the paper's P law) -->
   <arg name="law" default="ibvs"/>
   <!-- segmentation model (.onnx for backend onnx, model.pt or a folder for torch) -->
@@ -31,8 +35,6 @@
   <arg name="controller_config" default="$(find croprow_ros1)/config/controller.yaml"/>
   <arg name="state_machine_config" default="$(find croprow_ros1)/config/row_state_machine.yaml"/>
   <arg name="output" default="screen"/>
-  <!-- wheel odometry (nav_msgs/Odometry): bounds the exit manoeuvre by distance (v*t without it) -->
-  <arg name="odom" default="/husky_velocity_controller/odom"/>
   <!-- true: roslaunch restarts a node that dies (after respawn_delay [s]); while it is down the
        robot gets no cmd_vel and the Husky's velocity controller stops it after its 0.25 s command
        timeout (the last line of defence, docs/control.md). Ignored when required is true. -->

@@ -57,6 +57,8 @@ class RowStateMachineParams:
     exit_decay: float = derived(ExitParams, 'decay')
     exit_duration: float = derived(ExitParams, 'duration')
     exit_distance: float = derived(ExitParams, 'distance')
+    exit_mode: str = derived(ExitParams, 'mode')
+    exit_heading_gain: float = derived(ExitParams, 'heading_gain')
     queue_size: int = _params.queue_size(10)
     warn_period: float = _params.warn_period()
 
