@@ -6,22 +6,39 @@
 # inputs time out after 0.5 s, so cmd_vel is published at rate_hz (>= 10 Hz) in every
 # state.
 
-# output rate of cmd_vel and row_state (Husky: it stops after 0.25 s without a command).
-# [Hz, [10, 1000]]
-rate_hz: 20.0
+# output rate of cmd_vel and row_state (Husky: it stops after 0.25 s without a command; a stop
+# comes at most 1/rate after its deadline). [Hz, [10, 1000]]
+rate_hz: 30.0
 
-# no CropRow for longer -> SAFE_STOP. [s, (0, 5]]
+# no fresh CropRow (by image stamp) for longer -> SAFE_STOP. [s, (0, 5]]
 row_timeout: 0.3
 
 # FOLLOWING without a follow twist for longer -> SAFE_STOP (the last one is held up to this age).
 # [s, (0, 5]]
 follow_timeout: 0.5
 
-# FOLLOWING with only invalid rows for longer -> SAFE_STOP. [s, [0, 10]]
-invalid_grace: 0.5
+# FOLLOWING without a good row (by image stamp) for longer -> SAFE_STOP; the follow twist is held
+# this long. [s, [0, 10]]
+invalid_grace: 0.3
 
-# a good row: valid and confidence >= this. Live-tunable (dynamic_reconfigure). [-, [0, 1]]
-min_confidence: 0.0
+# a CropRow whose image stamp is older (or newer) than this on arrival is stale: not a good row,
+# not a fresh CropRow. [s, (0, 5]]
+max_age: 0.25
+
+# a good row: fresh, valid, not from the scan's fallback anchor (shifts 3) and confidence >= this
+# (measured, docs/control.md). Live-tunable (dynamic_reconfigure). [-, [0, 1]]
+min_confidence: 0.1
+
+# window of the good-row share (arrival time). [s, (0, 10]]
+good_window: 1.0
+
+# good-row share below this -> SAFE_STOP; also needed to acquire and to recover. Live-tunable
+# (dynamic_reconfigure). [-, [0, 1]]
+stop_share: 0.5
+
+# full speed at or above this good-row share, linearly slower down to zero at stop_share (>=
+# stop_share). Live-tunable (dynamic_reconfigure). [-, [0, 1]]
+full_share: 0.8
 
 # consecutive good rows WAITING -> FOLLOWING. [frames, >= 1]
 acquire_frames: 3
@@ -29,8 +46,20 @@ acquire_frames: 3
 # consecutive good rows SAFE_STOP -> FOLLOWING. [frames, >= 1]
 recover_frames: 2
 
-# consecutive rows with eor_detected to start EXITING. [frames, >= 1]
-exit_confirm_frames: 1
+# consecutive fresh rows with eor_detected (anchor shifted) to start EXITING (measured,
+# docs/control.md). [frames, >= 1]
+exit_confirm_frames: 3
+
+# end-of-row frames (shifts 3 right after good rows with the end in view) hold the follow twist up
+# to this long after the last good row, to confirm the end of row. [s, [0, 5]]
+end_hold: 1.0
+
+# consecutive good full-length rows (shifts 0) while EXITING -> FOLLOWING (a false end of row).
+# [frames, >= 1]
+abort_frames: 3
+
+# odometry older than this is not used (exit distance by v*t, no heading hold). [s, (0, 5]]
+odom_timeout: 0.5
 
 # omega_EOR = mean follow omega over this window before the exit (0: the last command, as the
 # paper; 1 s measured better under detection noise, docs/control.md). [s, [0, 10]]
@@ -42,6 +71,11 @@ exit_decay: 0.01
 
 # exit manoeuvre duration T_e until HALTED. Live-tunable (dynamic_reconfigure). [s, (0, 600]]
 exit_duration: 20.0
+
+# exit manoeuvre distance until HALTED (wheel odometry while fresh, else v*t; 3 m: base_link
+# starts ~1.9 m before the row's end, the Husky (0.99 m long) clears it by ~0.6 m). Live-tunable
+# (dynamic_reconfigure). [m, (0, 50]]
+exit_distance: 3.0
 
 # exit mode: hold = hold the row heading on wheel odometry (needs odom; without fresh odom the
 # paper's exit runs), decay = the paper's omega_EOR * exp(-decay * t). [-, hold, decay]
