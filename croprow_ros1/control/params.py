@@ -51,6 +51,49 @@ class RobotLimits:
         check(self)
 
 
+#: Plausible camera_info: the smallest image side, the field-of-view range and the largest
+#: fx/fy ratio a real pinhole camera (lens distortion aside) can have.
+MIN_CAMERA_SIDE = 32        # [px]
+FOV_RANGE_DEG = (5.0, 170.0)  # [deg] horizontal and vertical
+MAX_PIXEL_ASPECT = 2.0      # [-] max(fx/fy, fy/fx)
+
+
+def check_camera_info(k, width: int, height: int) -> None:
+    """Raise ParamError (a ValueError) unless the row-major ``K`` and the image size describe a
+    plausible camera: finite, K = [fx s cx; 0 fy cy; 0 0 1] with fx, fy > 0, both sides >=
+    MIN_CAMERA_SIDE, the principal point inside the image, horizontal and vertical fields of
+    view in FOV_RANGE_DEG and square-ish pixels. A 2x2 camera_info with a 640x480 K, or K entries
+    of 1e-9, would otherwise steer the robot through nonsense intrinsics."""
+    k = [float(x) for x in k]
+    if len(k) != 9 or not all(math.isfinite(x) for x in k):
+        raise ParamError("camera_info", f"K must be 9 finite numbers, got {k}")
+    try:
+        w, h = int(width), int(height)
+    except (TypeError, ValueError):
+        raise ParamError("camera_info", f"size must be integers, got {width!r}x{height!r}"
+                         ) from None
+    if w < MIN_CAMERA_SIDE or h < MIN_CAMERA_SIDE:
+        raise ParamError("camera_info", f"size {w}x{h} is implausible (min side "
+                                        f"{MIN_CAMERA_SIDE} px)")
+    fx, fy, cx, cy = k[0], k[4], k[2], k[5]
+    if not (fx > 0 and fy > 0):
+        raise ParamError("camera_info", f"K has fx={fx:g}, fy={fy:g}; both must be > 0 "
+                                        "(an uncalibrated camera publishes zeros)")
+    if abs(k[8] - 1.0) > 1e-6 or any(abs(k[i]) > 1e-6 for i in (3, 6, 7)):
+        raise ParamError("camera_info", f"K is not [fx s cx; 0 fy cy; 0 0 1]: {k}")
+    if not (-0.5 <= cx <= w - 0.5 and -0.5 <= cy <= h - 0.5):
+        raise ParamError("camera_info", f"principal point ({cx:g}, {cy:g}) lies outside the "
+                                        f"{w}x{h} image: K and the size do not belong together")
+    lo, hi = FOV_RANGE_DEG
+    for axis, size, f in (("horizontal", w, fx), ("vertical", h, fy)):
+        fov = math.degrees(2.0 * math.atan(size / (2.0 * f)))
+        if not lo <= fov <= hi:
+            raise ParamError("camera_info", f"{axis} field of view {fov:.1f} deg (f = {f:g} px "
+                                            f"for {size} px) is outside [{lo:g}, {hi:g}] deg")
+    if max(fx / fy, fy / fx) > MAX_PIXEL_ASPECT:
+        raise ParamError("camera_info", f"fx/fy = {fx / fy:.3g} is implausible")
+
+
 @dataclass(frozen=True)
 class CameraIntrinsics:
     """Pinhole intrinsics in the scan space (the full image resized to ``width`` x ``height``).
@@ -77,8 +120,7 @@ class CameraIntrinsics:
         k = [float(x) for x in k]
         if len(k) != 9:
             raise ParamError("K", f"must have 9 elements, got {len(k)}")
-        if int(width) < 2 or int(height) < 2:
-            raise ParamError("camera_info", f"size must be >= 2x2, got {width}x{height}")
+        check_camera_info(k, width, height)
         sx, sy = scan_size / float(width), scan_size / float(height)
         return cls(fx=k[0] * sx, fy=k[4] * sy, cx=(k[2] + 0.5) * sx - 0.5,
                    cy=(k[5] + 0.5) * sy - 0.5, width=scan_size, height=scan_size)
@@ -177,7 +219,8 @@ class IbvsParams:
 
 @dataclass(frozen=True)
 class ExitParams:
-    """Exit manoeuvre (Sec. IV-E): omega(t) = omega_EOR * exp(-decay * t), v unchanged, halt at T_e."""
+    """Exit manoeuvre (Sec. IV-E): omega(t) = omega_EOR * exp(-decay * t) (or the heading hold),
+    v unchanged, halt after ``distance`` or at T_e, whichever comes first."""
 
     decay: float = param(0.01, "exit manoeuvre decay lambda (0.01 in the paper)", "1/s",
                          lo=0.0, hi=10.0, tunable=True)
@@ -190,6 +233,10 @@ class ExitParams:
                                 lo=0.0, hi=20.0, lo_open=True, tunable=True)
     hold_max_omega: float = param(0.5, "hold exit: |omega| limit", "rad/s", lo=0.0,
                                   hi=HUSKY_MAX_OMEGA, lo_open=True)
+    distance: float = param(3.0, "exit manoeuvre distance until HALTED (wheel odometry while "
+                                 "fresh, else v*t; 3 m: base_link starts ~1.9 m before the row's "
+                                 "end, the Husky (0.99 m long) clears it by ~0.6 m)", "m",
+                            lo=0.0, hi=50.0, lo_open=True, tunable=True)
 
     def __post_init__(self):
         check(self)
@@ -197,25 +244,47 @@ class ExitParams:
 
 @dataclass(frozen=True)
 class StateMachineParams:
-    """Row-end state machine and watchdog. The exit band belongs to the end-of-row filter
-    (``perception.eor.EorParams``): the machine acts on a row's ``eor_detected``."""
+    """Row-end state machine and watchdog (docs/control.md "Safety behaviour"). The exit band
+    belongs to the end-of-row filter (``perception.eor.EorParams``): the machine acts on a row's
+    ``eor_detected``. Times are ROS time; a row's age is now - its image stamp."""
 
-    rate_hz: float = param(20.0, "output rate of cmd_vel and row_state (Husky: it stops after "
-                                 "0.25 s without a command)", "Hz", lo=10.0, hi=1000.0)
-    row_timeout: float = param(0.3, "no CropRow for longer -> SAFE_STOP", "s",
-                               lo=0.0, hi=5.0, lo_open=True)
+    rate_hz: float = param(30.0, "output rate of cmd_vel and row_state (Husky: it stops after "
+                                 "0.25 s without a command; a stop comes at most 1/rate after "
+                                 "its deadline)", "Hz", lo=10.0, hi=1000.0)
+    row_timeout: float = param(0.3, "no fresh CropRow (by image stamp) for longer -> SAFE_STOP",
+                               "s", lo=0.0, hi=5.0, lo_open=True)
     follow_timeout: float = param(0.5, "FOLLOWING without a follow twist for longer -> "
                                        "SAFE_STOP (the last one is held up to this age)", "s",
                                   lo=0.0, hi=5.0, lo_open=True)
-    invalid_grace: float = param(0.5, "FOLLOWING with only invalid rows for longer -> "
-                                      "SAFE_STOP", "s", lo=0.0, hi=10.0)
-    min_confidence: float = param(0.0, "a good row: valid and confidence >= this", "-",
-                                  lo=0.0, hi=1.0, tunable=True)
+    invalid_grace: float = param(0.3, "FOLLOWING without a good row (by image stamp) for longer "
+                                      "-> SAFE_STOP; the follow twist is held this long", "s",
+                                 lo=0.0, hi=10.0)
+    max_age: float = param(0.25, "a CropRow whose image stamp is older (or newer) than this on "
+                                 "arrival is stale: not a good row, not a fresh CropRow", "s",
+                           lo=0.0, hi=5.0, lo_open=True)
+    min_confidence: float = param(0.1, "a good row: fresh, valid, not from the scan's fallback "
+                                       "anchor (shifts 3) and confidence >= this (measured, "
+                                       "docs/control.md)", "-", lo=0.0, hi=1.0, tunable=True)
+    good_window: float = param(1.0, "window of the good-row share (arrival time)", "s",
+                               lo=0.0, hi=10.0, lo_open=True)
+    stop_share: float = param(0.5, "good-row share below this -> SAFE_STOP; also needed to "
+                                   "acquire and to recover", "-", lo=0.0, hi=1.0, tunable=True)
+    full_share: float = param(0.8, "full speed at or above this good-row share, linearly slower "
+                                   "down to zero at stop_share (>= stop_share)", "-",
+                              lo=0.0, hi=1.0, tunable=True)
     acquire_frames: int = param(3, "consecutive good rows WAITING -> FOLLOWING", "frames", lo=1)
     recover_frames: int = param(2, "consecutive good rows SAFE_STOP -> FOLLOWING", "frames",
                                 lo=1)
-    exit_confirm_frames: int = param(1, "consecutive rows with eor_detected to start EXITING",
+    exit_confirm_frames: int = param(3, "consecutive fresh rows with eor_detected (anchor "
+                                        "shifted) to start EXITING (measured, docs/control.md)",
                                      "frames", lo=1)
+    end_hold: float = param(1.0, "end-of-row frames (shifts 3 right after good rows with the "
+                                 "end in view) hold the follow twist up to this long after the "
+                                 "last good row, to confirm the end of row", "s", lo=0.0, hi=5.0)
+    abort_frames: int = param(3, "consecutive good full-length rows (shifts 0) while EXITING -> "
+                                 "FOLLOWING (a false end of row)", "frames", lo=1)
+    odom_timeout: float = param(0.5, "odometry older than this is not used (exit distance by "
+                                     "v*t, no heading hold)", "s", lo=0.0, hi=5.0, lo_open=True)
     eor_omega_window: float = param(
         1.0, "omega_EOR = mean follow omega over this window before the exit (0: the last "
         "command, as the paper; 1 s measured better under detection noise, docs/control.md)",
@@ -225,3 +294,6 @@ class StateMachineParams:
 
     def __post_init__(self):
         check(self)
+        if self.full_share < self.stop_share:
+            raise ParamError("full_share", f"must be >= stop_share ({self.stop_share}), got "
+                                           f"{self.full_share}")

@@ -1,11 +1,12 @@
 """Row-end state machine node: follow twist + CropRow -> robot twist, at a fixed rate.
 
-Subscribes ``crop_row`` (croprow_ros1/CropRow), ``cmd_vel_follow`` (geometry_msgs/Twist, from
-controller_node) and ``odom`` (nav_msgs/Odometry, optional: the heading-hold exit); on a ROS-time
-timer (``~rate_hz`` >= 10 Hz, works with /use_sim_time) publishes
-``cmd_vel`` (geometry_msgs/Twist: the follow twist while FOLLOWING, the exit manoeuvre while
-EXITING, zero otherwise and whenever the input is stale or invalid) and ``row_state``
-(croprow_ros1/RowState). Service ``~reset`` (std_srvs/Empty): back to WAITING for the next row.
+Subscribes ``crop_row`` (croprow_ros1/CropRow; its freshness is judged by its ``header.stamp``,
+the image's), ``cmd_vel_follow`` (geometry_msgs/Twist, from controller_node) and ``odom``
+(nav_msgs/Odometry, optional: the exit's distance and heading hold; v*t without it); on a
+ROS-time timer (``~rate_hz`` >= 10 Hz, works with /use_sim_time) publishes ``cmd_vel``
+(geometry_msgs/Twist: the follow twist while FOLLOWING, the exit manoeuvre while EXITING, zero
+otherwise and whenever the input is stale or invalid) and ``row_state`` (croprow_ros1/RowState).
+Service ``~reset`` (std_srvs/Empty): back to WAITING for the next row.
 The logic is ``croprow_ros1.control.RowStateMachine``; this module only converts messages.
 """
 
@@ -41,13 +42,21 @@ class RowStateMachineParams:
     row_timeout: float = derived(StateMachineParams, 'row_timeout')
     follow_timeout: float = derived(StateMachineParams, 'follow_timeout')
     invalid_grace: float = derived(StateMachineParams, 'invalid_grace')
+    max_age: float = derived(StateMachineParams, 'max_age')
     min_confidence: float = derived(StateMachineParams, 'min_confidence')
+    good_window: float = derived(StateMachineParams, 'good_window')
+    stop_share: float = derived(StateMachineParams, 'stop_share')
+    full_share: float = derived(StateMachineParams, 'full_share')
     acquire_frames: int = derived(StateMachineParams, 'acquire_frames')
     recover_frames: int = derived(StateMachineParams, 'recover_frames')
     exit_confirm_frames: int = derived(StateMachineParams, 'exit_confirm_frames')
+    end_hold: float = derived(StateMachineParams, 'end_hold')
+    abort_frames: int = derived(StateMachineParams, 'abort_frames')
+    odom_timeout: float = derived(StateMachineParams, 'odom_timeout')
     eor_omega_window: float = derived(StateMachineParams, 'eor_omega_window')
     exit_decay: float = derived(ExitParams, 'decay')
     exit_duration: float = derived(ExitParams, 'duration')
+    exit_distance: float = derived(ExitParams, 'distance')
     exit_mode: str = derived(ExitParams, 'mode')
     exit_heading_gain: float = derived(ExitParams, 'heading_gain')
     queue_size: int = _params.queue_size(10)
@@ -87,13 +96,31 @@ class RowStateMachineDriver:
         self._since = math.nan
 
     def on_row(self, msg, now: float) -> None:
-        """A CropRow arrived (an undecodable one counts as an invalid row)."""
+        """A CropRow arrived at ROS time ``now``; its ``header.stamp`` (the image's) decides its
+        freshness. An undecodable one counts as an invalid row, a missing stamp as stale."""
         try:
             det = msg_to_detection(msg)
         except Exception:
             det = None
+        try:
+            stamp = msg.header.stamp.to_sec()
+        except Exception:
+            stamp = math.nan
+        if stamp == 0.0:  # an unset stamp is no time at all
+            stamp = math.nan
         with self._lock:
-            self.machine.on_row(det, now)
+            self.machine.on_row(det, now, stamp)
+
+    def on_odom(self, msg, now: float) -> None:
+        """Wheel odometry (nav_msgs/Odometry): position (exit distance) and yaw (heading hold)."""
+        try:
+            p, q = msg.pose.pose.position, msg.pose.pose.orientation
+            x, y = float(p.x), float(p.y)
+            yaw = math.atan2(2.0 * (q.w * q.z + q.x * q.y), 1.0 - 2.0 * (q.y * q.y + q.z * q.z))
+        except (AttributeError, TypeError, ValueError):
+            x = y = yaw = math.nan
+        with self._lock:
+            self.machine.on_odom(x, y, now, yaw)
 
     def on_follow(self, msg, now: float) -> None:
         """A follow twist arrived (non-finite components are zeroed by the machine)."""
@@ -103,17 +130,6 @@ class RowStateMachineDriver:
             v, omega = math.nan, math.nan
         with self._lock:
             self.machine.on_follow(v, omega, now)
-
-    def on_odom(self, msg, now: float) -> None:
-        """nav_msgs/Odometry: base_link position and yaw in the odom frame (for the exit)."""
-        try:
-            p, q = msg.pose.pose.position, msg.pose.pose.orientation
-            x, y = float(p.x), float(p.y)
-            yaw = math.atan2(2.0 * (q.w * q.z + q.x * q.y), 1.0 - 2.0 * (q.y * q.y + q.z * q.z))
-        except (AttributeError, TypeError, ValueError):
-            x = y = yaw = math.nan
-        with self._lock:
-            self.machine.on_odom(x, y, now, yaw=yaw)
 
     def set_params(self, params: RowStateMachineParams) -> None:
         """New parameters (live tuning); the state, its timers and the exit in progress stay."""
@@ -190,6 +206,9 @@ class RowStateMachineNode:
         # the timer keeps the fixed-rate output (and the watchdog) between rows.
         self.on_timer(None)
 
+    def on_odom(self, msg):
+        self.core.on_odom(msg, self._now())
+
     def reconfigure(self, params: RowStateMachineParams) -> None:
         self.params = params
         self.core.set_params(params)
@@ -211,9 +230,6 @@ class RowStateMachineNode:
             'cmd_vel [m/s, rad/s]': (f'{tick.v:.3f}, {tick.omega:.3f}' if tick is not None
                                      else 'n/a'),
             **_live.summary_values('cmd_vel_follow', follows)}, level=level)
-
-    def on_odom(self, msg):
-        self.core.on_odom(msg, self._now())
 
     def on_reset(self, _req):
         self.core.reset(self._now())
