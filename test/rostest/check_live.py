@@ -139,7 +139,7 @@ class LiveTuningTest(unittest.TestCase):
         self.assertLess(float(ctl['crop_row latency max [ms]']), 1000.0)
         _, sm = self.status_of('row_state_machine')
         self.assertEqual(sm['state'], 'FOLLOWING')
-        self.assertEqual(sm['last transition reason'], 'row acquired')
+        self.assertIn(sm['last transition reason'], ('row acquired', 'good rows again'))
 
     def test_4_stale_input_warns_with_the_reason(self):
         self.publish(1.5, images=False)

@@ -161,3 +161,102 @@ def test_eor_sequence_from_masks():
     assert seen[0] == 0 and {1, 2, SHIFTS_ALL_FAILED} <= set(seen)
     assert seen == sorted(seen)
     assert triggered_at is not None and 204 <= triggered_at <= 320
+
+
+def test_eor_filter_forgets_after_exactly_reset_after_quiet_frames():
+    f = EndOfRowFilter(EorParams(reset_after=3))
+    f.update(_eor_det(200.0))
+    for k in range(2):
+        assert f.update(RowDetection(valid=True, shifts=0)).eor_filtered == 200.0, k
+    assert math.isnan(f.update(RowDetection(valid=True, shifts=0)).eor_filtered)
+    f.update(_eor_det(200.0))                  # a shifted frame restarts the count
+    f.update(RowDetection(valid=True, shifts=0))
+    f.update(_eor_det(210.0))
+    f.update(RowDetection(valid=True, shifts=0))
+    f.update(RowDetection(valid=True, shifts=0))
+    assert f.value == pytest.approx(0.8 * 200 + 0.2 * 210)
+
+
+def test_eor_filter_ignores_unshifted_or_nan_rows():
+    f = EndOfRowFilter()
+    f.update(_eor_det(200.0))
+    f.update(_eor_det(300.0, shifts=0))        # n = 0: no end of row in view, even with a value
+    f.update(_eor_det(math.nan, shifts=2))     # shifted but no EOR value
+    assert f.value == 200.0
+
+
+@pytest.mark.parametrize("value, inside", [(204.8, True), (307.2, True), (204.7, False),
+                                           (307.3, False)])
+def test_eor_band_bounds_are_inclusive(value, inside):
+    f = EndOfRowFilter(EorParams(alpha=0.0))   # alpha 0: the filtered value is the new one
+    assert f.update(_eor_det(value)).eor_detected is inside
+    assert f.band == pytest.approx((204.8, 307.2))
+
+
+@pytest.mark.parametrize("mask, scale", [
+    (np.eye(512, dtype=np.uint8), 1.0),                  # 0/1 mask as it is
+    (np.eye(512, dtype=np.uint8) * 2, 2 / 255),          # 0-255 mask (peak 2)
+    (np.eye(512, dtype=np.uint8) * 255, 1.0),
+    (np.eye(512, dtype=np.uint16) * 256, 256 / 65535),   # 16-bit mask
+    (np.eye(512, dtype=np.float32) * 0.4, 0.4),          # probabilities as they are
+    (np.eye(512, dtype=np.float32) * 200, 200 / 255),    # float 0-255
+    (np.eye(512, dtype=np.float32) * 1000, 1000 / 65535),
+])
+def test_prepare_mask_scales_by_type_and_peak(mask, scale):
+    m = prepare_mask(mask)
+    assert m.dtype == np.float32 and m.shape == (512, 512) and m.flags.c_contiguous
+    assert m[10, 10] == pytest.approx(scale, rel=1e-6) and m[10, 11] == 0.0
+
+
+def test_prepare_mask_channels_infinities_and_resize():
+    rgb = np.zeros((512, 512, 3), np.uint8)
+    rgb[5, 5] = (255, 0, 0)
+    assert prepare_mask(rgb)[5, 5] == pytest.approx(1 / 3)
+    f = np.zeros((512, 512), np.float32)
+    f[1, 1], f[2, 2] = np.inf, -np.inf
+    m = prepare_mask(f)
+    assert (m[1, 1], m[2, 2]) == (1.0, 0.0)
+    small = np.zeros((256, 256), np.uint8)
+    small[10, 10] = 1                                     # nearest: a pixel stays 0/1
+    up = prepare_mask(small)
+    assert set(np.unique(up)) == {0.0, 1.0} and up[20:22, 20:22].all()
+
+
+def test_fallback_anchor_halves_the_confidence():
+    """Same row, anchor found vs anchor guessed (fallback at the same column): half the
+    confidence (FALLBACK_CONFIDENCE_FACTOR), the same line."""
+    m = np.zeros((512, 512), np.float32)
+    m[:, 254:259] = 1.0                                   # a vertical row at x = 256, 5 px wide
+    m[:, 254:259] *= np.linspace(0.2, 0.25, 512)[:, None]  # faint: confidence below 1
+    found = triangle_scan(m, ScanParams(anchor_threshold=10.0))
+    guessed = triangle_scan(m, ScanParams(anchor_threshold=1e6, fallback_anchor=256.0))
+    assert found.shifts == 0 and guessed.shifts == SHIFTS_ALL_FAILED
+    assert 0.2 < found.confidence < 1.0
+    assert guessed.confidence == pytest.approx(0.5 * found.confidence)
+    assert guessed.bottom_x == found.bottom_x == 256.0
+
+
+def test_confidence_is_the_line_contrast_over_a_quarter_height():
+    """confidence = (best line sum - median candidate sum) / (H / 4), clipped to [0, 1]."""
+    for level in (0.1, 0.2, 0.4):
+        m = np.zeros((512, 512), np.float32)
+        m[:, 256] = level                                 # 1 px row: candidates off it see ~0
+        det = triangle_scan(m, ScanParams(anchor_threshold=5.0))
+        assert det.line_score == pytest.approx(512 * level, rel=1e-5)
+        assert det.confidence == pytest.approx(min(1.0, (512 * level - 0) / 128), abs=0.03)
+
+
+def test_multi_peak_anchor_keeps_the_strong_line_nearest_the_centre():
+    """anchor_peaks > 1: among the strong lines of the k anchor peaks, the one whose bottom point
+    is nearest W/2 (the paper's argmax takes the strongest column)."""
+    m = np.zeros((512, 512), np.float32)
+    m[:, 300:304] = 1.0          # strongest, off centre
+    m[:, 250:253] = 0.9          # weaker, but central
+    paper = triangle_scan(m, ScanParams(anchor_threshold=10.0))
+    multi = triangle_scan(m, ScanParams(anchor_threshold=10.0, anchor_peaks=2))
+    assert paper.anchor_x == pytest.approx(301.5) and paper.bottom_x == pytest.approx(301.5)
+    assert multi.anchor_x == pytest.approx(251.0) and multi.bottom_x == pytest.approx(251.0)
+    # a much weaker central line (line sum < peak_score_ratio of the best) is not chosen
+    m[:, 250:253] = 0.3
+    weak = triangle_scan(m, ScanParams(anchor_threshold=10.0, anchor_peaks=2))
+    assert weak.anchor_x == pytest.approx(301.5)
