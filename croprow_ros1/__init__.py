@@ -6,5 +6,6 @@ are thin wrappers around them.
 
 __version__ = "0.1.0"
 
-#: Side length of the square scan space (SPEC: all image coordinates are in a 512x512 space).
+#: Side length of the square scan space: all image coordinates are in a 512x512 space
+#: (docs/requirements.md "Algorithms").
 SCAN_SIZE = 512

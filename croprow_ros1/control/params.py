@@ -15,13 +15,13 @@ from dataclasses import dataclass, field
 from .. import SCAN_SIZE
 from ..params import ParamError, check, check_range, param
 
-#: clearpath husky_velocity_controller caps (docs/husky.md).
+#: clearpath husky_velocity_controller caps (docs/requirements.md "Husky facts").
 HUSKY_MAX_V = 1.0       # [m/s]
 HUSKY_MAX_OMEGA = 2.0   # [rad/s]
 #: Default constant forward speed of both steering laws [m/s].
 FOLLOW_SPEED = 0.5
 
-#: Nominal RealSense D435i colour camera at 640x480 (docs/husky.md "Camera"): row-major K with
+#: Nominal RealSense D435i colour camera at 640x480 (docs/requirements.md "Camera"): K with
 #: fx = fy = 610 px and the principal point at the image centre. Used until a camera_info
 #: arrives and by the simulator and the test bags; the real intrinsics come from camera_info.
 D435I_WIDTH, D435I_HEIGHT = 640, 480

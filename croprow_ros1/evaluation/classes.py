@@ -18,14 +18,13 @@ __all__ = [
     "VARIATION_IDS",
     "DataClass",
     "class_of_index",
-    "classes_for_variation",
     "get_class",
     "load_classes",
 ]
 
 CLASSES_CSV = Path(__file__).resolve().parent / "data" / "classes.csv"
 
-#: field variation id -> name (SPEC table / paper Table I)
+#: field variation id -> name (docs/requirements.md, paper Table I)
 VARIATIONS: dict[str, str] = {
     "a": "horizontal shadow",
     "b": "front shadow",
@@ -93,6 +92,3 @@ def class_of_index(i: int, k: int) -> int:
         raise ValueError("images per class must be positive")
     return i // k + 1
 
-
-def classes_for_variation(v: str) -> list[int]:
-    return [c.id for c in load_classes().values() if v in c.categories]

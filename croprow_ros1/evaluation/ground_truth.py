@@ -1,4 +1,4 @@
-"""Ground-truth central crop row from a CRDLD label mask (SPEC "The epsilon score").
+"""Ground-truth central crop row from a CRDLD label mask (docs/requirements.md "The epsilon score").
 
 A label is one white line per crop row on black. The pipeline here:
 

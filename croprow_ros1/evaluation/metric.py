@@ -1,4 +1,4 @@
-"""The paper's epsilon score and raw error statistics (SPEC "The epsilon score" [V-B]).
+"""The paper's epsilon score and raw error statistics (docs/requirements.md "The epsilon score" [V-B]).
 
 eps = 1 - (1/2N) * sum_i (dtheta_i / dtheta_max + dP_i / dP_max)
 

@@ -41,6 +41,7 @@ from pathlib import Path
 
 import cv2
 import numpy as np
+from tqdm import tqdm
 
 from ..perception.detection import RowDetection
 from .classes import (
@@ -140,12 +141,29 @@ def evaluate_dataset(dataset_dir: str | Path, detect_fn: Callable[[Path], RowDet
                      out_dir: str | Path, images_per_class: int | None = None,
                      progress: bool = True) -> dict:
     """Score ``detect_fn`` on every image of ``dataset_dir``; write the files listed in the
-    module docstring to ``out_dir``; return the summary dict (as in summary.json)."""
-    from tqdm import tqdm
+    module docstring to ``out_dir``; return the summary dict (as in summary.json).
 
+    Three steps: ``score_images`` (ground truth, detection and errors per image, per_image.csv),
+    ``aggregate`` (overall, per class, variation and crop) and ``write_reports``."""
     dataset_dir, out = Path(dataset_dir), Path(out_dir)
     pairs = list_pairs(dataset_dir)
-    # ground truth first: every label problem is reported at once, before any detection
+    gts = ground_truths(pairs, dataset_dir)
+    classes = load_classes()
+    out.mkdir(parents=True, exist_ok=True)
+    t0 = time.perf_counter()
+    rows = score_images(pairs, gts, detect_fn, out / "per_image.csv", classes, images_per_class,
+                        progress)
+    elapsed = time.perf_counter() - t0
+    summary, tables, by_class, var = aggregate(rows, classes, images_per_class)
+    summary = {"dataset": str(dataset_dir), "n_images": len(rows),
+               "images_per_class": images_per_class,
+               "seconds_per_image": elapsed / max(len(rows), 1), **summary}
+    return write_reports(out, summary, rows, tables, by_class, var, classes)
+
+
+def ground_truths(pairs, dataset_dir: Path) -> list:
+    """The ground-truth central row of every label; every unusable label is reported at once,
+    before any detection (DatasetError)."""
     gts, bad = [], []
     for _, lab in pairs:
         try:
@@ -155,126 +173,145 @@ def evaluate_dataset(dataset_dir: str | Path, detect_fn: Callable[[Path], RowDet
     if bad:
         raise DatasetError(f"{dataset_dir / 'label'}: {len(bad)} unusable label(s):\n  "
                            + "\n  ".join(bad))
-    classes = load_classes()
-    out.mkdir(parents=True, exist_ok=True)
-    numeric = all(p.stem.isdigit() for p, _ in pairs)
+    return gts
 
+
+def score_image(img: Path, gt, detect_fn, cid: int | None, classes) -> dict:
+    """One per_image.csv row: the detection of ``img`` against its ground truth ``gt``."""
+    err = ""
+    det = None
+    if cv2.imread(str(img), cv2.IMREAD_UNCHANGED) is None:
+        err = "unreadable image"
+    else:
+        try:
+            det = detect_fn(img)
+        except Exception as e:  # a crashing detector is a failure, reported per image
+            err = f"{type(e).__name__}: {e}"
+    dth, dp = row_errors(det, gt)
+    fail = not (math.isfinite(dth) and math.isfinite(dp))
+    if fail and not err:
+        err = "no detection"
+    valid = bool(det is not None and det.valid)
+    return {
+        "image": img.name,
+        "class": cid,
+        "crop": classes[cid].crop if cid else None,
+        "gt_theta_deg": round(gt.theta_deg, 4),
+        "gt_bottom_x": round(gt.bottom_x, 3),
+        "det_valid": int(valid),
+        "det_theta_deg": round(det.theta_deg, 4) if valid else None,
+        "det_bottom_x": round(det.bottom_x, 3) if valid else None,
+        "dtheta": None if fail else round(dth, 4),
+        "dp": None if fail else round(dp, 3),
+        "failure": int(fail),
+        "error": err,
+    }
+
+
+def score_images(pairs, gts, detect_fn, csv_path: Path, classes,
+                 images_per_class: int | None, progress: bool) -> list[dict]:
+    """Score every image; per_image.csv is written and flushed row by row, so that an
+    interrupted run keeps what it computed."""
+    numeric = all(p.stem.isdigit() for p, _ in pairs)
     rows: list[dict] = []
-    # per_image.csv is written and flushed row by row: an interrupted run keeps what it computed
-    with open(out / "per_image.csv", "w", newline="") as per_image:
+    with open(csv_path, "w", newline="") as per_image:
         writer = csv.DictWriter(per_image, fieldnames=PER_IMAGE_FIELDS)
         writer.writeheader()
         per_image.flush()
-        t0 = time.perf_counter()
         for pos, ((img, _), gt) in enumerate(tqdm(list(zip(pairs, gts)), desc="evaluate",
                                                   unit="img", disable=not progress)):
             cid = None
             if images_per_class:
-                idx = int(img.stem) if numeric else pos
-                c = class_of_index(idx, images_per_class)
+                c = class_of_index(int(img.stem) if numeric else pos, images_per_class)
                 cid = c if c in classes else None
-            err = ""
-            det = None
-            if cv2.imread(str(img), cv2.IMREAD_UNCHANGED) is None:
-                err = "unreadable image"
-            else:
-                try:
-                    det = detect_fn(img)
-                except Exception as e:  # a crashing detector is a failure, reported per image
-                    err = f"{type(e).__name__}: {e}"
-            dth, dp = row_errors(det, gt)
-            fail = not (math.isfinite(dth) and math.isfinite(dp))
-            if fail and not err:
-                err = "no detection"
-            valid = bool(det is not None and det.valid)
-            rows.append({
-                "image": img.name,
-                "class": cid,
-                "crop": classes[cid].crop if cid else None,
-                "gt_theta_deg": round(gt.theta_deg, 4),
-                "gt_bottom_x": round(gt.bottom_x, 3),
-                "det_valid": int(valid),
-                "det_theta_deg": round(det.theta_deg, 4) if valid else None,
-                "det_bottom_x": round(det.bottom_x, 3) if valid else None,
-                "dtheta": None if fail else round(dth, 4),
-                "dp": None if fail else round(dp, 3),
-                "failure": int(fail),
-                "error": err,
-            })
+            rows.append(score_image(img, gt, detect_fn, cid, classes))
             writer.writerow({k: ("" if v is None else v) for k, v in rows[-1].items()})
             per_image.flush()
-    elapsed = time.perf_counter() - t0
+    return rows
 
-    def errs(sel):
-        t = np.array([math.nan if r["dtheta"] is None else r["dtheta"] for r in sel], float)
-        p = np.array([math.nan if r["dp"] is None else r["dp"] for r in sel], float)
-        return t, p
 
-    t_all, p_all = errs(rows)
-    overall = summarize(t_all, p_all)
+def _errors(rows: list[dict]) -> tuple[np.ndarray, np.ndarray]:
+    """(dtheta, dP) arrays of rows; a failure is NaN (scored as the maximum error)."""
+    t = np.array([math.nan if r["dtheta"] is None else r["dtheta"] for r in rows], float)
+    p = np.array([math.nan if r["dp"] is None else r["dp"] for r in rows], float)
+    return t, p
+
+
+def _group_score(sel: list[dict], gtm: float, gpm: float) -> dict:
+    """Summary of a group (a class or a crop): eps_paper with the whole set's maxima (as the
+    paper's tables), eps_paper_local with the group's own."""
+    t, p = _errors(sel)
+    s = summarize(t, p)
+    s["eps_paper_local"], s["eps_paper"] = s["eps_paper"], eps(t, p, gtm, gpm)
+    return s
+
+
+def aggregate(rows: list[dict], classes, images_per_class: int | None):
+    """(summary, {table name: rows}, per-class scores, per-variation scores) of the scored
+    rows: overall always, per class / variation / crop when the images carry classes."""
+    overall = summarize(*_errors(rows))
     summary: dict = {
-        "dataset": str(dataset_dir),
-        "n_images": len(rows),
-        "images_per_class": images_per_class,
-        "seconds_per_image": elapsed / max(len(rows), 1),
         "overall": overall,
         "paper": {"overall": PAPER_EPS_OVERALL, "crop": PAPER_EPS_CROP,
                   "variation": PAPER_EPS_VARIATION},
     }
-    per_class_rows: list[dict] = []
-    per_var_rows: list[dict] = []
-    per_crop_rows: list[dict] = []
-    if images_per_class:
-        gtm, gpm = overall["theta_max_used"], overall["p_max_used"]
-        by_class: dict[int, dict] = {}
-        for cid in sorted(classes):
-            sel = [r for r in rows if r["class"] == cid]
-            if not sel:
-                continue
-            t, p = errs(sel)
-            s = summarize(t, p)
-            s["eps_paper_local"], s["eps_paper"] = s["eps_paper"], eps(t, p, gtm, gpm)
-            by_class[cid] = s
-            per_class_rows.append({"class": cid, "crop": classes[cid].crop,
-                                   "categories": classes[cid].label, **_round(s)})
-        summary["per_class"] = {str(k): v for k, v in by_class.items()}
-        var = {}
-        for v in VARIATION_IDS:
-            cl = [c for c in by_class if v in classes[c].categories]
-            entry = {"name": VARIATIONS[v], "n_classes": len(cl),
-                     "n_images": int(sum(by_class[c]["n"] for c in cl)),
-                     "eps_paper": _mean(by_class[c]["eps_paper"] for c in cl),
-                     "eps_paper_local": _mean(by_class[c]["eps_paper_local"] for c in cl),
-                     "eps_fixed": _mean(by_class[c]["eps_fixed"] for c in cl),
-                     "failures": _mean(by_class[c]["failures"] for c in cl),
-                     "paper_eps": PAPER_EPS_VARIATION[v]}
-            var[v] = entry
-            per_var_rows.append({"variation": v, **_round(entry)})
-        summary["per_variation"] = var
-        crops = {}
-        for crop in CROPS:
-            sel = [r for r in rows if r["crop"] == crop]
-            if not sel:
-                continue
-            t, p = errs(sel)
-            s = summarize(t, p)
-            s["eps_paper_local"], s["eps_paper"] = s["eps_paper"], eps(t, p, gtm, gpm)
-            cl = [c for c in by_class if classes[c].crop == crop]
-            s["class_mean_eps_paper"] = _mean(by_class[c]["eps_paper"] for c in cl)
-            s["class_mean_eps_fixed"] = _mean(by_class[c]["eps_fixed"] for c in cl)
-            s["n_classes"] = len(cl)
-            s["paper_eps"] = PAPER_EPS_CROP.get(crop)
-            crops[crop] = s
-            per_crop_rows.append({"crop": crop, **_round(s)})
-        summary["per_crop"] = crops
-        summary["overall_class_mean_eps_paper"] = _mean(s["eps_paper"] for s in by_class.values())
-        _write_csv(out / "per_class.csv", per_class_rows)
-        _write_csv(out / "per_variation.csv", per_var_rows)
-        _write_csv(out / "per_crop.csv", per_crop_rows)
+    tables: dict[str, list[dict]] = {}
+    by_class: dict[int, dict] = {}
+    var: dict = {}
+    if not images_per_class:
+        return summary, tables, by_class, var
+    gtm, gpm = overall["theta_max_used"], overall["p_max_used"]
+    tables["per_class"] = []
+    for cid in sorted(classes):
+        sel = [r for r in rows if r["class"] == cid]
+        if sel:
+            by_class[cid] = _group_score(sel, gtm, gpm)
+            tables["per_class"].append({"class": cid, "crop": classes[cid].crop,
+                                        "categories": classes[cid].label,
+                                        **_round(by_class[cid])})
+    summary["per_class"] = {str(k): v for k, v in by_class.items()}
+    tables["per_variation"] = []
+    for v in VARIATION_IDS:
+        cl = [c for c in by_class if v in classes[c].categories]
+        var[v] = {"name": VARIATIONS[v], "n_classes": len(cl),
+                  "n_images": int(sum(by_class[c]["n"] for c in cl)),
+                  "eps_paper": _mean(by_class[c]["eps_paper"] for c in cl),
+                  "eps_paper_local": _mean(by_class[c]["eps_paper_local"] for c in cl),
+                  "eps_fixed": _mean(by_class[c]["eps_fixed"] for c in cl),
+                  "failures": _mean(by_class[c]["failures"] for c in cl),
+                  "paper_eps": PAPER_EPS_VARIATION[v]}
+        tables["per_variation"].append({"variation": v, **_round(var[v])})
+    summary["per_variation"] = var
+    crops = {}
+    tables["per_crop"] = []
+    for crop in CROPS:
+        sel = [r for r in rows if r["crop"] == crop]
+        if not sel:
+            continue
+        s = _group_score(sel, gtm, gpm)
+        cl = [c for c in by_class if classes[c].crop == crop]
+        s["class_mean_eps_paper"] = _mean(by_class[c]["eps_paper"] for c in cl)
+        s["class_mean_eps_fixed"] = _mean(by_class[c]["eps_fixed"] for c in cl)
+        s["n_classes"] = len(cl)
+        s["paper_eps"] = PAPER_EPS_CROP.get(crop)
+        crops[crop] = s
+        tables["per_crop"].append({"crop": crop, **_round(s)})
+    summary["per_crop"] = crops
+    summary["overall_class_mean_eps_paper"] = _mean(s["eps_paper"] for s in by_class.values())
+    return summary, tables, by_class, var
+
+
+def write_reports(out: Path, summary: dict, rows: list[dict], tables: dict, by_class: dict,
+                  var: dict, classes) -> dict:
+    """per_class/per_variation/per_crop CSVs and plots (with classes), summary.json and
+    report.md; returns the JSON-safe summary."""
+    for name, table in tables.items():
+        _write_csv(out / f"{name}.csv", table)
+    if tables:
         summary["plots"] = _plots(out, by_class, var, classes)
     summary = _json_safe(summary)
     (out / "summary.json").write_text(json.dumps(summary, indent=2))
-    (out / "report.md").write_text(_report(summary, rows, per_class_rows))
+    (out / "report.md").write_text(_report(summary, rows, tables.get("per_class", [])))
     return summary
 
 

@@ -1,5 +1,5 @@
 """Colour-based baseline after Ahmadi et al., "Towards autonomous crop-agnostic visual
-navigation in arable fields" (arXiv 2109.11936); SPEC "Baseline" [V-A].
+navigation in arable fields" (arXiv 2109.11936); docs/requirements.md "Baseline" [V-A].
 
 Not the authors' code: a re-implementation of the same stages, with the same output type as
 the triangle scan so that both are scored by one metric.
