@@ -260,3 +260,9 @@ def test_multi_peak_anchor_keeps_the_strong_line_nearest_the_centre():
     m[:, 250:253] = 0.3
     weak = triangle_scan(m, ScanParams(anchor_threshold=10.0, anchor_peaks=2))
     assert weak.anchor_x == pytest.approx(301.5)
+
+
+def test_eor_band_must_not_be_empty():
+    with pytest.raises(ValueError, match="band_end must be > band_start"):
+        EorParams(band_start=0.5, band_end=0.5)
+    EorParams(band_start=0.5, band_end=0.5001)

@@ -1,6 +1,8 @@
 """Import boundaries: rospy only in croprow_ros1.nodes; the runtime (nodes, CLI detect path)
 never imports torch. Checked in a fresh interpreter, so that other tests' imports do not count."""
 
+from __future__ import annotations
+
 import json
 import subprocess
 import sys
@@ -8,7 +10,7 @@ from pathlib import Path
 
 import pytest
 
-PKG = Path(__file__).resolve().parents[2] / 'croprow_ros1'
+PKG = Path(__file__).resolve().parents[3] / 'croprow_ros1'
 TRAINING = {'croprow_ros1.segmentation.train', 'croprow_ros1.segmentation.export',
             'croprow_ros1.segmentation.model', 'croprow_ros1.segmentation.dataset'}
 
@@ -27,7 +29,7 @@ def _imported(modules: list[str]) -> set[str]:
             f'for m in {modules!r}:\n'
             '    importlib.import_module(m)\n'
             'print(json.dumps(sorted(k.split(".")[0] for k in sys.modules)))\n')
-    r = subprocess.run([sys.executable, '-P', '-c', code], capture_output=True, text=True,
+    r = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
                        timeout=120, cwd='/')
     assert r.returncode == 0, r.stderr
     return set(json.loads(r.stdout.splitlines()[-1]))
