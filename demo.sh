@@ -22,4 +22,8 @@ echo "== speed (2 threads)"
 croprow bench --images test/fixtures/crdld/image --n 100 --json demo_out/bench.json
 echo "== closed loop: convergence and row exit (ViSP IBVS and the paper's P law)"
 croprow simulate | tee demo_out/closed_loop.txt
+echo "== closed loop with images: field simulator -> U-Net -> triangle scan -> IBVS -> robot (one row)"
+croprow sim-eval servo --trials 1 --seed 0 --scenario scenarios/demo.yaml --frames 200 --quiet \
+  --out demo_out/sim_servo | tail -1
+echo "demo: sim_servo/ holds summary.json, servo.png and frames/ (camera | mask, detected and true row)"
 echo "demo: results in demo_out/ (detections.csv, overlays/, maize_overlays/, evaluation/report.md, bench.json, closed_loop.txt)"

@@ -137,6 +137,15 @@ def _cmd_bench(a) -> int:
         for r in res:
             print(f"{r['base_width']} | {r['input_size']} | {r['stem_stride']} | {r['output_size']} | "
                   f"{r['parameters'] / 1e6:.2f} M | {r['segmentation_ms']:.2f} | {r['segmentation_fps']:.0f}")
+    elif a.stage == "render":
+        from .sim.bench import render_fps
+        from .sim.scenario import load_scenario
+
+        res = render_fps(n=a.n, scenario=load_scenario(a.scenario))
+        print(f"simulator render {res['width']}x{res['height']}: {res['render_fps']:.0f} frames/s "
+              f"(median {res['render_ms_median']:.2f} ms, p90 {res['render_ms_p90']:.2f} ms); with "
+              f"label + true row {res['render_and_truth_fps']:.0f} frames/s, {res['n']} frames, "
+              "1 thread")
     elif a.stage == "scan":
         res = bench.bench_scan(n=a.n)
         print(f"triangle scan + EOR scan on 512x512 masks: median {res['scan_ms']:.3f} ms "
@@ -211,7 +220,7 @@ def _cmd_sim_eval(a) -> int:
     run = experiments.servo if a.experiment == "servo" else experiments.exit_experiment
     progress = None if a.quiet else (lambda m: print(m, file=sys.stderr, flush=True))
     summary = run(sc, a.trials, a.seed, a.perception, a.law, a.out, threads=a.threads,
-                  model=a.model, progress=progress)
+                  model=a.model, progress=progress, frames=a.frames)
     print(json.dumps(summary, indent=1))
     print(experiments.summary_line(summary))
     return 0
@@ -258,9 +267,11 @@ def build_parser() -> argparse.ArgumentParser:
     v.set_defaults(func=_cmd_evaluate)
 
     b = sub.add_parser("bench", help="benchmark the scan or the whole perception")
-    b.add_argument("--stage", choices=("scan", "eor", "arch", "all"), default="all",
+    b.add_argument("--stage", choices=("scan", "eor", "arch", "render", "all"), default="all",
                    help="scan: scan timing; eor: end-of-row accuracy of both EOR methods; "
-                        "arch: U-Net architectures' inference speed; all: the whole perception")
+                        "arch: U-Net architectures' inference speed; render: the simulator's "
+                        "renderer (--scenario); all: the whole perception")
+    b.add_argument("--scenario", help="render: scenario YAML (default: the paper's field)")
     b.add_argument("--images", type=Path, help="images for the perception benchmark")
     b.add_argument("--n", type=int, default=200, help="timed frames (after warm-up)")
     b.add_argument("--model", help="model folder or .onnx; default: shipped")
@@ -328,6 +339,9 @@ def build_parser() -> argparse.ArgumentParser:
     se.add_argument("--threads", type=int, default=1, help="inference threads")
     se.add_argument("--out", required=True, help="output folder (summary.json, servo.png/exit.png)")
     se.add_argument("--quiet", action="store_true", help="no per-trial progress on stderr")
+    se.add_argument("--frames", type=int, default=0,
+                    help="keep the first N frames of trial 1 and write every 10th as an overlay "
+                         "PNG to OUT/frames/")
     se.set_defaults(func=_cmd_sim_eval)
 
     sy = sub.add_parser("synth", help="render a CRDLD-layout data set (image/, label/) in the simulator")

@@ -36,14 +36,39 @@ def _settle(curve: np.ndarray) -> int:
     return 0 if bad.size == 0 else int(bad[-1] + 1)
 
 
+def save_frames(result, out: Path, every: int = 10) -> int:
+    """Overlay PNGs (camera frame, mask, detected row, true row, state) of one trial."""
+    import cv2
+
+    from ..evaluation.ground_truth import draw_ground_truth
+    from ..perception.overlay import draw_overlay
+
+    out.mkdir(parents=True, exist_ok=True)
+    n = 0
+    for k, (img, mask, det, gt) in enumerate(result.images):
+        if k % every:
+            continue
+        ov = draw_overlay(img, mask, det)
+        if gt is not None:
+            ov = draw_ground_truth(ov, gt)
+        f = result.frames[k]
+        cv2.putText(ov, f"t {f.t:.1f} s  {f.state}  lateral {100 * f.lateral:+.1f} cm", (8, 40),
+                    cv2.FONT_HERSHEY_SIMPLEX, 0.55, (255, 255, 255), 2, cv2.LINE_AA)
+        cam = cv2.resize(img, (ov.shape[1] * img.shape[1] // img.shape[0], ov.shape[0]))
+        cv2.imwrite(str(out / f"frame_{k:04d}.png"), np.hstack([cam, ov]))
+        n += 1
+    return n
+
+
 def servo(scenario: Scenario, trials: int, seed: int, perception: str = "unet",
           law: str = "ibvs", out: str | Path | None = None, threads: int = 1,
-          model: str | None = None, progress=None) -> dict:
+          model: str | None = None, progress=None, frames: int = 0) -> dict:
     per = make_perception(perception, threads, model)
     results = []
     t0 = time.perf_counter()
     for i in range(trials):
-        results.append(run_trial(scenario, seed + i, per, perception, law, "servo"))
+        results.append(run_trial(scenario, seed + i, per, perception, law, "servo",
+                                 keep_images=frames if i == 0 else 0))
         if progress:
             progress(f"servo trial {i + 1}/{trials}: {len(results[-1].frames)} frames")
     wall = time.perf_counter() - t0
@@ -77,16 +102,19 @@ def servo(scenario: Scenario, trials: int, seed: int, perception: str = "unet",
         out.mkdir(parents=True, exist_ok=True)
         (out / "summary.json").write_text(json.dumps(summary, indent=1))
         _plot_servo(curves, results, summary, out / "servo.png")
+        if frames:
+            save_frames(results[0], out / "frames")
     return summary
 
 
 def exit_experiment(scenario: Scenario, trials: int, seed: int, perception: str = "unet",
                     law: str = "ibvs", out: str | Path | None = None, threads: int = 1,
-                    model: str | None = None, progress=None) -> dict:
+                    model: str | None = None, progress=None, frames: int = 0) -> dict:
     per = make_perception(perception, threads, model)
     results = []
     for i in range(trials):
-        results.append(run_trial(scenario, seed + i, per, perception, law, "exit"))
+        results.append(run_trial(scenario, seed + i, per, perception, law, "exit",
+                                 keep_images=frames if i == 0 else 0))
         if progress:
             tr = results[-1]
             f = tr.frames[-1]
@@ -114,6 +142,8 @@ def exit_experiment(scenario: Scenario, trials: int, seed: int, perception: str 
         out.mkdir(parents=True, exist_ok=True)
         (out / "summary.json").write_text(json.dumps(summary, indent=1))
         _plot_exit(results, summary, scenario, out / "exit.png")
+        if frames:
+            save_frames(results[0], out / "frames")
     return summary
 
 

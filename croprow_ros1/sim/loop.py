@@ -128,9 +128,10 @@ def run_trial(scenario: Scenario, seed: int, perception, kind: str = "unet", law
         res.render_s += time.perf_counter() - t0
         res.renders += 1
         if kind == "unet":
-            _, det = perception.process(img)
+            mask, det = perception.process(img)
         else:
-            det = perception.process_mask(ren.label(pose))
+            mask = ren.label(pose)
+            det = perception.process_mask(mask)
         gt = ren.true_row(pose)
         if hasattr(sm, "on_odom"):
             _feed_odom(sm, robot, t)
@@ -149,7 +150,7 @@ def run_trial(scenario: Scenario, seed: int, perception, kind: str = "unet", law
         res.frames.append(Frame(t, pose, s, lat, head, state, bool(det.valid), dth, dp,
                                 gt is not None, (cmd.v, cmd.omega), row))
         if keep_images and len(res.images) < keep_images:
-            res.images.append((img, det, gt))
+            res.images.append((img, mask, det, gt))
         if mode == "servo" and (state == RowState.EXITING.value
                                 or s > L - _bottom_distance(cam)):
             break

@@ -59,3 +59,14 @@ def test_signed_radius_and_partial_sections():
 def test_missing_file():
     with pytest.raises(FileNotFoundError):
         load_scenario("/nonexistent/scenario.yaml")
+
+
+def test_shipped_scenarios_load():
+    from pathlib import Path
+
+    files = sorted((Path(__file__).resolve().parents[3] / "scenarios").glob("*.yaml"))
+    assert len(files) >= 5
+    for f in files:
+        load_scenario(f)
+    assert load_scenario(files[[f.stem for f in files].index("default")]) == \
+        Scenario(name="default")

@@ -1,0 +1,41 @@
+"""Renderer speed: `croprow bench --stage render` (frames/s at the scenario's resolution)."""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+
+from .field import Field
+from .render import Camera, Renderer
+from .scenario import Scenario
+
+
+def render_fps(n: int = 200, scenario: Scenario | None = None, seed: int = 0) -> dict:
+    """Render ``n`` frames along the row (after 10 warm-up frames); frames/s of the image alone
+    and of image + label + true row."""
+    sc = scenario or Scenario()
+    fld = Field(sc.field, seed=seed)
+    ren = Renderer(fld, Camera(sc.camera), seed=seed)
+    L = sc.field.row_length
+    poses = [fld.start_pose(0.05 * math.sin(k / 7.0), math.radians(5 * math.sin(k / 11.0)),
+                            (L - 1.0) * k / max(1, n - 1)) for k in range(n)]
+    for p in poses[:10]:
+        ren.render(p)
+    t = []
+    for p in poses:
+        t0 = time.perf_counter()
+        ren.render(p)
+        t.append(time.perf_counter() - t0)
+    g = []
+    for p in poses:
+        t0 = time.perf_counter()
+        ren.label(p)
+        ren.true_row(p)
+        g.append(time.perf_counter() - t0)
+    t, g = np.array(t), np.array(g)
+    return {"n": n, "width": sc.camera.width, "height": sc.camera.height,
+            "render_ms_median": float(np.median(t) * 1e3), "render_ms_p90": float(np.percentile(t, 90) * 1e3),
+            "render_fps": float(n / t.sum()), "truth_ms_median": float(np.median(g) * 1e3),
+            "render_and_truth_fps": float(n / (t.sum() + g.sum()))}
