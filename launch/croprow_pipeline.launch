@@ -16,8 +16,9 @@
   <arg name="camera_info" default="/camera/color/camera_info"/>
   <!-- robot twist output: /cmd_vel (twist_mux input) or /husky_velocity_controller/cmd_vel -->
   <arg name="cmd_vel" default="/cmd_vel"/>
-  <!-- wheel odometry (nav_msgs/Odometry) for the heading-hold exit; Husky: /odometry/filtered or
-       /husky_velocity_controller/odom. Without it the state machine runs the paper's exit. -->
+  <!-- wheel odometry (nav_msgs/Odometry) for the heading-hold exit and the exit's distance bound;
+       Husky: /odometry/filtered or /husky_velocity_controller/odom. Without it the state machine
+       runs the paper's exit, bounded by v*t. -->
   <arg name="odom" default="/odom"/>
   <!-- steering law: ibvs (ViSP visual servoing) or plaw (the paper's P law) -->
   <arg name="law" default="ibvs"/>
@@ -34,12 +35,20 @@
   <arg name="controller_config" default="$(find croprow_ros1)/config/controller.yaml"/>
   <arg name="state_machine_config" default="$(find croprow_ros1)/config/row_state_machine.yaml"/>
   <arg name="output" default="screen"/>
-  <!-- true: roslaunch stops everything when a node dies (the rostests use it to fail fast) -->
+  <!-- true: roslaunch restarts a node that dies (after respawn_delay [s]); while it is down the
+       robot gets no cmd_vel and the Husky's velocity controller stops it after its 0.25 s command
+       timeout (the last line of defence, docs/control.md). Ignored when required is true. -->
+  <arg name="respawn" default="true"/>
+  <arg name="respawn_delay" default="1.0"/>
+  <!-- true: roslaunch stops everything when a node dies (the rostests use it to fail fast);
+       overrides respawn -->
   <arg name="required" default="false"/>
+  <arg name="_respawn" value="$(eval arg('respawn') and not arg('required'))"/>
 
   <group ns="$(arg ns)">
     <node pkg="croprow_ros1" type="segmentation_node" name="segmentation" output="$(arg output)"
-          required="$(arg required)">
+          required="$(arg required)"
+          respawn="$(arg _respawn)" respawn_delay="$(arg respawn_delay)">
       <rosparam command="load" file="$(arg segmentation_config)"/>
       <param name="model" value="$(arg model)"/>
       <param name="backend" value="$(arg backend)"/>
@@ -49,21 +58,24 @@
     </node>
 
     <node pkg="croprow_ros1" type="row_detector_node" name="row_detector" output="$(arg output)"
-          required="$(arg required)">
+          required="$(arg required)"
+          respawn="$(arg _respawn)" respawn_delay="$(arg respawn_delay)">
       <rosparam command="load" file="$(arg detector_config)"/>
       <param name="detector" value="mask"/>
       <param name="queue_size" value="$(arg queue_size)"/>
     </node>
 
     <node pkg="croprow_ros1" type="controller_node" name="controller" output="$(arg output)"
-          required="$(arg required)">
+          required="$(arg required)"
+          respawn="$(arg _respawn)" respawn_delay="$(arg respawn_delay)">
       <rosparam command="load" file="$(arg controller_config)"/>
       <param name="law" value="$(arg law)"/>
       <remap from="camera_info" to="$(arg camera_info)"/>
     </node>
 
     <node pkg="croprow_ros1" type="row_state_machine_node" name="row_state_machine"
-          output="$(arg output)" required="$(arg required)">
+          output="$(arg output)" required="$(arg required)"
+          respawn="$(arg _respawn)" respawn_delay="$(arg respawn_delay)">
       <rosparam command="load" file="$(arg state_machine_config)"/>
       <remap from="cmd_vel" to="$(arg cmd_vel)"/>
       <remap from="odom" to="$(arg odom)"/>
