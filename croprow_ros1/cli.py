@@ -169,7 +169,8 @@ def _cmd_bench(a) -> int:
 
         res = render_fps(n=a.n, scenario=load_scenario(a.scenario))
         print(f"simulator render {res['width']}x{res['height']}: {res['render_fps']:.0f} frames/s "
-              f"(median {res['render_ms_median']:.2f} ms, p90 {res['render_ms_p90']:.2f} ms); with "
+              f"(median {res['render_ms_median']:.2f} ms, p90 {res['render_ms_p90']:.2f} ms; CPU time "
+              f"{res['render_cpu_ms_median']:.2f} ms = {res['render_fps_cpu']:.0f} frames/s); with "
               f"label + true row {res['render_and_truth_fps']:.0f} frames/s, {res['n']} frames, "
               "1 thread")
     elif a.stage == "scan":

@@ -30,6 +30,11 @@ def _eps_curves(trials, tmax, pmax, fixed=False):
     return out
 
 
+def _not_acquired(results) -> int:
+    """Trials in which the robot never started FOLLOWING (it stood still: no good row)."""
+    return int(sum(all(f.state != RowState.FOLLOWING.value for f in tr.frames) for tr in results))
+
+
 def _settle(curve: np.ndarray) -> int:
     final = float(np.mean(curve[-FINAL_FRAMES:]))
     bad = np.flatnonzero(np.abs(curve - final) > SETTLE_BAND)
@@ -91,6 +96,7 @@ def servo(scenario: Scenario, trials: int, seed: int, perception: str = "unet",
         "final_heading_deg_mean": float(head.mean()), "final_heading_deg_max": float(head.max()),
         "lost_frames": int(sum(1 for tr in results for f in tr.frames if not f.valid)),
         "row_changes": int(sum(tr.frames[-1].row != tr.frames[0].row for tr in results)),
+        "not_acquired": _not_acquired(results),
         "frames": int(sum(len(tr.frames) for tr in results)),
         "frames_per_trial": float(np.mean([len(tr.frames) for tr in results])),
         "eps_bounds_deg_px": [tmax, pmax],
@@ -121,17 +127,26 @@ def exit_experiment(scenario: Scenario, trials: int, seed: int, perception: str 
             progress(f"exit trial {i + 1}/{trials}: {tr.final_state}, heading "
                      f"{math.degrees(f.heading):+.2f} deg, lateral {100 * f.lateral:+.2f} cm, "
                      f"{f.s - scenario.field.row_length:+.2f} m past the end")
-    head = np.array([abs(math.degrees(tr.frames[-1].heading)) for tr in results])
-    disp = np.array([abs(tr.frames[-1].lateral) * 100 for tr in results])
-    past = np.array([tr.frames[-1].s - scenario.field.row_length for tr in results])
+    # the exit is judged after the halt: over the trials that exited and halted (a trial that
+    # never acquired a row stood still at its start and is counted in not_acquired)
+    done = [tr for tr in results if tr.halted and tr.final_state == RowState.HALTED.value
+            and any(f.state == RowState.EXITING.value for f in tr.frames)]
+    head = np.array([abs(math.degrees(tr.frames[-1].heading)) for tr in done])
+    disp = np.array([abs(tr.frames[-1].lateral) * 100 for tr in done])
+    past = np.array([tr.frames[-1].s - scenario.field.row_length for tr in done])
+
+    def stat(x, f):
+        return float(f(x)) if x.size else math.nan
+
     summary = {
         "experiment": "exit", "scenario": scenario.name, "perception": perception, "law": law,
         "seed": seed, "trials": trials,
-        "halted": int(sum(tr.halted and tr.final_state == RowState.HALTED.value for tr in results)),
-        "max_heading_deg": float(head.max()), "mean_heading_deg": float(head.mean()),
-        "max_displacement_cm": float(disp.max()), "mean_displacement_cm": float(disp.mean()),
-        "past_row_end_m_mean": float(past.mean()),
+        "halted": len(done),
+        "max_heading_deg": stat(head, np.max), "mean_heading_deg": stat(head, np.mean),
+        "max_displacement_cm": stat(disp, np.max), "mean_displacement_cm": stat(disp, np.mean),
+        "past_row_end_m_mean": stat(past, np.mean),
         "row_changes": int(sum(tr.frames[-1].row != tr.frames[0].row for tr in results)),
+        "not_acquired": _not_acquired(results),
         "final_states": sorted({tr.final_state for tr in results}),
         "lost_frames": int(sum(1 for tr in results for f in tr.frames
                                if not f.valid and f.state == RowState.FOLLOWING.value)),
@@ -141,7 +156,7 @@ def exit_experiment(scenario: Scenario, trials: int, seed: int, perception: str 
         out = Path(out)
         out.mkdir(parents=True, exist_ok=True)
         (out / "summary.json").write_text(json.dumps(summary, indent=1))
-        _plot_exit(results, summary, scenario, out / "exit.png")
+        _plot_exit(done, summary, scenario, out / "exit.png")
         if frames:
             save_frames(results[0], out / "frames")
     return summary
@@ -211,7 +226,8 @@ def _plot_exit(results, summary, scenario, path: Path) -> None:
     ax.axhline(0, color="k", lw=0.5)
     ax.set_xlabel("distance past the row's end [m]")
     ax.set_ylabel("lateral offset from the row line [cm]")
-    ax.set_title("paths (orange: EXITING, dot: halt)", fontsize=9)
+    ax.set_title(f"paths of the {len(results)} trials that exited and halted (orange: EXITING, "
+                 "dot: halt)", fontsize=9)
     ax.legend(fontsize=8)
     ax.grid(alpha=0.3)
     h = [math.degrees(tr.frames[-1].heading) for tr in results]
@@ -246,6 +262,7 @@ def summary_line(s: dict) -> str:
                 f"/{s['final_lateral_cm_max']:.2f} cm, heading {s['final_heading_deg_mean']:.2f}/"
                 f"{s['final_heading_deg_max']:.2f} deg (mean/max), lost {s['lost_frames']}, render "
                 f"{s['render_fps']:.0f} frames/s")
-    return (f"exit {s['perception']}+{s['law']} {s['trials']} trials: halted {s['halted']}, heading "
+    return (f"exit {s['perception']}+{s['law']} {s['trials']} trials: halted {s['halted']} "
+            f"(not acquired {s['not_acquired']}), after the halt heading "
             f"{s['mean_heading_deg']:.2f}/{s['max_heading_deg']:.2f} deg, displacement "
             f"{s['mean_displacement_cm']:.2f}/{s['max_displacement_cm']:.2f} cm (mean/max)")

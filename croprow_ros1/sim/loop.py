@@ -24,6 +24,8 @@ from .robot import Robot
 from .scenario import Scenario
 
 PERCEPTIONS = ("unet", "oracle")
+#: a trial whose robot never left WAITING (no row acquired) for this long is over [s]
+ACQUIRE_TIMEOUT = 10.0
 LAWS = ("ibvs", "p")
 
 
@@ -154,6 +156,9 @@ def run_trial(scenario: Scenario, seed: int, perception, kind: str = "unet", law
         if mode == "servo" and (state == RowState.EXITING.value
                                 or s > L - _bottom_distance(cam)):
             break
+        if t >= ACQUIRE_TIMEOUT and all(fr.state == RowState.WAITING.value for fr in res.frames[-3:]) \
+                and not any(tr.target != RowState.WAITING for tr in sm.transitions):
+            break  # never acquired a row: the robot stands still (safe), nothing more to see
         if state == RowState.HALTED.value and robot.stopped and cmd.v == 0.0 and cmd.omega == 0.0:
             res.halted = True
             break
