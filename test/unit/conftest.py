@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import importlib
 import os
+import sys
 from pathlib import Path
 
 import pytest
@@ -76,3 +77,14 @@ def pytest_runtest_makereport(item, call):
 def pytest_make_collect_report(collector):
     outcome = yield
     _fail_required_skip(outcome.get_result())
+
+
+@pytest.fixture(autouse=True)
+def _no_flush_to_zero_leak():
+    """segmentation.train sets torch's process-wide flush-denormal mode (for speed); reset it
+    after each test so that tests running later (hypothesis floats, IBVS) see IEEE arithmetic
+    whatever the order."""
+    yield
+    torch = sys.modules.get("torch")
+    if torch is not None:
+        torch.set_flush_denormal(False)
