@@ -21,6 +21,8 @@ import time
 
 TRANSPORTS = ('auto', 'raw', 'compressed')
 IMAGE_TYPES = ('sensor_msgs/Image', 'sensor_msgs/CompressedImage')
+#: image topics the pipeline publishes itself (never suggested as the camera)
+OWN_OUTPUTS = ('crop_row_mask', 'overlay')
 
 
 def image_transport_param(prefix: str = ''):
@@ -62,7 +64,9 @@ def silence_message(node: str, what: str, topic: str, age: float | None, waited:
     if here:
         tail = f"; {topic} has a publisher (is it paused, or its type not {' / '.join(types)}?)"
     else:
-        others = sorted(t for t, ty in published if ty in types and t != topic)
+        # camera candidates: not the pipeline's own image outputs
+        others = sorted(t for t, ty in published if ty in types and t != topic
+                        and t.rsplit('/', 1)[-1] not in OWN_OUTPUTS)
         tail = f"; nothing publishes {topic}"
         if others:
             tail += f" -- published {' / '.join(types)} topics: {', '.join(others[:6])}"

@@ -90,10 +90,12 @@ def test_choose_transport():
 def test_silence_message_names_the_topic_and_the_alternatives():
     msg = image_input.silence_message(
         'segmentation', 'image', '/camera/color/image_raw', None, 5.0,
-        [('/realsense/color/image_raw', 'sensor_msgs/Image'), ('/odom', 'nav_msgs/Odometry')],
+        [('/realsense/color/image_raw', 'sensor_msgs/Image'), ('/odom', 'nav_msgs/Odometry'),
+         ('/robot1/overlay', 'sensor_msgs/Image'), ('/crop_row_mask', 'sensor_msgs/Image')],
         image_input.IMAGE_TYPES)
     assert '/camera/color/image_raw' in msg and 'since start' in msg
     assert '/realsense/color/image_raw' in msg and '/odom' not in msg
+    assert 'overlay' not in msg and 'crop_row_mask' not in msg
     stale = image_input.silence_message(
         'controller', 'camera_info', '/cam/info', 7.5, 20.0, [('/cam/info', 'sensor_msgs/CameraInfo')],
         ('sensor_msgs/CameraInfo',))
