@@ -41,6 +41,10 @@ echo "== the robot's view: CRDLD v2 frames as a compressed bag through the launc
 croprow replay --out demo_out/robot_view
 echo "== closed loop: convergence and row exit (ViSP IBVS and the paper's P law)"
 croprow simulate | tee demo_out/closed_loop.txt
+echo "== closed loop with images: field simulator -> U-Net -> triangle scan -> IBVS -> robot (one row)"
+croprow sim-eval servo --trials 1 --seed 0 --scenario scenarios/demo.yaml --frames 200 --quiet \
+  --out demo_out/sim_servo | tail -1
+echo "demo: sim_servo/ holds summary.json, servo.png and frames/ (camera | mask, detected and true row)"
 echo "demo: results in demo_out/: detections.csv, overlays/, maize_overlays/, evaluation/ (per_image.csv),"
 echo "  bench.json, closed_loop.txt, robot_view/ (robot_view.png contact sheet, robot_view.gif,"
 echo "  timeline.png: heading error, offset, omega and state over time; timeline.csv; field_v2.bag)"

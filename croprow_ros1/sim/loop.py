@@ -24,6 +24,8 @@ from .robot import Robot
 from .scenario import Scenario
 
 PERCEPTIONS = ("unet", "oracle")
+#: a trial whose robot never left WAITING (no row acquired) for this long is over [s]
+ACQUIRE_TIMEOUT = 10.0
 LAWS = ("ibvs", "p")
 
 
@@ -128,9 +130,10 @@ def run_trial(scenario: Scenario, seed: int, perception, kind: str = "unet", law
         res.render_s += time.perf_counter() - t0
         res.renders += 1
         if kind == "unet":
-            _, det = perception.process(img)
+            mask, det = perception.process(img)
         else:
-            det = perception.process_mask(ren.label(pose))
+            mask = ren.label(pose)
+            det = perception.process_mask(mask)
         gt = ren.true_row(pose)
         if hasattr(sm, "on_odom"):
             _feed_odom(sm, robot, t)
@@ -149,10 +152,13 @@ def run_trial(scenario: Scenario, seed: int, perception, kind: str = "unet", law
         res.frames.append(Frame(t, pose, s, lat, head, state, bool(det.valid), dth, dp,
                                 gt is not None, (cmd.v, cmd.omega), row))
         if keep_images and len(res.images) < keep_images:
-            res.images.append((img, det, gt))
+            res.images.append((img, mask, det, gt))
         if mode == "servo" and (state == RowState.EXITING.value
                                 or s > L - _bottom_distance(cam)):
             break
+        if t >= ACQUIRE_TIMEOUT and all(fr.state == RowState.WAITING.value for fr in res.frames[-3:]) \
+                and not any(tr.target != RowState.WAITING for tr in sm.transitions):
+            break  # never acquired a row: the robot stands still (safe), nothing more to see
         if state == RowState.HALTED.value and robot.stopped and cmd.v == 0.0 and cmd.omega == 0.0:
             res.halted = True
             break
