@@ -157,7 +157,8 @@ def _cmd_train(a) -> int:
                       lr=a.lr, dice_weight=a.dice_weight, seed=a.seed, threads=a.threads,
                       max_minutes=a.max_minutes, init=a.init,
                       model=UNetConfig(base_width=a.width, depth=a.depth, input_size=a.input_size,
-                                       stem_stride=a.stem_stride, stem_kernel=a.stem_kernel))
+                                       stem_stride=a.stem_stride, stem_kernel=a.stem_kernel,
+                                       norm=a.norm))
     result = train(cfg, resume=a.resume)
     out = Path(a.out)
     if (out / "model.pt").exists() and not a.no_export:
@@ -247,6 +248,8 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("--input-size", type=int, default=256)
     t.add_argument("--stem-stride", type=int, default=2, choices=(1, 2))
     t.add_argument("--stem-kernel", type=int, default=4, choices=(3, 4))
+    t.add_argument("--norm", choices=("image", "fixed"), default="image",
+                   help="input normalisation: per-image channel standardisation (image) or fixed")
     t.add_argument("--seed", type=int, default=0)
     t.add_argument("--threads", type=int, default=2)
     t.add_argument("--max-minutes", type=float, default=0.0, help="stop after this wall time")

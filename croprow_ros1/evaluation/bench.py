@@ -69,7 +69,7 @@ def bench_perception(images: str | Path, n: int = 200, model=None, threads: int 
     scan = PerceptionConfig().scan  # the scan settings the U-Net perception runs with
     seg = load_segmenter(model, backend, threads)
     frames = [read_color(p) for p in paths[: min(len(paths), 64)]]
-    inputs = [preprocess(f, seg.input_size) for f in frames]
+    inputs = [preprocess(f, seg.input_size, seg.norm) for f in frames]
     t_seg = _timed(seg.infer, inputs, n)
     masks = [postprocess(seg.infer(x)) for x in inputs[:16]]
     t_scan = _timed(lambda m: triangle_scan(m, scan), masks, n)

@@ -50,18 +50,40 @@ def load_crdld(folders: list[str | Path], size: int, progress=None) -> CachedSet
 
 @dataclass(frozen=True)
 class AugmentParams:
-    """Augmentations that mimic CRDLD's field variations (probabilities per sample)."""
+    """Augmentations for fields and cameras the training set never showed (probabilities per sample).
+
+    Geometry: mirror, camera height / tilt (a ground-plane homography) and roll, scale and shift.
+    Photometry, in linear light: exposure (down to low light with sensor noise), per-channel
+    white balance gains, colour temperature, cast shadows; then a random camera gamma, contrast
+    (flat light), saturation and hue; optics and transport: defocus or motion blur, a lower
+    sensor resolution, JPEG compression.
+    """
 
     hflip: float = 0.5
-    affine: float = 0.7            # rotation / scale / shift
+    camera: float = 0.5            # height / tilt / roll homography (croprow_ros1.evaluation.camera)
+    height_range: tuple[float, float] = (0.7, 1.6)
+    max_tilt_deg: float = 7.0
+    max_roll_deg: float = 7.0
+    affine: float = 0.3            # rotation / scale / shift (borders reflect)
     max_rotation_deg: float = 12.0
     scale_range: tuple[float, float] = (0.85, 1.2)
     max_shift: float = 0.06        # fraction of the side
-    colour: float = 0.9            # brightness / contrast / saturation / hue / gamma
-    shadow: float = 0.35           # cast shadows: horizontal bands (a) and front blobs (b)
-    blur: float = 0.2
-    noise: float = 0.2
     line_width: float = 0.3        # widen or thin the label line
+    clean: float = 0.12            # this share of samples keeps its original colours
+    exposure: float = 0.6          # exposure gain 2^U(-1.5, 1)
+    low_light: float = 0.12        # exposure 2^U(-4, -2) with shot and read noise
+    white_balance: float = 0.6     # per-channel gains
+    max_wb_gain: float = 1.6       # R and B gains in [1/x, x] relative to G
+    temperature: float = 0.4       # warm / cool cast along the blue-yellow axis
+    shadow: float = 0.35           # cast shadows: horizontal bands (a) and front blobs (b)
+    gamma: float = 0.5             # camera response gamma U(0.55, 1.8)
+    contrast: float = 0.5          # blend with the mean (flat light) or stretch: U(0.35, 1.4)
+    saturation: float = 0.5        # U(0, 1.7)
+    hue_deg: float = 10.0          # hue rotation up to this many degrees (p = saturation)
+    blur: float = 0.3              # defocus (sigma 0.5-3 px) or motion (3-13 px)
+    resolution: float = 0.25       # down to 30-90 % of the side and back up
+    jpeg: float = 0.3              # JPEG quality 8-90
+    noise: float = 0.2             # extra Gaussian noise sigma 2-12
 
 
 def _shadow(img: np.ndarray, rng: np.random.Generator) -> np.ndarray:
@@ -78,18 +100,29 @@ def _shadow(img: np.ndarray, rng: np.random.Generator) -> np.ndarray:
         pts = np.array([[cx - w / 3, top], [cx + w / 3, top], [cx + w, s], [cx - w, s]], np.int32)
     cv2.fillPoly(mask, [pts], 1.0)
     mask = cv2.GaussianBlur(mask, (0, 0), rng.uniform(2, 10))
-    dark = rng.uniform(0.35, 0.7)
+    dark = rng.uniform(0.25, 0.7)
     return img * (1.0 - (1.0 - dark) * mask[..., None])
 
 
-def augment(img: np.ndarray, lab: np.ndarray, rng: np.random.Generator,
-            p: AugmentParams = AugmentParams()) -> tuple[np.ndarray, np.ndarray]:
-    """Augment one RGB uint8 image and its uint8 soft label (same size); returns float32 copies."""
+def _motion_kernel(n: int, angle_deg: float) -> np.ndarray:
+    k = np.zeros((n, n), np.float32)
+    k[n // 2] = 1.0 / n
+    k = cv2.warpAffine(k, cv2.getRotationMatrix2D((n / 2 - 0.5, n / 2 - 0.5), angle_deg, 1.0), (n, n))
+    return k / max(float(k.sum()), 1e-6)
+
+
+def _geometry(img, lab, rng, p: AugmentParams):
     s = img.shape[0]
-    img = img.astype(np.float32)
-    lab = lab.astype(np.float32) / 255.0
     if rng.random() < p.hflip:
         img, lab = img[:, ::-1], lab[:, ::-1]
+    if rng.random() < p.camera:
+        from ..evaluation.camera import camera_homography, max_tilt_up_deg, warp_camera
+
+        lo, hi = p.height_range
+        height = float(np.exp(rng.uniform(np.log(lo), np.log(hi))))
+        tilt = rng.uniform(-min(p.max_tilt_deg, max_tilt_up_deg()), p.max_tilt_deg)
+        m = camera_homography(s, height, tilt, rng.uniform(-p.max_roll_deg, p.max_roll_deg))
+        img, lab = warp_camera(img, m), warp_camera(lab, m)
     if rng.random() < p.affine:
         ang = rng.uniform(-p.max_rotation_deg, p.max_rotation_deg)
         sc = rng.uniform(*p.scale_range)
@@ -102,28 +135,76 @@ def augment(img: np.ndarray, lab: np.ndarray, rng: np.random.Generator,
     if rng.random() < p.line_width:
         k = np.ones((3, 3), np.uint8)
         lab = cv2.dilate(lab, k) if rng.random() < 0.6 else cv2.erode(lab, k[:, :2])
-    if rng.random() < p.colour:
-        hsv = cv2.cvtColor(np.clip(img, 0, 255).astype(np.uint8), cv2.COLOR_RGB2HSV).astype(np.float32)
-        hsv[..., 0] = (hsv[..., 0] + rng.uniform(-8, 8)) % 180
-        hsv[..., 1] *= rng.uniform(0.6, 1.4)
-        img = cv2.cvtColor(np.clip(hsv, 0, 255).astype(np.uint8), cv2.COLOR_HSV2RGB).astype(np.float32)
-        mean = img.mean()
-        img = (img - mean) * rng.uniform(0.65, 1.35) + mean * rng.uniform(0.6, 1.4)
-        img = 255.0 * (np.clip(img, 0, 255) / 255.0) ** rng.uniform(0.7, 1.4)
+    return np.ascontiguousarray(img), np.ascontiguousarray(lab)
+
+
+def _photometry(img: np.ndarray, rng: np.random.Generator, p: AugmentParams) -> np.ndarray:
+    """RGB float 0-255 -> RGB float 0-255 under another light, camera and white balance."""
+    lin = (np.clip(img, 0, 255) / 255.0) ** 2.2            # approximately linear light
+    if rng.random() < p.white_balance:
+        g = np.exp(rng.uniform(-np.log(p.max_wb_gain), np.log(p.max_wb_gain), 3)).astype(np.float32)
+        lin = lin * (g / g[1])
+    if rng.random() < p.temperature:                        # warm (+) or cool (-) along blue-yellow
+        t = rng.uniform(-0.45, 0.45)
+        lin = lin * np.array([1 + t, 1 + 0.25 * t, 1 - t], np.float32).clip(0.2)
     if rng.random() < p.shadow:
-        img = _shadow(img, rng)
+        lin = _shadow(lin, rng)
+    low = rng.random() < p.low_light
+    if low:
+        gain = 2.0 ** rng.uniform(-4, -2)
+    elif rng.random() < p.exposure:
+        gain = 2.0 ** rng.uniform(-1.5, 1.0)
+    else:
+        gain = 1.0
+    lin = lin * gain
+    if low:  # shot noise (Poisson-like, full well ~ 1000 e-) and read noise on the dark frame
+        electrons = rng.uniform(300, 2000)
+        lin = lin + rng.normal(0, 1, lin.shape).astype(np.float32) * np.sqrt(np.maximum(lin, 0) / electrons)
+        lin = lin + rng.normal(0, rng.uniform(0.002, 0.01), lin.shape).astype(np.float32)
+    gamma = rng.uniform(0.55, 1.8) if rng.random() < p.gamma else 1.0
+    out = np.clip(lin, 0, 1) ** (1 / 2.2 * gamma) * 255.0
+    if rng.random() < p.contrast:
+        out = (out - out.mean()) * rng.uniform(0.35, 1.4) + out.mean()
+    if rng.random() < p.saturation:
+        grey = out.mean(axis=2, keepdims=True)
+        out = grey + (out - grey) * rng.uniform(0.0, 1.7)
+        if p.hue_deg > 0:
+            hsv = cv2.cvtColor(np.clip(out, 0, 255).astype(np.uint8), cv2.COLOR_RGB2HSV).astype(np.float32)
+            hsv[..., 0] = (hsv[..., 0] + rng.uniform(-p.hue_deg, p.hue_deg) / 2) % 180
+            out = cv2.cvtColor(hsv.astype(np.uint8), cv2.COLOR_HSV2RGB).astype(np.float32)
+    return np.clip(out, 0, 255).astype(np.float32)
+
+
+def _optics(img: np.ndarray, rng: np.random.Generator, p: AugmentParams) -> np.ndarray:
+    s = img.shape[0]
     if rng.random() < p.blur:
         if rng.random() < 0.5:
-            img = cv2.GaussianBlur(img, (0, 0), rng.uniform(0.5, 1.8))
+            img = cv2.GaussianBlur(img, (0, 0), rng.uniform(0.5, 3.0))
         else:
-            n = int(rng.integers(3, 8))
-            k = np.zeros((n, n), np.float32)
-            k[n // 2] = 1.0 / n
-            k = cv2.warpAffine(k, cv2.getRotationMatrix2D((n / 2 - 0.5, n / 2 - 0.5),
-                                                          rng.uniform(0, 180), 1.0), (n, n))
-            img = cv2.filter2D(img, -1, k / max(k.sum(), 1e-6))
+            img = cv2.filter2D(img, -1, _motion_kernel(int(rng.integers(3, 14)), rng.uniform(0, 180)))
+    if rng.random() < p.resolution:
+        small = max(16, round(s * rng.uniform(0.3, 0.9)))
+        img = cv2.resize(cv2.resize(img, (small, small), interpolation=cv2.INTER_AREA), (s, s),
+                         interpolation=cv2.INTER_LINEAR)
     if rng.random() < p.noise:
-        img = img + rng.normal(0, rng.uniform(3, 12), img.shape).astype(np.float32)
+        img = img + rng.normal(0, rng.uniform(2, 12), img.shape).astype(np.float32)
+    if rng.random() < p.jpeg:
+        q = int(rng.integers(8, 91))
+        ok, buf = cv2.imencode(".jpg", np.clip(img, 0, 255).astype(np.uint8), [cv2.IMWRITE_JPEG_QUALITY, q])
+        if ok:
+            img = cv2.imdecode(buf, cv2.IMREAD_UNCHANGED).astype(np.float32)
+    return img
+
+
+def augment(img: np.ndarray, lab: np.ndarray, rng: np.random.Generator,
+            p: AugmentParams = AugmentParams()) -> tuple[np.ndarray, np.ndarray]:
+    """Augment one RGB uint8 image and its uint8 soft label (same size); returns float32 copies."""
+    img = img.astype(np.float32)
+    lab = lab.astype(np.float32) / 255.0
+    img, lab = _geometry(img, lab, rng, p)
+    if rng.random() >= p.clean:
+        img = _photometry(img, rng, p)
+    img = _optics(img, rng, p)
     return np.clip(img, 0, 255), np.clip(lab, 0, 1)
 
 

@@ -45,7 +45,8 @@ def load_checkpoint(path: str | Path) -> tuple[UNet, dict]:
         raise FileNotFoundError(f"model checkpoint not found: {path}")
     try:
         ck = torch.load(path, map_location="cpu", weights_only=False)
-        config = {"stem_kernel": 3, **ck["config"]}  # checkpoints from before stem_kernel existed
+        # checkpoints from before stem_kernel / norm existed
+        config = {"stem_kernel": 3, "norm": "fixed", **ck["config"]}
         model = UNet(UNetConfig(**config))
         model.load_state_dict(ck["model"])
     except Exception as exc:  # corrupt file, wrong format, mismatched weights

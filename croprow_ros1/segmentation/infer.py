@@ -49,6 +49,7 @@ class OnnxSegmenter:
         self.input_size = int(shape[2])
         meta = self.session.get_modelmeta().custom_metadata_map
         self.config = json.loads(meta[CONFIG_KEY]) if CONFIG_KEY in meta else {}
+        self.norm = self.config.get("norm", "fixed")  # models exported before the norm existed
         self.path = path
 
     def infer(self, x: np.ndarray) -> np.ndarray:
@@ -60,7 +61,7 @@ class OnnxSegmenter:
 
     def __call__(self, bgr: np.ndarray) -> np.ndarray:
         """BGR camera image -> 512x512 float32 crop-row probability mask."""
-        return postprocess(self.infer(preprocess(bgr, self.input_size)))
+        return postprocess(self.infer(preprocess(bgr, self.input_size, self.norm)))
 
 
 class TorchSegmenter:
@@ -77,6 +78,7 @@ class TorchSegmenter:
         self.model, ck = load_checkpoint(path)
         self.input_size = self.model.config.input_size
         self.config = ck["config"]
+        self.norm = self.model.config.norm
         self.path = Path(path)
         self._torch = torch
 
@@ -88,7 +90,7 @@ class TorchSegmenter:
             return self._torch.sigmoid(self.model(self._torch.from_numpy(x))).numpy()
 
     def __call__(self, bgr: np.ndarray) -> np.ndarray:
-        return postprocess(self.infer(preprocess(bgr, self.input_size)))
+        return postprocess(self.infer(preprocess(bgr, self.input_size, self.norm)))
 
 
 def load_segmenter(path: str | Path | None = None, backend: str = "onnx", threads: int = 2):

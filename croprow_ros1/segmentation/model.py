@@ -23,10 +23,11 @@ class UNetConfig:
     stem_stride: int = 2     # 1: full-resolution output; 2: output at input_size / 2
     stem_kernel: int = 4     # strided stem kernel: 4 keeps output pixel centres on the input's
                              # (a 3x3 stride-2 stem shifts the output grid by half an input pixel)
+    norm: str = "image"      # input normalisation (preprocess.NORMS); checkpoints without it: "fixed"
 
     def __post_init__(self):
         if (self.base_width < 2 or self.depth < 1 or self.stem_stride not in (1, 2)
-                or self.stem_kernel not in (3, 4)):
+                or self.stem_kernel not in (3, 4) or self.norm not in ("fixed", "image")):
             raise ValueError(f"invalid UNetConfig {self}")
         if self.input_size % (self.stem_stride * 2 ** self.depth):
             raise ValueError(f"input_size {self.input_size} must be divisible by "

@@ -12,6 +12,20 @@ MEAN = 0.5
 STD = 0.25
 MIN_IMAGE_SIDE = 32
 
+#: Input normalisations (``UNetConfig.norm``, stored in model.pt and the ONNX metadata):
+#: ``fixed``: x = (rgb / 255 - MEAN) / STD (the first shipped model);
+#: ``image``: each image's colour channels are standardised to CRDLD's mean and spread first
+#: (per image, per channel), so a white balance, exposure or contrast the training set never
+#: showed reaches the network as the colours it was trained on.
+NORMS = ("fixed", "image")
+#: Means and standard deviations of the R, G, B channels of one CRDLD v1 train image (averaged
+#: over the 750 images, 0-255 at the 256x256 network input): the target of the ``image`` norm.
+CRDLD_MEAN = (111.5, 113.7, 113.9)
+CRDLD_STD = (40.0, 37.4, 36.7)
+#: The smallest channel spread the ``image`` norm divides by (0-255 units): a flat image (one
+#: colour, a lens cap) is not stretched into amplified noise.
+MIN_CHANNEL_STD = 6.0
+
 
 def check_image(bgr: np.ndarray) -> np.ndarray:
     """Validate a camera image (HxWx3 uint8, BGR) and return it; raise ValueError naming the problem."""
@@ -39,17 +53,34 @@ def resize_rgb(bgr: np.ndarray, size: int) -> np.ndarray:
     return cv2.cvtColor(cv2.resize(img, (size, size), interpolation=interp), cv2.COLOR_BGR2RGB)
 
 
-def to_tensor(rgb: np.ndarray) -> np.ndarray:
-    """size x size x 3 RGB uint8 (or a batch N x size x size x 3) -> float32 N x 3 x size x size."""
-    x = rgb.astype(np.float32) * np.float32(1.0 / (255.0 * STD)) - np.float32(MEAN / STD)
+def standardize_channels(rgb: np.ndarray) -> np.ndarray:
+    """Per image and channel: (v - mean) / max(std, MIN_CHANNEL_STD) * CRDLD_STD + CRDLD_MEAN.
+
+    ``rgb``: H x W x 3 or N x H x W x 3 (uint8 or float, 0-255); returns float32, same shape.
+    """
+    x = np.asarray(rgb, dtype=np.float32)
+    axes = (-3, -2)
+    mean = x.mean(axis=axes, keepdims=True)
+    std = np.maximum(x.std(axis=axes, keepdims=True), np.float32(MIN_CHANNEL_STD))
+    gain = np.asarray(CRDLD_STD, np.float32) / std
+    return (x - mean) * gain + np.asarray(CRDLD_MEAN, np.float32)
+
+
+def to_tensor(rgb: np.ndarray, norm: str = "fixed") -> np.ndarray:
+    """size x size x 3 RGB (0-255; or a batch N x size x size x 3) -> float32 N x 3 x size x size."""
+    if norm == "image":
+        rgb = standardize_channels(rgb)
+    elif norm != "fixed":
+        raise ValueError(f"norm must be one of {NORMS}, got {norm!r}")
+    x = np.asarray(rgb, dtype=np.float32) * np.float32(1.0 / (255.0 * STD)) - np.float32(MEAN / STD)
     if x.ndim == 3:
         x = x[None]
     return np.ascontiguousarray(x.transpose(0, 3, 1, 2))
 
 
-def preprocess(bgr: np.ndarray, input_size: int) -> np.ndarray:
+def preprocess(bgr: np.ndarray, input_size: int, norm: str = "fixed") -> np.ndarray:
     """One BGR image -> the network input, 1 x 3 x input_size x input_size float32."""
-    return to_tensor(resize_rgb(bgr, input_size))
+    return to_tensor(resize_rgb(bgr, input_size), norm)
 
 
 def postprocess(prob: np.ndarray) -> np.ndarray:

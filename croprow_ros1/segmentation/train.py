@@ -11,7 +11,7 @@ import math
 import random
 import sys
 import time
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -69,8 +69,10 @@ def loss_fn(logits: torch.Tensor, target: torch.Tensor, cfg: TrainConfig) -> tor
 class Validator:
     """Epsilon of the network + triangle scan on a CRDLD-layout folder (GT rows computed once)."""
 
-    def __init__(self, folder: str | Path, input_size: int, scan: ScanParams | None = None):
+    def __init__(self, folder: str | Path, input_size: int, scan: ScanParams | None = None,
+                 norm: str = "fixed"):
         folder = Path(folder)
+        self.norm = norm
         self.cache = load_crdld([folder], input_size)
         self.scan = scan or ScanParams()
         self.gt = []
@@ -86,7 +88,7 @@ class Validator:
         model.eval()
         out = []
         for i in range(0, len(self.cache.images), batch):
-            x = torch.from_numpy(to_tensor(self.cache.images[i:i + batch]))
+            x = torch.from_numpy(to_tensor(self.cache.images[i:i + batch], self.norm))
             out.extend(torch.sigmoid(model(x))[:, 0].numpy())
         return out
 
@@ -108,7 +110,7 @@ def _batch(data, idx, rng, cfg: TrainConfig, out_size: int):
         img, lab = augment(data.images[i], data.labels[i], rng, cfg.augment)
         xs.append(img)
         ys.append(target_at(lab, out_size))
-    x = torch.from_numpy(to_tensor(np.stack(xs)))
+    x = torch.from_numpy(to_tensor(np.stack(xs), cfg.model.norm))
     y = torch.from_numpy(np.stack(ys)[:, None].astype(np.float32))
     return x, y
 
@@ -140,20 +142,30 @@ def train(cfg: TrainConfig, resume: bool = False, log=print) -> dict:
         from .export import load_checkpoint
 
         init_model, _ = load_checkpoint(cfg.init)
-        if init_model.config != cfg.model:
+        # the input normalisation may change when fine-tuning; the architecture may not
+        if replace(init_model.config, norm=cfg.model.norm) != cfg.model:
             raise ValueError(f"--init {cfg.init} is a {init_model.config}, not a {cfg.model}")
         model.load_state_dict(init_model.state_dict())
         log(f"initialised from {cfg.init}")
     log(f"model: {cfg.model} ({count_parameters(model) / 1e6:.2f} M parameters)")
     data = load_crdld(cfg.data, cfg.model.input_size, progress=lambda x, **k: tqdm(x, **k, leave=False))
     log(f"training images: {len(data.images)} from {cfg.data}")
-    val = Validator(cfg.val, cfg.model.input_size)
+    val = Validator(cfg.val, cfg.model.input_size, norm=cfg.model.norm)
     log(f"validation images: {len(val.cache.images)} from {cfg.val}")
     steps = math.ceil(len(data.images) / cfg.batch_size)
     total_steps, done_steps = cfg.epochs * steps, start_epoch * steps
-    sched = torch.optim.lr_scheduler.LambdaLR(
-        opt, lambda s: 0.5 * (1 + math.cos(math.pi * min(s + done_steps, total_steps) / total_steps)))
     t_start = time.monotonic() - (history[-1]["elapsed_s"] if history else 0.0)
+
+    def progress(s: int) -> float:
+        """Share of the run done: steps, or with a wall-time budget the larger of steps and time."""
+        frac = min(s + done_steps, total_steps) / total_steps
+        if cfg.max_minutes > 0:
+            frac = max(frac, min(1.0, (time.monotonic() - t_start) / (cfg.max_minutes * 60)))
+        return frac
+
+    # cosine decay over the run; with --max-minutes it follows the clock too, so a run stopped
+    # by its budget still ends at a small learning rate
+    sched = torch.optim.lr_scheduler.LambdaLR(opt, lambda s: 0.5 * (1 + math.cos(math.pi * progress(s))))
     for epoch in range(start_epoch, cfg.epochs):
         model.train()
         losses = []
@@ -187,7 +199,8 @@ def train(cfg: TrainConfig, resume: bool = False, log=print) -> dict:
                     "history": history, "best": best, "rng": rng.bit_generator.state,
                     "torch_rng": torch.get_rng_state(), "config": asdict(cfg)}, ckpt_path)
         (out / "history.json").write_text(json.dumps(history, indent=1))
-        if cfg.max_minutes > 0 and elapsed > cfg.max_minutes * 60:
+        epoch_s = elapsed - (history[-2]["elapsed_s"] if len(history) > 1 else 0.0)
+        if cfg.max_minutes > 0 and elapsed + 0.5 * epoch_s >= cfg.max_minutes * 60:
             log(f"time budget of {cfg.max_minutes} min reached after epoch {epoch + 1}")
             break
     best_rec = max(history, key=lambda r: r["val_eps_paper"])
