@@ -117,6 +117,30 @@ def _cmd_evaluate(a) -> int:
     return 0
 
 
+def _cmd_robustness(a) -> int:
+    from .evaluation.robustness import run_robustness
+    from .perception.pipeline import model_description
+
+    if a.masks is not None:
+        raise ValueError("robustness shifts images: --masks is not supported")
+    perception = _perception(a)
+    shifts = [s for s in a.shifts.split(",") if s] if a.shifts else None
+    severities = tuple(int(s) for s in a.severities.split(","))
+    res = run_robustness(a.dataset, lambda bgr: perception.detect_image(bgr)[1], a.out, shifts=shifts,
+                         severities=severities, n=a.n, seed=a.seed,
+                         description=f"{model_description(perception)}, "
+                                     f"refine {_scan_params(a).refine_px} px")
+    c = res["clean"]
+    print(f"clean: eps_fixed {100 * c['eps_fixed']:.2f} %, failures {100 * c['failures']:.2f} %, "
+          f"median {c['theta_median']:.2f} deg / {c['offset_median']:.1f} px ({res['n_images']} images)")
+    for sev, s in res["summary"].items():
+        print(f"severity {sev}: mean eps_fixed {100 * s['mean_eps_fixed']:.2f} %, mean failures "
+              f"{100 * s['mean_failures']:.2f} %, worst failures {100 * s['max_failures']:.2f} %, "
+              f"largest drop {100 * s['max_eps_fixed_drop']:.2f} pt, worst shift {s['worst_shift']}")
+    print(f"table: {Path(a.out) / 'table.md'}, plot: {Path(a.out) / 'robustness.png'}")
+    return 0
+
+
 def _cmd_bench(a) -> int:
     from .evaluation import bench
 
@@ -222,6 +246,18 @@ def build_parser() -> argparse.ArgumentParser:
     v.add_argument("--images-per-class", type=int, help="K images per data class (CRDLD v2.1: 10)")
     v.add_argument("--out", required=True, help="output folder for tables, plots and report.md")
     v.set_defaults(func=_cmd_evaluate)
+
+    r = sub.add_parser("robustness",
+                       help="shift benchmark: epsilon under the documented shift suite, 3 severities")
+    r.add_argument("--dataset", required=True, type=Path, help="folder with image/ and label/")
+    detector_args(r)
+    r.add_argument("--out", required=True, help="output folder (table.md, results.json, robustness.png)")
+    r.add_argument("--n", type=int, help="score this many images spread over the set (default: all)")
+    r.add_argument("--shifts",
+                   help="comma-separated subset of the suite (default: all; see docs/perception.md)")
+    r.add_argument("--severities", default="1,2,3", help="comma-separated severities (default 1,2,3)")
+    r.add_argument("--seed", type=int, default=0, help="places the random parts (cast shadows, noise)")
+    r.set_defaults(func=_cmd_robustness)
 
     b = sub.add_parser("bench", help="benchmark the scan or the whole perception")
     b.add_argument("--stage", choices=("scan", "eor", "arch", "all"), default="all",

@@ -1,0 +1,219 @@
+"""Shift benchmark: the epsilon score of a detector under every shift of the suite, at three severities.
+
+``run_robustness(dataset_dir, detect_fn, out_dir)`` scores a labelled CRDLD-layout folder
+(``image/`` + ``label/``) clean and under each shift of ``croprow_ros1.evaluation.shifts.SHIFTS``
+at severities 1-3, and writes to ``out_dir``:
+
+- ``per_image.csv``: shift, severity, image, validity, confidence, errors, failure
+- ``results.json``: the clean summary, one ``metric.summarize()`` per shift and severity, and the
+  summary figures (mean eps_fixed and failures over the shifts at each severity, the worst shift)
+- ``table.md``: the same as tables (eps_fixed, failures, median errors)
+- ``robustness.png``: eps_fixed and failures per shift and severity, the clean score as a line
+
+A failure is an image without a valid row (the robot would stop), scored as the maximum error
+(``metric.summarize``). Geometric shifts move the label with the image; an image whose moved
+label holds no usable central row is left out of that shift (counted in ``n_label_lost``).
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+
+from ..perception.detection import RowDetection
+from .ground_truth import LabelError, binarize_label, central_row_from_label, load_label
+from .metric import row_errors, summarize
+from .report import list_pairs
+from .shifts import SEVERITIES, SHIFTS, apply_shift
+
+__all__ = ["run_robustness", "subsample"]
+
+FIELDS = ("shift", "severity", "image", "valid", "confidence", "shifts", "dtheta", "dp", "failure", "error")
+
+
+def subsample(pairs: list, n: int | None) -> list:
+    """``n`` pairs spread evenly over the sorted set (all when n is None or >= len)."""
+    if n is None or n >= len(pairs):
+        return list(pairs)
+    if n < 1:
+        raise ValueError(f"n must be >= 1, got {n}")
+    idx = np.unique(np.linspace(0, len(pairs) - 1, n).round().astype(int))
+    return [pairs[i] for i in idx]
+
+
+def _score(detect_fn, bgr, gt) -> dict:
+    err, det = "", None
+    try:
+        det = detect_fn(bgr)
+    except Exception as exc:  # a crashing detector is a failure, reported per image
+        err = f"{type(exc).__name__}: {exc}"
+    dth, dp = row_errors(det, gt)
+    fail = not (math.isfinite(dth) and math.isfinite(dp))
+    valid = bool(det is not None and det.valid)
+    return {"valid": int(valid), "confidence": round(float(det.confidence), 4) if det is not None else 0.0,
+            "shifts": det.shifts if det is not None else "", "dtheta": None if fail else round(dth, 4),
+            "dp": None if fail else round(dp, 3), "failure": int(fail),
+            "error": err or ("no detection" if fail else "")}
+
+
+def _summary(rows: list[dict]) -> dict:
+    t = np.array([math.nan if r["dtheta"] is None else r["dtheta"] for r in rows], float)
+    p = np.array([math.nan if r["dp"] is None else r["dp"] for r in rows], float)
+    return summarize(t, p)
+
+
+def run_robustness(dataset_dir: str | Path, detect_fn: Callable[[np.ndarray], RowDetection],
+                   out_dir: str | Path, shifts: list[str] | None = None,
+                   severities: tuple[int, ...] = SEVERITIES, n: int | None = None, seed: int = 0,
+                   progress: bool = True, description: str = "") -> dict:
+    """Score ``detect_fn`` (BGR image -> RowDetection) clean and under each shift; write the files
+    listed in the module docstring to ``out_dir``; return results.json's dict."""
+    import cv2
+    from tqdm import tqdm
+
+    names = list(SHIFTS) if not shifts else list(shifts)
+    for name in names:
+        if name not in SHIFTS:
+            raise ValueError(f"unknown shift {name!r}; known: {', '.join(SHIFTS)}")
+    for s in severities:
+        if s not in SEVERITIES:
+            raise ValueError(f"severity must be one of {SEVERITIES}, got {s}")
+    pairs = subsample(list_pairs(dataset_dir), n)
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    data = []
+    for img_path, lab_path in pairs:
+        bgr = cv2.imread(str(img_path), cv2.IMREAD_COLOR)
+        if bgr is None:
+            raise ValueError(f"unreadable image {img_path}")
+        lab = binarize_label(load_label(lab_path))
+        data.append((img_path.name, bgr, lab, central_row_from_label(lab)))
+
+    rows: list[dict] = []
+    lost: dict[str, int] = {}
+    t0 = time.perf_counter()
+    jobs = [("clean", 0)] + [(name, s) for name in names for s in severities]
+    bar = tqdm(total=len(jobs) * len(data), desc="robustness", unit="img", disable=not progress)
+    for j, (name, sev) in enumerate(jobs):
+        for i, (stem, bgr, lab, gt0) in enumerate(data):
+            bar.update(1)
+            if name == "clean":
+                img, gt = bgr, gt0
+            else:
+                rng = np.random.default_rng([seed, j, i])
+                img, lab2 = apply_shift(name, sev, bgr, lab, rng)
+                gt = gt0
+                if SHIFTS[name].kind == "geometric":  # the label moved with the image
+                    try:
+                        gt = central_row_from_label(lab2)
+                    except LabelError:
+                        lost[f"{name}/{sev}"] = lost.get(f"{name}/{sev}", 0) + 1
+                        continue
+            rows.append({"shift": name, "severity": sev, "image": stem, **_score(detect_fn, img, gt)})
+    bar.close()
+    elapsed = time.perf_counter() - t0
+    with open(out / "per_image.csv", "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=FIELDS)
+        w.writeheader()
+        w.writerows(rows)
+
+    clean = _summary([r for r in rows if r["shift"] == "clean"])
+    table: dict[str, dict[str, dict]] = {}
+    for name in names:
+        table[name] = {}
+        for sev in severities:
+            sel = [r for r in rows if r["shift"] == name and r["severity"] == sev]
+            if sel:
+                s = _summary(sel)
+                s["n_label_lost"] = lost.get(f"{name}/{sev}", 0)
+                table[name][str(sev)] = s
+    per_sev = {}
+    for sev in severities:
+        vals = [table[nm][str(sev)] for nm in names if str(sev) in table[nm]]
+        if not vals:
+            continue
+        worst = min(((nm, table[nm][str(sev)]) for nm in names if str(sev) in table[nm]),
+                    key=lambda kv: kv[1]["eps_fixed"])
+        per_sev[str(sev)] = {
+            "mean_eps_fixed": float(np.mean([v["eps_fixed"] for v in vals])),
+            "mean_failures": float(np.mean([v["failures"] for v in vals])),
+            "max_failures": float(max(v["failures"] for v in vals)),
+            "max_eps_fixed_drop": float(max(clean["eps_fixed"] - v["eps_fixed"] for v in vals)),
+            "mean_offset_median": float(np.mean([v["offset_median"] for v in vals])),
+            "worst_shift": worst[0], "worst_eps_fixed": worst[1]["eps_fixed"]}
+    results = {"dataset": str(dataset_dir), "detector": description, "n_images": len(data),
+               "seed": seed, "seconds": elapsed, "clean": clean, "shifts": table, "summary": per_sev,
+               "suite": {nm: {"kind": SHIFTS[nm].kind, "levels": [str(v) for v in SHIFTS[nm].levels],
+                              "unit": SHIFTS[nm].unit, "description": SHIFTS[nm].description}
+                         for nm in names}}
+    (out / "results.json").write_text(json.dumps(results, indent=1, default=float))
+    (out / "table.md").write_text(_table(results, names, severities))
+    _plot(out / "robustness.png", results, names, severities)
+    return results
+
+
+def _pct(x: float) -> str:
+    return f"{100 * x:.2f}" if math.isfinite(x) else "-"
+
+
+def _table(res: dict, names: list[str], severities) -> str:
+    c = res["clean"]
+    lines = [f"# Shift benchmark: {res['dataset']} ({res['n_images']} images)", "",
+             f"Detector: {res['detector'] or '-'}", "",
+             f"Clean: eps_fixed {_pct(c['eps_fixed'])} %, failures {_pct(c['failures'])} %, "
+             f"median {c['theta_median']:.2f} deg / {c['offset_median']:.1f} px", ""]
+    lines += ["| severity | mean eps_fixed | mean failures | worst failures | largest eps_fixed drop "
+              "| worst shift |",
+              "|---|---|---|---|---|---|"]
+    for sev in severities:
+        s = res["summary"].get(str(sev))
+        if s:
+            lines.append(f"| {sev} | {_pct(s['mean_eps_fixed'])} % | {_pct(s['mean_failures'])} % | "
+                         f"{_pct(s['max_failures'])} % | {100 * s['max_eps_fixed_drop']:.2f} pt | "
+                         f"{s['worst_shift']} ({_pct(s['worst_eps_fixed'])} %) |")
+    head = " | ".join(f"sev {s}" for s in severities)
+    for title, key, fmt in [("eps_fixed (%)", "eps_fixed", _pct), ("failures (%)", "failures", _pct),
+                            ("median dtheta (deg)", "theta_median", lambda v: f"{v:.2f}"),
+                            ("median dP (px)", "offset_median", lambda v: f"{v:.1f}")]:
+        lines += ["", f"## {title}", "", f"| shift | levels | {head} |",
+                  "|---|---|" + "---|" * len(severities)]
+        for nm in names:
+            levels = ", ".join(res["suite"][nm]["levels"])
+            cells = [fmt(res["shifts"][nm][str(s)][key]) if str(s) in res["shifts"][nm] else "-"
+                     for s in severities]
+            lines.append(f"| {nm} | {levels} ({res['suite'][nm]['unit']}) | " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def _plot(path: Path, res: dict, names: list[str], severities) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(2, 1, figsize=(max(8, 0.7 * len(names) + 2), 7), sharex=True)
+    x = np.arange(len(names))
+    w = 0.8 / max(len(severities), 1)
+    for k, sev in enumerate(severities):
+        e = [100 * res["shifts"][nm].get(str(sev), {}).get("eps_fixed", math.nan) for nm in names]
+        f = [100 * res["shifts"][nm].get(str(sev), {}).get("failures", math.nan) for nm in names]
+        axes[0].bar(x + (k - (len(severities) - 1) / 2) * w, e, w, label=f"severity {sev}")
+        axes[1].bar(x + (k - (len(severities) - 1) / 2) * w, f, w, label=f"severity {sev}")
+    axes[0].axhline(100 * res["clean"]["eps_fixed"], color="k", lw=1, ls="--", label="clean")
+    axes[1].axhline(100 * res["clean"]["failures"], color="k", lw=1, ls="--", label="clean")
+    lo = min([100 * v.get("eps_fixed", 100) for t in res["shifts"].values() for v in t.values()] + [95])
+    axes[0].set_ylim(max(0, lo - 1), 100)
+    axes[0].set_ylabel("eps_fixed (%)")
+    axes[1].set_ylabel("failures (%)")
+    axes[1].set_xticks(x, names, rotation=40, ha="right")
+    axes[0].legend(ncol=4, fontsize=8)
+    axes[0].set_title(f"Shift benchmark, {res['n_images']} images: {res['detector']}", fontsize=9)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
