@@ -10,7 +10,7 @@ import sys
 from pathlib import Path
 
 CSV_HEADER = ["image", "valid", "anchor_x", "anchor_y", "bottom_x", "bottom_y", "theta_deg",
-              "offset_px", "shifts", "eor_y"]
+              "offset_px", "shifts", "eor_y", "confidence"]
 
 
 def _fmt(v: float) -> str:
@@ -23,7 +23,7 @@ def _scan_params(a):
     from .perception.scan import ScanParams
 
     refine = a.refine_px if a.refine_px is not None else (0.0 if a.masks is not None else UNET_REFINE_PX)
-    return ScanParams(refine_px=refine, anchor_peaks=a.anchor_peaks)
+    return ScanParams(refine_px=refine, anchor_peaks=a.anchor_peaks, fallback_valid=a.paper_fallback)
 
 
 def _perception(a):
@@ -90,7 +90,7 @@ def _cmd_detect(a) -> int:
             n_valid += det.valid
             w.writerow([path.name, int(det.valid), _fmt(det.anchor_x), _fmt(det.anchor_y), _fmt(det.bottom_x),
                         _fmt(det.bottom_y), _fmt(det.theta_deg), _fmt(det.offset_px), det.shifts,
-                        _fmt(det.eor_raw)])
+                        _fmt(det.eor_raw), f"{det.confidence:.3f}"])
             if a.overlays:
                 try:
                     bgr = read_color(path)
@@ -232,6 +232,9 @@ def build_parser() -> argparse.ArgumentParser:
                             "scan; default: 4 on network masks, 0 on --masks files")
         p.add_argument("--anchor-peaks", type=int, default=1,
                        help="scan from this many anchor peaks, keep the row nearest the centre (1: paper)")
+        p.add_argument("--paper-fallback", action="store_true",
+                       help="the paper's scoring: the fallback row when every anchor band fails "
+                            "(shifts = 3) counts as a detection (default: it is never valid)")
 
     d = sub.add_parser("detect", help="detect the central crop row in a folder of images")
     d.add_argument("--images", required=True, type=Path)

@@ -25,7 +25,10 @@ class ScanParams:
     anchor_x_max: float = 0.7        # anchor columns end [fraction of W]
     anchor_threshold: float = 40.0   # min best column sum for a valid anchor [mask units, 0/1 mask]
     max_shifts: int = 2              # n_max: anchor ROI shifts down by h at most this often
-    fallback_anchor: float | None = 277.0  # A when every band fails [px]; None: report invalid
+    fallback_anchor: float | None = 277.0  # A when every band fails [px]; None: no fallback scan
+    fallback_valid: bool = False     # True: the paper's scoring convention, the fallback row
+                                     # (shifts = 3) counts as a detection; False: it is never
+                                     # valid (nothing may steer by a row no band held)
     min_confidence: float = 0.02     # below: no row structure in the mask, valid = False [0, 1]
     eor_method: str = "edge"         # "edge" (first row reaching half the band's max row sum;
                                      # measured better: `croprow bench --stage eor`) or "argmax"
@@ -237,7 +240,8 @@ def triangle_scan(mask: np.ndarray, params: ScanParams | None = None) -> RowDete
         refined = _refine(m, top, bottom, p.refine_px)
         if refined is not None:
             top, bottom = refined
-    if line_score <= 0 or confidence < p.min_confidence:
+    if (line_score <= 0 or confidence < p.min_confidence
+            or (shifts == SHIFTS_ALL_FAILED and not p.fallback_valid)):
         det = RowDetection.invalid(shifts=shifts, anchor_score=anchor_score)
         det.line_score, det.confidence, det.eor_raw = line_score, confidence, eor_raw
         return det

@@ -23,8 +23,9 @@ def test_detect_on_label_masks(crdld_dir, tmp_path):
                  "--out", str(out), "--overlays", str(tmp_path / "ov")]) == 0
     header, rows = _rows(out)
     assert header == CSV_HEADER == ["image", "valid", "anchor_x", "anchor_y", "bottom_x", "bottom_y",
-                                    "theta_deg", "offset_px", "shifts", "eor_y"]
+                                    "theta_deg", "offset_px", "shifts", "eor_y", "confidence"]
     assert len(rows) == 8 and all(r[1] == "1" for r in rows)
+    assert all(0.0 < float(r[10]) <= 1.0 for r in rows)
     for r in rows:
         assert float(r[5]) == 511 and float(r[3]) == 0
         ax, bx, theta = float(r[2]), float(r[4]), float(r[6])

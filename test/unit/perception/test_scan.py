@@ -36,7 +36,7 @@ def test_scan_recovers_central_row(bottom_c, tilt, spacing, vp_y):
                                                (285, SHIFTS_ALL_FAILED, (204, 306))])
 def test_shifted_roi_and_end_of_row(y_end, shifts, band):
     m = draw_rows(256, 250, 190, -250, y_end=y_end)
-    det = triangle_scan(m, ScanParams(eor_method="edge"))
+    det = triangle_scan(m, ScanParams(eor_method="edge", fallback_valid=True))
     assert det.shifts == shifts
     assert det.valid
     if band[0] <= y_end < band[1]:
@@ -48,6 +48,15 @@ def test_paper_argmax_eor_stays_in_band():
     m = draw_rows(256, 250, 190, -250, y_end=120)
     det = triangle_scan(m, ScanParams(eor_method="argmax"))
     assert det.shifts == 1 and 0 <= det.eor_raw <= 102
+
+
+def test_fallback_row_is_never_valid_unless_scoring_like_the_paper():
+    m = draw_rows(256, 250, 190, -250, y_end=330)  # every anchor band is empty
+    robot = triangle_scan(m)
+    assert robot.shifts == SHIFTS_ALL_FAILED and not robot.valid
+    assert math.isfinite(robot.eor_raw)  # the end of row is still reported
+    paper = triangle_scan(m, ScanParams(fallback_valid=True))
+    assert paper.shifts == SHIFTS_ALL_FAILED and paper.valid
 
 
 def test_all_bands_empty_without_fallback_is_invalid():
