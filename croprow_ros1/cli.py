@@ -179,7 +179,7 @@ def _cmd_train(a) -> int:
 
     cfg = TrainConfig(data=a.data, val=a.val, out=a.out, epochs=a.epochs, batch_size=a.batch_size,
                       lr=a.lr, dice_weight=a.dice_weight, seed=a.seed, threads=a.threads,
-                      max_minutes=a.max_minutes, init=a.init,
+                      max_minutes=a.max_minutes, init=a.init, negatives=a.negatives,
                       model=UNetConfig(base_width=a.width, depth=a.depth, input_size=a.input_size,
                                        stem_stride=a.stem_stride, stem_kernel=a.stem_kernel,
                                        norm=a.norm))
@@ -293,6 +293,9 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("--threads", type=int, default=2)
     t.add_argument("--max-minutes", type=float, default=0.0, help="stop after this wall time")
     t.add_argument("--init", help="start from the weights of this model.pt (fine-tuning)")
+    t.add_argument("--negatives", type=float, default=0.1,
+                   help="per epoch, this share of images without a row (turned frames, textures), "
+                        "with empty labels")
     t.add_argument("--resume", action="store_true", help="continue from OUT/checkpoint.pt")
     t.add_argument("--no-export", action="store_true", help="skip the ONNX export at the end")
     t.set_defaults(func=_cmd_train)

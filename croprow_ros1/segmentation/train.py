@@ -46,6 +46,9 @@ class TrainConfig:
     threads: int = 2
     max_minutes: float = 0.0      # > 0: stop after this wall time (the best epoch is kept)
     init: str | None = None       # start from these weights (model.pt of the same architecture)
+    negatives: float = 0.1        # per epoch, this share (of the training set) of images without a
+                                  # row to follow, with empty labels: training frames turned by 90
+                                  # degrees and synthetic noise / textures (evaluation.norow)
     augment: AugmentParams = field(default_factory=AugmentParams)
 
 
@@ -104,10 +107,34 @@ class Validator:
         return summarize(np.array(dth), np.array(dp))
 
 
-def _batch(data, idx, rng, cfg: TrainConfig, out_size: int):
+def negative_images(data, n: int, rng: np.random.Generator) -> np.ndarray:
+    """``n`` images (S x S x 3 RGB uint8) that hold no row to follow: half training frames turned by
+    90 degrees (the rows run across the view), half synthetic noise and textures."""
+    import cv2
+
+    from ..evaluation.norow import _MAKERS, SYNTHETIC_KINDS
+
+    size = data.images.shape[1]
+    out = np.empty((n, size, size, 3), np.uint8)
+    for k in range(n):
+        if k % 2 == 0:
+            img = data.images[int(rng.integers(len(data.images)))]
+            out[k] = np.rot90(img, 1 if rng.random() < 0.5 else 3)
+        else:
+            bgr = _MAKERS[SYNTHETIC_KINDS[int(rng.integers(len(SYNTHETIC_KINDS)))]](rng)
+            out[k] = cv2.cvtColor(cv2.resize(bgr, (size, size), interpolation=cv2.INTER_AREA),
+                                  cv2.COLOR_BGR2RGB)
+    return out
+
+
+def _batch(data, idx, rng, cfg: TrainConfig, out_size: int, negatives=None):
     xs, ys = [], []
+    n = len(data.images)
     for i in idx:
-        img, lab = augment(data.images[i], data.labels[i], rng, cfg.augment)
+        if i >= n:
+            img, lab = augment(negatives[i - n], np.zeros(negatives.shape[1:3], np.uint8), rng, cfg.augment)
+        else:
+            img, lab = augment(data.images[i], data.labels[i], rng, cfg.augment)
         xs.append(img)
         ys.append(target_at(lab, out_size))
     x = torch.from_numpy(to_tensor(np.stack(xs), cfg.model.norm))
@@ -152,7 +179,7 @@ def train(cfg: TrainConfig, resume: bool = False, log=print) -> dict:
     log(f"training images: {len(data.images)} from {cfg.data}")
     val = Validator(cfg.val, cfg.model.input_size, norm=cfg.model.norm)
     log(f"validation images: {len(val.cache.images)} from {cfg.val}")
-    steps = math.ceil(len(data.images) / cfg.batch_size)
+    steps = math.ceil(len(data.images) * (1 + cfg.negatives) / cfg.batch_size)
     total_steps, done_steps = cfg.epochs * steps, start_epoch * steps
     t_start = time.monotonic() - (history[-1]["elapsed_s"] if history else 0.0)
 
@@ -169,10 +196,11 @@ def train(cfg: TrainConfig, resume: bool = False, log=print) -> dict:
     for epoch in range(start_epoch, cfg.epochs):
         model.train()
         losses = []
-        bar = tqdm(list(batches(len(data.images), cfg.batch_size, rng)),
+        negatives = negative_images(data, round(cfg.negatives * len(data.images)), rng)
+        bar = tqdm(list(batches(len(data.images) + len(negatives), cfg.batch_size, rng)),
                    desc=f"epoch {epoch + 1}/{cfg.epochs}")
         for idx in bar:
-            x, y = _batch(data, idx, rng, cfg, cfg.model.output_size)
+            x, y = _batch(data, idx, rng, cfg, cfg.model.output_size, negatives)
             loss = loss_fn(model(x), y, cfg)
             opt.zero_grad()
             loss.backward()
