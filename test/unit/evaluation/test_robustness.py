@@ -1,0 +1,89 @@
+"""Shift suite, shift benchmark and the no-row set."""
+
+import json
+
+import numpy as np
+import pytest
+
+from croprow_ros1.evaluation.ground_truth import binarize_label, central_row_from_label, load_label
+from croprow_ros1.evaluation.norow import make_no_row_set, score_no_row
+from croprow_ros1.evaluation.robustness import run_robustness, subsample
+from croprow_ros1.evaluation.shifts import SHIFTS, apply_shift
+from croprow_ros1.perception.baseline_exg import detect_exg
+from croprow_ros1.perception.imageio import list_images, read_color
+
+
+def _pair(crdld_dir):
+    img = list_images(crdld_dir / "image")[0]
+    lab = binarize_label(load_label(list_images(crdld_dir / "label")[0]))
+    return read_color(img), lab
+
+
+@pytest.mark.parametrize("name", list(SHIFTS))
+def test_every_shift_at_every_severity(crdld_dir, name):
+    bgr, lab = _pair(crdld_dir)
+    prev = 0.0
+    for sev in (1, 2, 3):
+        img, lab2 = apply_shift(name, sev, bgr, lab, np.random.default_rng(0))
+        assert img.dtype == np.uint8 and img.ndim == 3 and img.shape[2] == 3
+        assert lab2.shape == lab.shape
+        if SHIFTS[name].kind != "geometric":
+            assert lab2 is lab  # photometric and optical shifts leave the label
+        if img.shape == bgr.shape:
+            change = float(np.abs(img.astype(float) - bgr).mean())
+            assert change > 0.5  # it does something
+            if SHIFTS[name].kind != "geometric" and name not in ("low_light", "shadows"):
+                assert change >= prev - 0.5  # and more at a higher severity
+            prev = change
+    with pytest.raises(ValueError):
+        apply_shift(name, 4, bgr, lab, np.random.default_rng(0))
+    with pytest.raises(ValueError):
+        apply_shift("nope", 1, bgr, lab, np.random.default_rng(0))
+
+
+def test_geometric_shifts_move_the_ground_truth(crdld_dir):
+    bgr, lab = _pair(crdld_dir)
+    gt = central_row_from_label(lab)
+    _, lab2 = apply_shift("camera_roll", 3, bgr, lab, np.random.default_rng(0))
+    gt2 = central_row_from_label(lab2)
+    assert abs(gt2.theta_deg - gt.theta_deg) > 3.0
+
+
+def test_subsample():
+    assert subsample(list(range(10)), None) == list(range(10))
+    assert subsample(list(range(10)), 3) == [0, 4, 9]
+    with pytest.raises(ValueError):
+        subsample(list(range(10)), 0)
+
+
+def test_robustness_run_writes_tables_and_plot(crdld_dir, tmp_path):
+    res = run_robustness(crdld_dir, lambda bgr: detect_exg(bgr), tmp_path,
+                         shifts=["contrast", "camera_roll"], severities=(1, 3), n=3, progress=False,
+                         description="exg")
+    for f in ("per_image.csv", "results.json", "table.md", "robustness.png"):
+        assert (tmp_path / f).stat().st_size > 0
+    assert res["n_images"] == 3 and set(res["shifts"]) == {"contrast", "camera_roll"}
+    assert set(res["summary"]) == {"1", "3"}
+    assert json.loads((tmp_path / "results.json").read_text())["clean"]["n"] == 3
+    assert "| contrast |" in (tmp_path / "table.md").read_text()
+    with pytest.raises(ValueError):
+        run_robustness(crdld_dir, detect_exg, tmp_path, shifts=["nope"])
+
+
+def test_robustness_counts_a_blind_detector_as_failing(crdld_dir, tmp_path):
+    from croprow_ros1.perception.detection import RowDetection
+
+    res = run_robustness(crdld_dir, lambda bgr: RowDetection.invalid(), tmp_path, shifts=["jpeg"],
+                         severities=(2,), n=2, progress=False)
+    assert res["clean"]["failures"] == 1.0 and res["shifts"]["jpeg"]["2"]["failures"] == 1.0
+
+
+def test_no_row_set_and_score(crdld_dir, tmp_path):
+    paths = make_no_row_set(tmp_path / "nr", crdld_dir / "image", n_per_kind=1, seed=1)
+    assert len(paths) == 8 and all(p.stat().st_size > 0 for p in paths)
+    from croprow_ros1.perception.detection import RowDetection
+
+    always = score_no_row(lambda bgr: RowDetection.from_points(250, 0, 260, 511, confidence=0.3),
+                          tmp_path / "nr", thresholds=(0.0, 0.5))
+    assert always["share_valid_at_or_above"] == {"0": 1.0, "0.5": 0.0}
+    assert always["per_kind"]["rot90"] == {"n": 1, "valid": 1}

@@ -1,0 +1,87 @@
+"""Per-image channel standardisation and the stronger augmentation (labels follow the geometry)."""
+
+import numpy as np
+import pytest
+
+from croprow_ros1.evaluation.ground_truth import central_row_from_label
+from croprow_ros1.perception.imageio import list_images, read_color, read_gray
+from croprow_ros1.segmentation import preprocess as pp
+from croprow_ros1.segmentation.dataset import AugmentParams, augment, load_crdld
+from croprow_ros1.segmentation.model import UNetConfig
+
+
+def test_image_norm_removes_white_balance_exposure_and_contrast(crdld_dir):
+    bgr = read_color(list_images(crdld_dir / "image")[0])
+    rgb = pp.resize_rgb(bgr, 256).astype(np.float32)
+    shifted = np.clip((rgb - rgb.mean((0, 1))) * [0.5, 0.6, 0.4] + [150, 120, 60], 0, 255)  # cast + flat
+    a, b = pp.to_tensor(rgb, "image"), pp.to_tensor(shifted, "image")
+    assert np.abs(a - b).mean() < 0.05
+    # the fixed norm keeps the shift: the network would see other colours
+    assert np.abs(pp.to_tensor(rgb, "fixed") - pp.to_tensor(shifted, "fixed")).mean() > 0.3
+    # standardised to CRDLD's channel statistics
+    z = pp.standardize_channels(rgb)
+    assert np.allclose(z.mean((0, 1)), pp.CRDLD_MEAN, atol=0.5)
+    assert np.allclose(z.std((0, 1)), pp.CRDLD_STD, atol=0.5)
+
+
+def test_image_norm_does_not_stretch_a_flat_image():
+    flat = np.full((64, 64, 3), 90.0) + np.random.default_rng(0).normal(0, 1, (64, 64, 3))
+    z = pp.standardize_channels(flat)
+    assert z.std() < 40.0 / pp.MIN_CHANNEL_STD * 1.5  # noise sd 1 stretched by at most 40 / MIN_STD
+    assert np.isfinite(z).all()
+    assert np.isfinite(pp.standardize_channels(np.zeros((8, 8, 3)))).all()
+
+
+def test_norm_in_config_and_old_models_read_as_fixed(tmp_path):
+    import torch
+
+    from croprow_ros1.segmentation.export import load_checkpoint
+    from croprow_ros1.segmentation.model import UNet
+
+    assert UNetConfig().norm == "image"
+    with pytest.raises(ValueError):
+        UNetConfig(norm="other")
+    with pytest.raises(ValueError):
+        pp.to_tensor(np.zeros((8, 8, 3), np.uint8), "other")
+    cfg = UNetConfig(base_width=4, depth=2, input_size=64)
+    old = {k: v for k, v in cfg.to_dict().items() if k != "norm"}  # a checkpoint from before the norm
+    torch.save({"model": UNet(cfg).state_dict(), "config": old}, tmp_path / "old.pt")
+    model, _ = load_checkpoint(tmp_path / "old.pt")
+    assert model.config.norm == "fixed"
+
+
+def test_augmentation_moves_the_label_with_the_image(crdld_dir):
+    data = load_crdld([crdld_dir], 256)
+    rng = np.random.default_rng(3)
+    only_geometry = AugmentParams(hflip=0.0, camera=1.0, affine=0.0, line_width=0.0, clean=1.0, blur=0.0,
+                                  resolution=0.0, jpeg=0.0, noise=0.0)
+    for i in range(len(data.images)):
+        img, lab = augment(data.images[i], data.labels[i], rng, only_geometry)
+        assert img.shape == (256, 256, 3) and lab.shape == (256, 256)
+        assert 0 <= lab.min() and lab.max() <= 1 and np.isfinite(img).all()
+        # the label still marks the crop rows: the image is greener on the label's lines
+        on, off = lab > 0.5, lab < 0.05
+        exg = 2 * img[..., 1] - img[..., 0] - img[..., 2]
+        assert exg[on].mean() > exg[off].mean()
+    full = AugmentParams()
+    for _ in range(20):
+        img, lab = augment(data.images[0], data.labels[0], rng, full)
+        assert img.dtype == np.float32 and 0 <= img.min() and img.max() <= 255
+
+
+def test_camera_homography_identity_and_label_row_moves(crdld_dir):
+    import cv2
+
+    from croprow_ros1.evaluation.camera import camera_homography, max_tilt_up_deg, warp_camera
+
+    assert np.allclose(camera_homography(512), np.eye(3), atol=1e-9)
+    with pytest.raises(ValueError):
+        camera_homography(512, tilt_deg=-(max_tilt_up_deg() + 1))
+    with pytest.raises(ValueError):
+        camera_homography(512, height_scale=0)
+    lab = read_gray(list_images(crdld_dir / "label")[0])
+    lab = (cv2.resize(lab, (512, 512), interpolation=cv2.INTER_NEAREST) > 127).astype(np.uint8)
+    gt = central_row_from_label(lab)
+    rolled = warp_camera(lab.astype(np.float32), camera_homography(512, roll_deg=6.0)) > 0.5
+    gt_r = central_row_from_label(rolled.astype(np.uint8))
+    assert abs(gt_r.theta_deg - gt.theta_deg) > 2.0  # the row turned with the camera
