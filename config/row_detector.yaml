@@ -42,3 +42,9 @@ eor_band_start: 0.4
 eor_band_end: 0.6
 # Frames without an anchor shift (n = 0) after which the filter forgets its value. [frames, >= 1]
 eor_reset_after: 5
+
+# Row tracking over frames (croprow_ros1.perception.tracking): the published row is the tracked
+# one (the row being followed), raw_* the frame's own scan. [bool]
+track: true
+# A frame's row continues the track when both its ends lie this close to the track. [scan px, > 0]
+track_gate_px: 40.0

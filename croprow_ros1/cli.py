@@ -10,7 +10,8 @@ import sys
 from pathlib import Path
 
 CSV_HEADER = ["image", "valid", "anchor_x", "anchor_y", "bottom_x", "bottom_y", "theta_deg",
-              "offset_px", "shifts", "eor_y", "confidence"]
+              "offset_px", "shifts", "eor_y", "confidence", "tracked", "raw_valid", "raw_bottom_x",
+              "eor_detected"]
 
 
 def _fmt(v: float) -> str:
@@ -64,21 +65,51 @@ def _detect_fn(a, perception):
     return detect
 
 
+def _sequence_fn(a, perception):
+    """--sequence: image path -> (mask, RowDetection) through the stateful RowPerception (end-of-row
+    filter and row tracking, as the row_detector node), frames in sorted order."""
+    from .perception.imageio import find_by_stem, read_color, read_gray
+    from .perception.pipeline import PerceptionConfig, RowPerception
+    from .perception.tracking import TrackParams
+
+    track = None if a.no_track else TrackParams()
+    if perception is None:  # --masks: the scan on mask files, no segmenter
+        from .evaluation.ground_truth import binarize_label
+
+        perception = RowPerception(PerceptionConfig(detector="exg", scan=_scan_params(a), track=track))
+
+        def detect(path: Path):
+            mpath = find_by_stem(a.masks, path.stem)
+            if mpath is None:
+                raise FileNotFoundError(f"no mask for {path.name} in {a.masks}")
+            mask = binarize_label(read_gray(mpath)).astype("float32")
+            return mask, perception.process_mask(mask)
+
+        return detect
+    perception.config.track = track
+    from .perception.tracking import RowTracker
+
+    perception.tracker = RowTracker(track) if track is not None else None
+    return lambda path: perception.process(read_color(path))
+
+
 def _cmd_detect(a) -> int:
     from .perception.detection import RowDetection
     from .perception.imageio import list_images, read_color
     from .perception.overlay import draw_overlay
+    from .perception.tracking import sequence_stats
 
     images = list_images(a.images)
     if not images:
         raise FileNotFoundError(f"no images in {a.images}")
     perception = _perception(a)
-    detect = _detect_fn(a, perception)
+    detect = _sequence_fn(a, perception) if a.sequence else _detect_fn(a, perception)
     out = Path(a.out)
     out.parent.mkdir(parents=True, exist_ok=True)
     if a.overlays:
         Path(a.overlays).mkdir(parents=True, exist_ok=True)
     n_valid = 0
+    raw_bottoms, bottoms = [], []
     with out.open("w", newline="") as f:
         w = csv.writer(f)
         w.writerow(CSV_HEADER)
@@ -89,10 +120,15 @@ def _cmd_detect(a) -> int:
             except (ValueError, FileNotFoundError) as exc:
                 print(f"warning: {path.name}: {exc}", file=sys.stderr)
                 det = RowDetection.invalid()
+            if not a.sequence:  # one frame on its own: the row is the frame's own scan
+                det.raw_valid, det.raw_anchor_x, det.raw_bottom_x = det.valid, det.anchor_x, det.bottom_x
             n_valid += det.valid
+            bottoms.append(det.bottom_x if det.valid else math.nan)
+            raw_bottoms.append(det.raw_bottom_x if det.raw_valid else math.nan)
             w.writerow([path.name, int(det.valid), _fmt(det.anchor_x), _fmt(det.anchor_y), _fmt(det.bottom_x),
                         _fmt(det.bottom_y), _fmt(det.theta_deg), _fmt(det.offset_px), det.shifts,
-                        _fmt(det.eor_raw), f"{det.confidence:.3f}"])
+                        _fmt(det.eor_raw), f"{det.confidence:.3f}", int(det.tracked), int(det.raw_valid),
+                        _fmt(det.raw_bottom_x), int(det.eor_detected)])
             if a.overlays:
                 try:
                     bgr = read_color(path)
@@ -103,6 +139,12 @@ def _cmd_detect(a) -> int:
                 cv2.imwrite(str(Path(a.overlays) / f"{path.stem}.png"),
                             draw_overlay(bgr, mask, det, _scan_params(a)))
     print(f"{len(images)} images, {n_valid} with a row -> {out}")
+    if a.sequence:
+        for name, b in (("frame's own scan", raw_bottoms), ("tracked row", bottoms)):
+            s = sequence_stats(b, a.jump_px)
+            print(f"{name}: {s['frames_with_row']} frames with a row, {s['jumps']} of {s['pairs']} "
+                  f"neighbouring pairs with a bottom-point jump > {a.jump_px:g} px, frame-to-frame "
+                  f"change median {s['median_step_px']:.1f} px, p95 {s['p95_step_px']:.1f} px")
     return 0
 
 
@@ -243,6 +285,12 @@ def build_parser() -> argparse.ArgumentParser:
     detector_args(d)
     d.add_argument("--out", required=True, help="CSV file")
     d.add_argument("--overlays", help="folder for overlay PNGs")
+    d.add_argument("--sequence", action="store_true",
+                   help="the sorted folder is consecutive frames of one camera: end-of-row filter and "
+                        "row tracking as in the row_detector node; prints flips and jitter")
+    d.add_argument("--no-track", action="store_true", help="with --sequence: no row tracking")
+    d.add_argument("--jump-px", type=float, default=100.0,
+                   help="with --sequence: a bottom-point change above this between frames is a flip [px]")
     d.set_defaults(func=_cmd_detect)
 
     v = sub.add_parser("evaluate", help="epsilon score of a detector on a CRDLD-layout folder")

@@ -46,6 +46,16 @@ float32 line_score
 # Detection confidence in [0, 1] (0 when invalid): dimensionless.
 float32 confidence
 
+# Row tracking over frames (croprow_ros1.perception.tracking). The row above (valid, anchor,
+# bottom, heading, offset, confidence) is the TRACKED row: the row being followed, kept from
+# frame to frame by a gated filter; it is what the controller steers by. tracked: true when
+# that row continues the followed row's track. raw_*: this frame's own triangle scan (NaN /
+# false when it found no row), for debugging and evaluation.
+bool tracked
+bool raw_valid
+float32 raw_anchor_x
+float32 raw_bottom_x
+
 # Scan-space size in pixels (normally 512 x 512).
 uint32 width
 uint32 height

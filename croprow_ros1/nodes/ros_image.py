@@ -176,6 +176,10 @@ def detection_to_msg(det, header=None):
     msg.anchor_score = _f(det.anchor_score)
     msg.line_score = _f(det.line_score)
     msg.confidence = _f(det.confidence)
+    msg.tracked = bool(det.tracked)
+    msg.raw_valid = bool(det.raw_valid)
+    msg.raw_anchor_x = _f(det.raw_anchor_x)
+    msg.raw_bottom_x = _f(det.raw_bottom_x)
     msg.width = int(det.width)
     msg.height = int(det.height)
     return msg
@@ -191,5 +195,6 @@ def msg_to_detection(msg):
         offset_px=msg.lateral_offset_px, shifts=int(msg.shifts),
         eor_detected=bool(msg.eor_detected), eor_raw=msg.eor_raw, eor_filtered=msg.eor_filtered,
         anchor_score=msg.anchor_score, line_score=msg.line_score, confidence=msg.confidence,
-        width=int(msg.width), height=int(msg.height),
+        tracked=bool(msg.tracked), raw_valid=bool(msg.raw_valid), raw_anchor_x=msg.raw_anchor_x,
+        raw_bottom_x=msg.raw_bottom_x, width=int(msg.width), height=int(msg.height),
     )

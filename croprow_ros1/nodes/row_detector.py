@@ -24,6 +24,7 @@ from croprow_ros1.perception.eor import EorParams
 from croprow_ros1.perception.overlay import draw_overlay
 from croprow_ros1.perception.pipeline import UNET_REFINE_PX
 from croprow_ros1.perception.scan import ScanParams
+from croprow_ros1.perception.tracking import TrackParams
 
 DETECTORS = ('exg', 'unet', 'mask')
 BACKENDS = ('onnx', 'torch')
@@ -52,6 +53,10 @@ class RowDetectorParams:
     eor_band_start: float = 0.4      # exit band start [fraction of H], [0, 1)
     eor_band_end: float = 0.6        # exit band end [fraction of H], (band_start, 1]
     eor_reset_after: int = 5         # frames with n = 0 after which the EOR filter forgets, >= 1
+    track: bool = True               # follow the same row over frames (perception.tracking); the
+    #                                  published row is the tracked one, raw_* the frame's own scan
+    track_gate_px: float = TrackParams.gate_px  # a frame's row continues the track when both ends
+    #                                  are this close to it [scan px], > 0
 
     def __post_init__(self):
         if self.detector not in DETECTORS:
@@ -69,7 +74,8 @@ class RowDetectorParams:
                              'roi_scale/anchor_threshold/max_shifts/eor_method/anchor_peaks/'
                              'refine_px'),
                             (self.eor_params, 'eor_alpha/eor_band_start/eor_band_end/'
-                                              'eor_reset_after')):
+                                              'eor_reset_after'),
+                            (self.track_params, 'track_gate_px')):
             try:
                 make()
             except ValueError as exc:
@@ -84,13 +90,17 @@ class RowDetectorParams:
         return EorParams(alpha=self.eor_alpha, band_start=self.eor_band_start,
                          band_end=self.eor_band_end, reset_after=self.eor_reset_after)
 
+    def track_params(self) -> TrackParams | None:
+        return TrackParams(gate_px=self.track_gate_px) if self.track else None
+
     def perception_config(self):
         from croprow_ros1.perception.pipeline import PerceptionConfig
 
         # 'mask' runs only the scan: a perception without a segmenter ('exg' loads none).
         return PerceptionConfig(detector='unet' if self.detector == 'unet' else 'exg',
                                 model=self.model or None, backend=self.backend,
-                                threads=self.threads, scan=self.scan_params())
+                                threads=self.threads, scan=self.scan_params(),
+                                track=self.track_params())
 
     @property
     def input_topic(self) -> str:
@@ -119,7 +129,7 @@ class RowDetector:
         return self.perception.eor
 
     def reset(self) -> None:
-        """Forget the end-of-row state (between rows)."""
+        """Forget the end-of-row state and the row track (between rows)."""
         with self._lock:
             self.perception.reset()
 
@@ -176,7 +186,7 @@ class RowDetectorNode:
         from std_srvs.srv import EmptyResponse
 
         self.core.reset()
-        self._rospy.loginfo('row_detector: end-of-row filter reset')
+        self._rospy.loginfo('row_detector: end-of-row filter and row track reset')
         return EmptyResponse()
 
     def callback(self, msg):

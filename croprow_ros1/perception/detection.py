@@ -33,6 +33,12 @@ class RowDetection:
     confidence: float = 0.0
     width: int = SCAN_SIZE
     height: int = SCAN_SIZE
+    # Row tracking (perception.tracking): ``tracked`` when this row continues the followed row's
+    # track; raw_*: the frame's own scan (what the triangle scan alone found in this frame).
+    tracked: bool = False
+    raw_valid: bool = False
+    raw_anchor_x: float = math.nan
+    raw_bottom_x: float = math.nan
 
     @property
     def theta_deg(self) -> float:

@@ -10,6 +10,7 @@ import numpy as np
 from .detection import RowDetection
 from .eor import EndOfRowFilter, EorParams
 from .scan import ScanParams, prepare_mask, triangle_scan
+from .tracking import RowTracker, TrackParams
 
 DETECTORS = ("unet", "exg")
 
@@ -29,6 +30,7 @@ class PerceptionConfig:
     backend: str = "onnx"             # "onnx" (default) or "torch"
     threads: int = 2                  # inference threads
     scan: ScanParams = field(default_factory=lambda: ScanParams(refine_px=UNET_REFINE_PX))
+    track: TrackParams | None = field(default_factory=TrackParams)  # None: every frame on its own
 
     def __post_init__(self):
         if self.detector not in DETECTORS:
@@ -46,6 +48,7 @@ class RowPerception:
 
             self.segmenter = load_segmenter(cfg.model, cfg.backend, cfg.threads)
         self.eor = EndOfRowFilter(eor)
+        self.tracker = RowTracker(cfg.track) if cfg.track is not None else None
 
     def detect_image(self, bgr: np.ndarray) -> tuple[np.ndarray, RowDetection]:
         """One frame, no sequence state: (mask, detection)."""
@@ -60,17 +63,26 @@ class RowPerception:
     def detect_mask(self, mask: np.ndarray) -> RowDetection:
         return triangle_scan(mask, self.config.scan)
 
+    def _track(self, mask: np.ndarray, det: RowDetection) -> RowDetection:
+        det = self.eor.update(det)
+        if self.tracker is None:
+            return det
+        return self.tracker.update(prepare_mask(mask), det)
+
     def process(self, bgr: np.ndarray) -> tuple[np.ndarray, RowDetection]:
-        """One frame of a sequence: detection plus the filtered end of row."""
+        """One frame of a sequence: the filtered end of row and the tracked row (raw_*: this
+        frame's own scan)."""
         mask, det = self.detect_image(bgr)
-        return mask, self.eor.update(det)
+        return mask, self._track(mask, det)
 
     def process_mask(self, mask: np.ndarray) -> RowDetection:
-        return self.eor.update(self.detect_mask(mask))
+        return self._track(mask, self.detect_mask(mask))
 
     def reset(self) -> None:
-        """Forget the end-of-row state (call between rows)."""
+        """Forget the end-of-row state and the row track (call between rows)."""
         self.eor.reset()
+        if self.tracker is not None:
+            self.tracker.reset()
 
 
 def model_description(perception: RowPerception) -> str:

@@ -19,8 +19,12 @@ from tqdm import tqdm
 from .. import SCAN_SIZE
 from ..evaluation.ground_truth import extract_lines
 from ..perception.imageio import list_images, read_color
-from ..perception.scan import triangle_scan
+from ..perception.scan import ScanParams, triangle_scan
 from .infer import load_segmenter
+
+#: Pseudo-labels judge the whole mask, not a row to steer by: a central row that starts below
+#: every anchor band (the scan's fallback row, shifts = 3) is kept as the paper's scan keeps it.
+_SCAN = ScanParams(fallback_valid=True)
 
 
 @dataclass(frozen=True)
@@ -38,14 +42,14 @@ class PseudoLabelParams:
 
 def pseudo_label(prob: np.ndarray, prob_flipped_back: np.ndarray, p: PseudoLabelParams):
     """(label 512x512 uint8 or None, reason) from a prediction and its un-mirrored flip twin."""
-    det_a, det_b = triangle_scan(prob), triangle_scan(prob_flipped_back)
+    det_a, det_b = triangle_scan(prob, _SCAN), triangle_scan(prob_flipped_back, _SCAN)
     if not (det_a.valid and det_b.valid):
         return None, "no row"
     if (abs(det_a.theta_deg - det_b.theta_deg) > p.max_flip_theta_deg
             or abs(det_a.bottom_x - det_b.bottom_x) > p.max_flip_offset_px):
         return None, "flip disagreement"
     mean = 0.5 * (prob + prob_flipped_back)
-    det = triangle_scan(mean)
+    det = triangle_scan(mean, _SCAN)
     if not det.valid or det.confidence < p.min_confidence:
         return None, "low confidence"
     binary = (mean >= p.threshold).astype(np.uint8)

@@ -23,7 +23,8 @@ def test_detect_on_label_masks(crdld_dir, tmp_path):
                  "--out", str(out), "--overlays", str(tmp_path / "ov")]) == 0
     header, rows = _rows(out)
     assert header == CSV_HEADER == ["image", "valid", "anchor_x", "anchor_y", "bottom_x", "bottom_y",
-                                    "theta_deg", "offset_px", "shifts", "eor_y", "confidence"]
+                                    "theta_deg", "offset_px", "shifts", "eor_y", "confidence", "tracked",
+                                    "raw_valid", "raw_bottom_x", "eor_detected"]
     assert len(rows) == 8 and all(r[1] == "1" for r in rows)
     assert all(0.0 < float(r[10]) <= 1.0 for r in rows)
     for r in rows:
@@ -90,3 +91,18 @@ def test_console_entry_point_help():
     assert r.returncode == 0
     for cmd in ("detect", "evaluate", "bench", "train", "export"):
         assert cmd in r.stdout
+
+
+def test_detect_sequence_tracks_and_reports_flips(crdld_dir, tmp_path, capsys):
+    out = tmp_path / "s.csv"
+    assert main(["detect", "--images", str(crdld_dir / "image"), "--masks", str(crdld_dir / "label"),
+                 "--out", str(out), "--sequence"]) == 0
+    printed = capsys.readouterr().out
+    assert "frame's own scan:" in printed and "tracked row:" in printed
+    header, rows = _rows(out)
+    assert len(rows) == 8 and rows[0][header.index("tracked")] == "1"
+    assert all(r[header.index("raw_valid")] == "1" for r in rows)
+    assert main(["detect", "--images", str(crdld_dir / "image"), "--masks", str(crdld_dir / "label"),
+                 "--out", str(out), "--sequence", "--no-track"]) == 0
+    header, rows = _rows(out)
+    assert all(r[header.index("tracked")] == "0" for r in rows)

@@ -1,0 +1,182 @@
+"""Keep following the same row over frames: a gated filter on the followed row's line.
+
+The triangle scan decides every frame on its own; when two rows are about equally central its
+choice can flip between them from one frame to the next. ``RowTracker`` holds the row being
+followed as a line (its x at the top, y = 0, and at the bottom, y = H - 1, of the scan space)
+with a scalar Kalman filter on each end (constant position, process noise ``process_px`` per
+frame, measurement noise ``measurement_px``). Each frame:
+
+1. the frame's own row is accepted when both of its ends lie within ``gate_px`` of the track;
+2. otherwise the mask is searched again near the tracked line (both ends within
+   ``search_px``); the strongest line there is the measurement when its line score reaches
+   ``min_score_ratio`` of the frame's row (the same row is still there, only less central);
+3. otherwise the frame has no measurement: the output row is invalid (nothing is extrapolated),
+   and after ``switch_after`` consecutive frames whose own row lies elsewhere the track moves to
+   that row (the robot really is at another row), after ``max_coast`` frames without any row the
+   track ends.
+
+The track ends on ``reset()`` (the ``~reset`` service between rows) and at the end of a row (the
+end-of-row filter fires, or no anchor band holds a row: shifts = 3). The tracked row is what the
+controller steers by; the frame's own scan stays in the detection's ``raw_*`` fields.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from .. import SCAN_SIZE
+from .detection import RowDetection
+from .scan import SHIFTS_ALL_FAILED, _refine
+
+
+@dataclass(frozen=True)
+class TrackParams:
+    """Row-tracking parameters (scan-space pixels, frames)."""
+
+    gate_px: float = 40.0          # a frame's row is the tracked row when both ends are this close [px]
+    search_px: float = 36.0        # re-scan both ends this far around the tracked line [px]
+    search_step_px: float = 3.0    # grid step of that re-scan [px]
+    min_score_ratio: float = 0.6   # the re-scanned line needs this share of the frame row's line score
+    process_px: float = 8.0        # process noise per frame (how far a row may move) [px]
+    measurement_px: float = 4.0    # measurement noise of a row's end [px]
+    switch_after: int = 6          # frames with the frame's row elsewhere before the track moves there
+    max_coast: int = 5             # frames without a row before the track ends
+    refine_px: float = 4.0         # refit of a re-scanned row (as the scan's refine_px) [px]
+
+    def __post_init__(self):
+        for name in ("gate_px", "search_px", "search_step_px", "process_px", "measurement_px"):
+            v = getattr(self, name)
+            if not (math.isfinite(v) and v > 0):
+                raise ValueError(f"{name} must be a finite number > 0, got {v}")
+        if not 0.0 < self.min_score_ratio <= 1.0:
+            raise ValueError(f"min_score_ratio must be in (0, 1], got {self.min_score_ratio}")
+        if self.switch_after < 1 or self.max_coast < 0:
+            raise ValueError("need switch_after >= 1 and max_coast >= 0")
+        if self.refine_px < 0:
+            raise ValueError(f"refine_px must be >= 0, got {self.refine_px}")
+
+
+_SAMPLE_ROWS = np.arange(0, SCAN_SIZE, 4, dtype=np.int32)
+
+
+def search_line(mask: np.ndarray, top_x: float, bottom_x: float, half_width: float,
+                step: float) -> tuple[float, float, float]:
+    """Strongest straight line near (top_x at y = 0, bottom_x at y = H - 1): (top, bottom, line sum).
+
+    Both ends range over +-half_width in steps of ``step``; the line sum is over every 4th image
+    row, scaled to the full height (comparable with the scan's ``line_score``).
+    """
+    offs = np.arange(-half_width, half_width + 1e-6, step, dtype=np.float32)
+    tops = top_x + offs
+    bots = bottom_x + offs
+    t = (_SAMPLE_ROWS / (SCAN_SIZE - 1)).astype(np.float32)
+    # x(y) for every (top, bottom) pair: T x B x rows
+    xs = tops[:, None, None] * (1 - t)[None, None, :] + bots[None, :, None] * t[None, None, :]
+    xi = np.rint(xs).astype(np.int64)
+    inside = (xi >= 0) & (xi < SCAN_SIZE)
+    np.clip(xi, 0, SCAN_SIZE - 1, out=xi)
+    vals = mask[_SAMPLE_ROWS[None, None, :], xi] * inside
+    sums = vals.sum(axis=2) * (SCAN_SIZE / len(_SAMPLE_ROWS))
+    i, j = np.unravel_index(int(np.argmax(sums)), sums.shape)
+    return float(tops[i]), float(bots[j]), float(sums[i, j])
+
+
+class RowTracker:
+    """Gated filter on the followed row's line; ``update(mask, det)`` returns the tracked row."""
+
+    def __init__(self, params: TrackParams | None = None):
+        self.params = params or TrackParams()
+        self.reset()
+
+    def reset(self) -> None:
+        self.state: np.ndarray | None = None   # [top_x, bottom_x]
+        self.var = np.zeros(2)
+        self.misses = 0
+        self.elsewhere = 0
+        self.age = 0
+
+    @property
+    def active(self) -> bool:
+        return self.state is not None
+
+    def _start(self, det: RowDetection) -> None:
+        self.state = np.array([det.anchor_x, det.bottom_x], float)
+        self.var = np.full(2, self.params.measurement_px ** 2)
+        self.misses = self.elsewhere = 0
+        self.age = 1
+
+    def _within(self, top: float, bottom: float, gate: float) -> bool:
+        return abs(top - self.state[0]) <= gate and abs(bottom - self.state[1]) <= gate
+
+    def _correct(self, top: float, bottom: float) -> None:
+        r2 = self.params.measurement_px ** 2
+        k = self.var / (self.var + r2)
+        self.state = self.state + k * (np.array([top, bottom]) - self.state)
+        self.var = (1 - k) * self.var
+        self.misses = self.elsewhere = 0
+        self.age += 1
+
+    def update(self, mask: np.ndarray | None, det: RowDetection) -> RowDetection:
+        """The tracked row for this frame (``det`` is the frame's own scan, end-of-row filtered)."""
+        p = self.params
+        raw = dict(raw_valid=bool(det.valid), raw_anchor_x=det.anchor_x if det.valid else math.nan,
+                   raw_bottom_x=det.bottom_x if det.valid else math.nan)
+        if det.eor_detected or det.shifts == SHIFTS_ALL_FAILED:
+            self.reset()  # end of the row: the next row starts a new track
+            return replace(det, tracked=False, **raw)
+        if self.state is None:
+            if not det.valid:
+                return replace(det, tracked=False, **raw)
+            self._start(det)
+            return replace(det, tracked=True, **raw)
+        self.var = self.var + p.process_px ** 2  # predict: the row may have moved
+        meas = None
+        if det.valid and self._within(det.anchor_x, det.bottom_x, p.gate_px):
+            meas = (det.anchor_x, det.bottom_x, det.confidence)
+        elif det.valid and mask is not None:  # a row elsewhere: is the tracked one still there?
+            top, bottom, score = search_line(mask, self.state[0], self.state[1], p.search_px,
+                                             p.search_step_px)
+            if det.line_score > 0 and score >= p.min_score_ratio * det.line_score:
+                if p.refine_px > 0:
+                    fit = _refine(mask, top, bottom, p.refine_px)
+                    if fit is not None and self._within(fit[0], fit[1], p.search_px + p.refine_px):
+                        top, bottom = fit
+                meas = (top, bottom, det.confidence * min(1.0, score / det.line_score))
+        if meas is None:
+            self.misses += 1
+            self.elsewhere = self.elsewhere + 1 if det.valid else 0
+            if det.valid and self.elsewhere >= p.switch_after:
+                self._start(det)  # the robot is at another row now
+                return replace(det, tracked=True, **raw)
+            if self.misses > p.max_coast:
+                self.reset()
+            invalid = RowDetection.invalid(shifts=det.shifts, width=det.width, height=det.height,
+                                           anchor_score=det.anchor_score)
+            return replace(invalid, eor_raw=det.eor_raw, eor_filtered=det.eor_filtered,
+                           eor_detected=det.eor_detected, line_score=det.line_score, tracked=False, **raw)
+        self._correct(meas[0], meas[1])
+        top, bottom = float(self.state[0]), float(self.state[1])
+        out = RowDetection.from_points(top, 0.0, bottom, float(det.height - 1), width=det.width,
+                                       height=det.height, shifts=det.shifts, eor_raw=det.eor_raw,
+                                       anchor_score=det.anchor_score, line_score=det.line_score,
+                                       confidence=float(meas[2]), tracked=True, **raw)
+        out.eor_filtered, out.eor_detected = det.eor_filtered, det.eor_detected
+        return out
+
+
+def sequence_stats(bottoms: list[float], jump_px: float = 100.0) -> dict:
+    """Flips and jitter of a row's bottom point over consecutive frames (nan = no row).
+
+    ``jumps``: frame pairs (both with a row) whose bottom points differ by more than jump_px;
+    ``median_step_px`` / ``p95_step_px``: the frame-to-frame change; ``frames_with_row``.
+    """
+    b = np.asarray(bottoms, float)
+    both = np.isfinite(b[1:]) & np.isfinite(b[:-1])
+    steps = np.abs(np.diff(b))[both]
+    return {"frames": int(b.size), "frames_with_row": int(np.isfinite(b).sum()),
+            "pairs": int(both.sum()), "jumps": int((steps > jump_px).sum()),
+            "median_step_px": float(np.median(steps)) if steps.size else math.nan,
+            "p95_step_px": float(np.percentile(steps, 95)) if steps.size else math.nan}
