@@ -28,6 +28,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from .. import SCAN_SIZE
+from ..params import check, param
 from .detection import RowDetection
 from .scan import SHIFTS_ALL_FAILED, _refine
 
@@ -36,27 +37,25 @@ from .scan import SHIFTS_ALL_FAILED, _refine
 class TrackParams:
     """Row-tracking parameters (scan-space pixels, frames)."""
 
-    gate_px: float = 40.0          # a frame's row is the tracked row when both ends are this close [px]
-    search_px: float = 36.0        # re-scan both ends this far around the tracked line [px]
-    search_step_px: float = 3.0    # grid step of that re-scan [px]
-    min_score_ratio: float = 0.6   # the re-scanned line needs this share of the frame row's line score
-    process_px: float = 8.0        # process noise per frame (how far a row may move) [px]
-    measurement_px: float = 4.0    # measurement noise of a row's end [px]
-    switch_after: int = 6          # frames with the frame's row elsewhere before the track moves there
-    max_coast: int = 5             # frames without a row before the track ends
-    refine_px: float = 4.0         # refit of a re-scanned row (as the scan's refine_px) [px]
+    gate_px: float = param(40.0, "a frame's row continues the track when both its ends lie this "
+                                 "close to the track", "px", lo=0.0, lo_open=True)
+    search_px: float = param(36.0, "re-scan both ends of the tracked line this far around it when "
+                                   "the frame's row lies elsewhere", "px", lo=0.0, lo_open=True)
+    search_step_px: float = param(3.0, "grid step of that re-scan", "px", lo=0.0, lo_open=True)
+    min_score_ratio: float = param(0.6, "the re-scanned line needs this share of the frame row's "
+                                        "line score", "-", lo=0.0, hi=1.0, lo_open=True)
+    process_px: float = param(8.0, "process noise per frame (how far a row may move)", "px",
+                              lo=0.0, lo_open=True)
+    measurement_px: float = param(4.0, "measurement noise of a row's end", "px", lo=0.0,
+                                  lo_open=True)
+    switch_after: int = param(6, "frames with the frame's row elsewhere before the track moves "
+                                 "there", "frames", lo=1)
+    max_coast: int = param(5, "frames without a row before the track ends", "frames", lo=0)
+    refine_px: float = param(4.0, "refit band of a re-scanned row (as the scan's refine_px)", "px",
+                             lo=0.0)
 
     def __post_init__(self):
-        for name in ("gate_px", "search_px", "search_step_px", "process_px", "measurement_px"):
-            v = getattr(self, name)
-            if not (math.isfinite(v) and v > 0):
-                raise ValueError(f"{name} must be a finite number > 0, got {v}")
-        if not 0.0 < self.min_score_ratio <= 1.0:
-            raise ValueError(f"min_score_ratio must be in (0, 1], got {self.min_score_ratio}")
-        if self.switch_after < 1 or self.max_coast < 0:
-            raise ValueError("need switch_after >= 1 and max_coast >= 0")
-        if self.refine_px < 0:
-            raise ValueError(f"refine_px must be >= 0, got {self.refine_px}")
+        check(self)
 
 
 _SAMPLE_ROWS = np.arange(0, SCAN_SIZE, 4, dtype=np.int32)
