@@ -185,6 +185,46 @@ def _cmd_robustness(a) -> int:
     return 0
 
 
+def _cmd_no_row(a) -> int:
+    from .evaluation.norow import make_no_row_set, score_no_row
+
+    folder = a.images
+    if folder is None:
+        folder = Path(a.out) / "images"
+        make_no_row_set(folder, a.field_images, n_per_kind=a.n, seed=a.seed)
+    if a.masks is not None:
+        raise ValueError("no-row runs the detector on images: --masks is not supported")
+    perception = _perception(a)
+    res = score_no_row(lambda bgr: perception.detect_image(bgr)[1], folder)
+    Path(a.out).mkdir(parents=True, exist_ok=True)
+    (Path(a.out) / "no_row.json").write_text(json.dumps(res, indent=1))
+    print(f"{res['n']} images without a row ({folder}): {res['valid']} with a valid row")
+    for t, share in res["share_valid_at_or_above"].items():
+        print(f"  valid and confidence >= {t}: {100 * share:.1f} %")
+    print("  per kind (valid / images): " + ", ".join(f"{k} {v['valid']}/{v['n']}"
+                                                     for k, v in res["per_kind"].items()))
+    return 0
+
+
+def _cmd_reliability(a) -> int:
+    from .evaluation.reliability import load_rows, reliability, write_report
+
+    rows = load_rows([Path(d) / "per_image.csv" for d in a.results])
+    no_row = []
+    for path in a.no_row or []:
+        res = json.loads(Path(path).read_text())
+        no_row += [r["confidence"] for r in res["images"] if r["valid"]]
+    res = reliability(rows, no_row)
+    write_report(res, rows, a.out, no_row)
+    print(f"{res['n_valid']} valid rows, {res['n_wrong']} wrong ({res['wrong_rule']}); "
+          f"P(conf right > conf wrong) = {res['auc_right_over_wrong']:.3f}")
+    for t in res["thresholds"]:
+        print(f"  min_confidence {t['min_confidence']:g}: right kept {100 * t['right_kept']:.1f} %, "
+              f"wrong kept {100 * t['wrong_kept']:.1f} %, no-row rows kept {t['no_row_kept']}")
+    print(f"report: {Path(a.out) / 'reliability.md'}, plot: {Path(a.out) / 'reliability.png'}")
+    return 0
+
+
 def _cmd_bench(a) -> int:
     from .evaluation import bench
 
@@ -311,6 +351,22 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--severities", default="1,2,3", help="comma-separated severities (default 1,2,3)")
     r.add_argument("--seed", type=int, default=0, help="places the random parts (cast shadows, noise)")
     r.set_defaults(func=_cmd_robustness)
+
+    nr = sub.add_parser("no-row", help="how often a row is reported on images without rows")
+    nr.add_argument("--out", required=True, help="output folder (images/ when generated, no_row.json)")
+    nr.add_argument("--images", type=Path, help="score this folder instead of generating the set")
+    nr.add_argument("--field-images", type=Path,
+                    help="field frames for the turned and blurred kinds (e.g. CRDLD v1 val/image)")
+    nr.add_argument("--n", type=int, default=8, help="images per kind")
+    nr.add_argument("--seed", type=int, default=0)
+    detector_args(nr)
+    nr.set_defaults(func=_cmd_no_row)
+
+    rl = sub.add_parser("reliability", help="error against confidence from robustness runs")
+    rl.add_argument("--results", nargs="+", required=True, help="croprow robustness output folders")
+    rl.add_argument("--no-row", nargs="*", help="no_row.json files of croprow no-row")
+    rl.add_argument("--out", required=True)
+    rl.set_defaults(func=_cmd_reliability)
 
     b = sub.add_parser("bench", help="benchmark the scan or the whole perception")
     b.add_argument("--stage", choices=("scan", "eor", "arch", "all"), default="all",

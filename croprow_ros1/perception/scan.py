@@ -23,6 +23,10 @@ PAPER_FALLBACK_ANCHOR = 277.0
 #: a quarter of the image height, i.e. a line of a 0/1 mask that is solid over H/4 more rows
 #: than a typical candidate through the triangle ROI [mask px].
 FULL_CONFIDENCE_CONTRAST = SCAN_SIZE / 4.0
+#: Probability at which a row pixel counts as seen, and the half-width of the band around the
+#: row in which it is looked for [px] (confidence support term).
+SUPPORT_LEVEL = 0.5
+SUPPORT_HALF_WIDTH = 3
 #: Confidence factor of a row scanned from the fallback anchor (no band held an anchor, so A is
 #: a guess): half of what the same line would score from a found anchor.
 FALLBACK_CONFIDENCE_FACTOR = 0.5
@@ -63,6 +67,10 @@ class ScanParams:
     peak_min_distance: int = param(12, "anchor peaks closer than this are one peak", "px", lo=1)
     peak_score_ratio: float = param(0.6, "a peak's line must score at least this share of the "
                                          "best line", "-", lo=0.0, hi=1.0, lo_open=True)
+    full_support: float = param(
+        0.5, "confidence = line contrast x min(1, support / full_support); support: the share of "
+             "the image rows below the anchor band where the mask shows the row (>= 0.5 within "
+             "3 px); 0 = contrast only (the first release)", "-", lo=0.0, hi=1.0)
 
     def __post_init__(self):
         check(self)
@@ -199,6 +207,19 @@ def _refine(mask: np.ndarray, ax: float, bx: float, half_width: float) -> tuple[
     return ax, bx
 
 
+def row_support(mask: np.ndarray, top: float, bottom: float, y0: int = 0) -> float:
+    """Share of the image rows y0..H-1 where the mask reaches SUPPORT_LEVEL within
+    SUPPORT_HALF_WIDTH px of the line (top, 0) -> (bottom, H-1)."""
+    ys = _ROW_IDX[y0:]
+    if ys.size == 0:
+        return 0.0
+    xs = np.rint(top + (bottom - top) * _ROWS[y0:] / (SCAN_SIZE - 1)).astype(np.int64)
+    cols = xs[:, None] + np.arange(-SUPPORT_HALF_WIDTH, SUPPORT_HALF_WIDTH + 1)[None, :]
+    inside = (cols >= 0) & (cols < SCAN_SIZE)
+    vals = mask[ys[:, None], np.clip(cols, 0, SCAN_SIZE - 1)] * inside
+    return float((vals.max(axis=1) >= SUPPORT_LEVEL).mean())
+
+
 def _line_scan(m: np.ndarray, anchor: float) -> tuple[float, float, float, float]:
     """Best bottom point P_r for an anchor: (A.x, P_r.x, line sum, confidence in [0, 1])."""
     lo, hi = _candidate_range(anchor)
@@ -249,6 +270,9 @@ def triangle_scan(mask: np.ndarray, params: ScanParams | None = None) -> RowDete
         refined = _refine(m, top, bottom, p.refine_px)
         if refined is not None:
             top, bottom = refined
+    if p.full_support > 0 and confidence > 0:
+        support = row_support(m, top, bottom, min(shifts, p.max_shifts) * h)
+        confidence *= min(1.0, support / p.full_support)
     if (line_score <= 0 or confidence < p.min_confidence
             or (shifts == SHIFTS_ALL_FAILED and not p.fallback_valid)):
         det = RowDetection.invalid(shifts=shifts, anchor_score=anchor_score)

@@ -10,10 +10,10 @@ frame, measurement noise ``measurement_px``). Each frame:
 2. otherwise the mask is searched again near the tracked line (both ends within
    ``search_px``); the strongest line there is the measurement when its line score reaches
    ``min_score_ratio`` of the frame's row (the same row is still there, only less central);
-3. otherwise the frame has no measurement: the output row is invalid (nothing is extrapolated),
-   and after ``switch_after`` consecutive frames whose own row lies elsewhere the track moves to
-   that row (the robot really is at another row), after ``max_coast`` frames without any row the
-   track ends.
+3. otherwise the tracked row is no longer in view: after ``switch_after`` such frames (default
+   1) whose own row lies elsewhere, the track moves to that row (the robot really is at another
+   row); until then the output row is invalid (nothing is extrapolated). After ``max_coast``
+   frames without any row the track ends.
 
 The track ends on ``reset()`` (the ``~reset`` service between rows) and at the end of a row (the
 end-of-row filter fires, or no anchor band holds a row: shifts = 3). The tracked row is what the
@@ -48,8 +48,8 @@ class TrackParams:
                               lo=0.0, lo_open=True)
     measurement_px: float = param(4.0, "measurement noise of a row's end", "px", lo=0.0,
                                   lo_open=True)
-    switch_after: int = param(6, "frames with the frame's row elsewhere before the track moves "
-                                 "there", "frames", lo=1)
+    switch_after: int = param(1, "frames whose row lies elsewhere while the tracked row is not "
+                                 "found near the track before the track moves there", "frames", lo=1)
     max_coast: int = param(5, "frames without a row before the track ends", "frames", lo=0)
     refine_px: float = param(4.0, "refit band of a re-scanned row (as the scan's refine_px)", "px",
                              lo=0.0)

@@ -87,3 +87,31 @@ def test_no_row_set_and_score(crdld_dir, tmp_path):
                           tmp_path / "nr", thresholds=(0.0, 0.5))
     assert always["share_valid_at_or_above"] == {"0": 1.0, "0.5": 0.0}
     assert always["per_kind"]["rot90"] == {"n": 1, "valid": 1}
+
+
+def test_reliability_separates_right_from_wrong_rows(tmp_path):
+    import csv
+
+    from croprow_ros1.evaluation.reliability import load_rows, reliability, write_report
+    from croprow_ros1.evaluation.robustness import FIELDS
+
+    path = tmp_path / "per_image.csv"
+    with open(path, "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=FIELDS)
+        w.writeheader()
+        for i in range(40):  # right rows confident, wrong rows not
+            wrong = i % 4 == 0
+            w.writerow({"shift": "clean", "severity": 0, "image": f"{i}.jpg", "valid": 1,
+                        "confidence": 0.15 if wrong else 0.9, "shifts": 0, "dtheta": 8.0 if wrong else 0.5,
+                        "dp": 80.0 if wrong else 3.0, "failure": 0, "error": ""})
+        w.writerow({"shift": "clean", "severity": 0, "image": "x.jpg", "valid": 0, "confidence": 0,
+                    "shifts": 3, "dtheta": "", "dp": "", "failure": 1, "error": "no detection"})
+    rows = load_rows([path])
+    assert len(rows) == 40 and sum(r["wrong"] for r in rows) == 10
+    res = reliability(rows, no_row=[0.05, 0.35])
+    assert res["auc_right_over_wrong"] == 1.0
+    t = {x["min_confidence"]: x for x in res["thresholds"]}
+    assert t[0.2]["right_kept"] == 1.0 and t[0.2]["wrong_kept"] == 0.0 and t[0.2]["no_row_kept"] == 1
+    write_report(res, rows, tmp_path / "rel", [0.05, 0.35])
+    assert (tmp_path / "rel" / "reliability.png").stat().st_size > 0
+    assert "| 0.2 | 100.0 % | 0.0 % |" in (tmp_path / "rel" / "reliability.md").read_text()

@@ -167,3 +167,13 @@ def test_eor_sequence_from_masks():
     assert seen[0] == 0 and {1, 2, SHIFTS_ALL_FAILED} <= set(seen)
     assert seen == sorted(seen)
     assert triggered_at is not None and 204 <= triggered_at <= 320
+
+
+def test_confidence_falls_with_the_share_of_rows_the_mask_shows():
+    full = draw_rows(256, 250, 190, -250).astype(np.float32)
+    broken = full.copy()
+    broken[np.arange(512) % 64 >= 16] = 0  # the row is seen on a quarter of the image rows
+    c_full = triangle_scan(full, ScanParams(refine_px=4)).confidence
+    c_broken = triangle_scan(broken, ScanParams(refine_px=4)).confidence
+    c_old = triangle_scan(broken, ScanParams(refine_px=4, full_support=0)).confidence
+    assert c_full > 0.9 and c_broken < 0.6 * c_full and c_old > c_broken
