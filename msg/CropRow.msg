@@ -27,7 +27,8 @@ float32 lateral_offset_px
 float32 lateral_offset_norm
 
 # Number of anchor-ROI shifts n: 0, 1 or 2 (n >= 1: the row ahead ends inside the image);
-# 3 when every anchor band failed (the rows ahead have ended; A is the fallback anchor).
+# 3 when every anchor band failed (the rows ahead have ended; valid is then false: no row
+# to steer by, unless the scan was asked for the paper's scoring convention).
 uint8 shifts
 
 # End of row reached: true when the filtered end-of-row row lies in the exit band

@@ -53,29 +53,50 @@ def resize_rgb(bgr: np.ndarray, size: int) -> np.ndarray:
     return cv2.cvtColor(cv2.resize(img, (size, size), interpolation=interp), cv2.COLOR_BGR2RGB)
 
 
+def _channel_affine(rgb: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Per image: gain and bias (N x 3) with standardize(v) = v * gain + bias."""
+    imgs = rgb[None] if rgb.ndim == 3 else rgb
+    gains = np.empty((len(imgs), 3), np.float32)
+    biases = np.empty((len(imgs), 3), np.float32)
+    for i, img in enumerate(imgs):
+        mean, std = cv2.meanStdDev(np.ascontiguousarray(img))  # fast per-channel statistics
+        mean, std = mean.ravel().astype(np.float32), std.ravel().astype(np.float32)
+        gains[i] = np.asarray(CRDLD_STD, np.float32) / np.maximum(std, np.float32(MIN_CHANNEL_STD))
+        biases[i] = np.asarray(CRDLD_MEAN, np.float32) - mean * gains[i]
+    return gains, biases
+
+
 def standardize_channels(rgb: np.ndarray) -> np.ndarray:
     """Per image and channel: (v - mean) / max(std, MIN_CHANNEL_STD) * CRDLD_STD + CRDLD_MEAN.
 
     ``rgb``: H x W x 3 or N x H x W x 3 (uint8 or float, 0-255); returns float32, same shape.
     """
-    x = np.asarray(rgb, dtype=np.float32)
-    axes = (-3, -2)
-    mean = x.mean(axis=axes, keepdims=True)
-    std = np.maximum(x.std(axis=axes, keepdims=True), np.float32(MIN_CHANNEL_STD))
-    gain = np.asarray(CRDLD_STD, np.float32) / std
-    return (x - mean) * gain + np.asarray(CRDLD_MEAN, np.float32)
+    x = np.asarray(rgb)
+    gains, biases = _channel_affine(x)
+    out = (x[None] if x.ndim == 3 else x).astype(np.float32) * gains[:, None, None] + biases[:, None, None]
+    return out[0] if x.ndim == 3 else out
 
 
 def to_tensor(rgb: np.ndarray, norm: str = "fixed") -> np.ndarray:
     """size x size x 3 RGB (0-255; or a batch N x size x size x 3) -> float32 N x 3 x size x size."""
-    if norm == "image":
-        rgb = standardize_channels(rgb)
-    elif norm != "fixed":
-        raise ValueError(f"norm must be one of {NORMS}, got {norm!r}")
-    x = np.asarray(rgb, dtype=np.float32) * np.float32(1.0 / (255.0 * STD)) - np.float32(MEAN / STD)
+    x = np.asarray(rgb)
     if x.ndim == 3:
         x = x[None]
-    return np.ascontiguousarray(x.transpose(0, 3, 1, 2))
+    scale = np.float32(1.0 / (255.0 * STD))
+    if norm == "fixed":
+        y = x.astype(np.float32) * scale - np.float32(MEAN / STD)
+    elif norm == "image":  # the standardisation and the fixed scaling as one affine map
+        gains, biases = _channel_affine(x)
+        gains, biases = gains * scale, biases * scale - np.float32(MEAN / STD)
+        out = np.empty((x.shape[0], 3, x.shape[1], x.shape[2]), np.float32)
+        for i, img in enumerate(x):  # per channel plane: contiguous, fast
+            for c, plane in enumerate(cv2.split(np.ascontiguousarray(img))):
+                np.multiply(plane, gains[i, c], out=out[i, c], dtype=np.float32)
+                out[i, c] += biases[i, c]
+        return out
+    else:
+        raise ValueError(f"norm must be one of {NORMS}, got {norm!r}")
+    return np.ascontiguousarray(y.transpose(0, 3, 1, 2))
 
 
 def preprocess(bgr: np.ndarray, input_size: int, norm: str = "fixed") -> np.ndarray:
