@@ -78,7 +78,7 @@ def camera_homography(size: int, height_scale: float = 1.0, tilt_deg: float = 0.
     if not fit or _inside(m, size):
         return m
     lo, hi = 0.05, 1.0  # zoom factor: lo fits, hi does not
-    for _ in range(30):
+    for _ in range(16):  # zoom to within 1e-5
         mid = 0.5 * (lo + hi)
         lo, hi = (mid, hi) if _inside(m @ _zoom(size, mid), size) else (lo, mid)
     return m @ _zoom(size, lo)

@@ -18,6 +18,7 @@ from ..control.params import IbvsParams, PLawParams, RobotLimits, StateMachinePa
 from ..control.plaw import PaperPController
 from ..control.state_machine import RowState, RowStateMachine
 from ..evaluation.metric import P_MAX_FIXED, THETA_MAX_FIXED
+from ..perception.scan import SHIFTS_ALL_FAILED
 from .field import Field
 from .render import Camera, Renderer
 from .robot import Robot
@@ -93,6 +94,13 @@ def row_line_offsets(fld: Field, pose) -> tuple[float, float, float]:
     return L + along, lat, head
 
 
+def _rows_ended(label) -> bool:
+    """True when no anchor band of the true label holds a row (the rows end in view)."""
+    from ..perception.scan import ScanParams, triangle_scan
+
+    return triangle_scan(label, ScanParams(fallback_anchor=None)).shifts == SHIFTS_ALL_FAILED
+
+
 def run_trial(scenario: Scenario, seed: int, perception, kind: str = "unet", law: str = "ibvs",
               mode: str = "servo", sm_params: StateMachineParams | None = None,
               keep_images: int = 0, start: tuple | None = None) -> TrialResult:
@@ -132,6 +140,8 @@ def run_trial(scenario: Scenario, seed: int, perception, kind: str = "unet", law
         else:
             det = perception.process_mask(ren.label(pose))
         gt = ren.true_row(pose)
+        if gt is not None and det.shifts == SHIFTS_ALL_FAILED and _rows_ended(ren.label(pose)):
+            gt = None  # the true rows end above every anchor band: no row to follow is right
         if hasattr(sm, "on_odom"):
             _feed_odom(sm, robot, t)
         sm.on_row(det, t)

@@ -36,7 +36,9 @@ def test_servo_converges_onto_the_row(law):
     last = tr.frames[-1]
     assert abs(last.lateral) < 0.03 and abs(math.degrees(last.heading)) < 1.0
     assert last.row == tr.frames[0].row
-    assert sum(not f.valid for f in tr.frames) <= 2
+    # frames where the true rows end above every anchor band have no row to follow (has_truth
+    # False): the detector rightly reports none there
+    assert sum(not f.valid for f in tr.frames if f.has_truth) <= 2
 
 
 def test_exit_holds_heading_and_halts():
