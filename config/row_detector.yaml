@@ -70,3 +70,13 @@ track: true
 
 # a frame's row continues the track when both its ends lie this close to the track. [px, > 0]
 track_gate_px: 40.0
+
+# exg/unet, and the overlay frames of mask: camera message type: 'auto' = CompressedImage when the
+# topic ends in /compressed, else whatever the publisher sends (Image or CompressedImage); 'raw' =
+# Image; 'compressed' = CompressedImage (JPEG/PNG, decoded in the node with OpenCV).
+# [auto, raw, compressed]
+image_transport: auto
+
+# warn, naming the topic and the topics published instead, when no image (mask for detector mask)
+# arrived for this long (at start and whenever it goes silent). [s, > 0]
+input_timeout: 5.0

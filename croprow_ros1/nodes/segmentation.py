@@ -1,6 +1,7 @@
 """Segmentation node: camera image -> crop-row mask (U-Net).
 
-Subscribes ``image`` (sensor_msgs/Image: rgb8, bgr8, bgra8, rgba8, mono8, ...), publishes
+Subscribes ``image`` (sensor_msgs/Image: rgb8, bgr8, bgra8, rgba8, mono8, ...; or
+sensor_msgs/CompressedImage JPEG/PNG, ``~image_transport``), publishes
 ``crop_row_mask`` (sensor_msgs/Image mono8, 512 x 512, probability * 255, the input's header).
 The network runs in the library (``croprow_ros1.segmentation.infer.load_segmenter``); this
 module only converts messages.
@@ -19,7 +20,8 @@ from sensor_msgs.msg import Image
 from croprow_ros1 import SCAN_SIZE
 from croprow_ros1.nodes import _live, _params
 from croprow_ros1.nodes._live import Health, InputStats
-from croprow_ros1.nodes.ros_image import numpy_to_image, to_bgr8
+from croprow_ros1.nodes.image_input import ImageInput, image_transport_param, input_timeout_param
+from croprow_ros1.nodes.ros_image import any_to_bgr8, numpy_to_image
 from croprow_ros1.params import derived, param
 from croprow_ros1.perception.pipeline import PerceptionConfig
 from croprow_ros1.segmentation.infer import load_segmenter
@@ -35,6 +37,8 @@ class SegmentationParams:
     threads: int = derived(PerceptionConfig, 'threads')
     queue_size: int = _params.queue_size(1)
     warn_period: float = _params.warn_period()
+    image_transport: str = image_transport_param()
+    input_timeout: float = input_timeout_param('image')
 
     def __post_init__(self):
         _params.validate(self)
@@ -63,7 +67,7 @@ class Segmentation:
 
     def process(self, msg) -> np.ndarray:
         """Raises ValueError on an unusable message."""
-        return probability_to_mono8(self.segmenter(to_bgr8(msg)))
+        return probability_to_mono8(self.segmenter(any_to_bgr8(msg)))
 
 
 class SegmentationNode:
@@ -78,11 +82,12 @@ class SegmentationNode:
         self.failed = 0
         self.health = Health('segmentation', 'crop_row_mask',
                              self.fill_diagnostics)
-        self.sub = rospy.Subscriber('image', Image, self.callback,
-                                    queue_size=self.params.queue_size, buff_size=2 ** 24)
-        rospy.loginfo('segmentation: %s model %s (input %s px, %d threads); %s -> %s',
+        self.input = ImageInput(rospy, 'segmentation', 'image', self.callback,
+                                self.params.image_transport, self.params.queue_size,
+                                timeout=self.params.input_timeout)
+        rospy.loginfo('segmentation: %s model %s (input %s px, %d threads); %s (%s) -> %s',
                       seg.backend, seg.path, seg.input_size, self.params.threads,
-                      rospy.resolve_name('image'), rospy.resolve_name('crop_row_mask'))
+                      self.input.topic, self.input.describe(), rospy.resolve_name('crop_row_mask'))
 
     def callback(self, msg):
         try:
