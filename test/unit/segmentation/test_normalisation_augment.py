@@ -7,7 +7,6 @@ from croprow_ros1.evaluation.ground_truth import central_row_from_label
 from croprow_ros1.perception.imageio import list_images, read_color, read_gray
 from croprow_ros1.segmentation import preprocess as pp
 from croprow_ros1.segmentation.dataset import AugmentParams, augment, load_crdld
-from croprow_ros1.segmentation.model import UNetConfig
 
 
 def test_image_norm_removes_white_balance_exposure_and_contrast(crdld_dir):
@@ -33,10 +32,10 @@ def test_image_norm_does_not_stretch_a_flat_image():
 
 
 def test_norm_in_config_and_old_models_read_as_fixed(tmp_path):
-    import torch
+    torch = pytest.importorskip("torch")  # training extras (Python 3.11)
 
     from croprow_ros1.segmentation.export import load_checkpoint
-    from croprow_ros1.segmentation.model import UNet
+    from croprow_ros1.segmentation.model import UNet, UNetConfig
 
     assert UNetConfig().norm == "image"
     with pytest.raises(ValueError):
