@@ -47,7 +47,7 @@ def reliability(rows: list[dict], no_row: list[float] | None = None) -> dict:
     wrong = np.array([r["wrong"] for r in rows], bool)
     nr = np.asarray(no_row or [], float)
     bins = []
-    for lo, hi in zip(BINS[:-1], BINS[1:]):  # noqa: RUF007 (itertools.pairwise: Python >= 3.10)
+    for lo, hi in zip(BINS[:-1], BINS[1:]):  # not itertools.pairwise: Python 3.8
         sel = (conf >= lo) & (conf < hi)
         n = int(sel.sum())
         bins.append({"lo": lo, "hi": min(hi, 1.0), "n": n, "wrong": int(wrong[sel].sum()),
