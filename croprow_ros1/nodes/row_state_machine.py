@@ -1,7 +1,8 @@
 """Row-end state machine node: follow twist + CropRow -> robot twist, at a fixed rate.
 
-Subscribes ``crop_row`` (croprow_ros1/CropRow) and ``cmd_vel_follow`` (geometry_msgs/Twist, from
-controller_node); on a ROS-time timer (``~rate_hz`` >= 10 Hz, works with /use_sim_time) publishes
+Subscribes ``crop_row`` (croprow_ros1/CropRow), ``cmd_vel_follow`` (geometry_msgs/Twist, from
+controller_node) and ``odom`` (nav_msgs/Odometry, optional: the heading-hold exit); on a ROS-time
+timer (``~rate_hz`` >= 10 Hz, works with /use_sim_time) publishes
 ``cmd_vel`` (geometry_msgs/Twist: the follow twist while FOLLOWING, the exit manoeuvre while
 EXITING, zero otherwise and whenever the input is stale or invalid) and ``row_state``
 (croprow_ros1/RowState). Service ``~reset`` (std_srvs/Empty): back to WAITING for the next row.
@@ -16,6 +17,7 @@ from dataclasses import dataclass
 
 import rospy
 from geometry_msgs.msg import Twist
+from nav_msgs.msg import Odometry
 from std_srvs.srv import Empty, EmptyResponse
 
 from croprow_ros1.cfg import RowStateMachineConfig
@@ -46,6 +48,8 @@ class RowStateMachineParams:
     eor_omega_window: float = derived(StateMachineParams, 'eor_omega_window')
     exit_decay: float = derived(ExitParams, 'decay')
     exit_duration: float = derived(ExitParams, 'duration')
+    exit_mode: str = derived(ExitParams, 'mode')
+    exit_heading_gain: float = derived(ExitParams, 'heading_gain')
     queue_size: int = _params.queue_size(10)
     warn_period: float = _params.warn_period()
 
@@ -100,6 +104,17 @@ class RowStateMachineDriver:
         with self._lock:
             self.machine.on_follow(v, omega, now)
 
+    def on_odom(self, msg, now: float) -> None:
+        """nav_msgs/Odometry: base_link position and yaw in the odom frame (for the exit)."""
+        try:
+            p, q = msg.pose.pose.position, msg.pose.pose.orientation
+            x, y = float(p.x), float(p.y)
+            yaw = math.atan2(2.0 * (q.w * q.z + q.x * q.y), 1.0 - 2.0 * (q.y * q.y + q.z * q.z))
+        except (AttributeError, TypeError, ValueError):
+            x = y = yaw = math.nan
+        with self._lock:
+            self.machine.on_odom(x, y, now, yaw=yaw)
+
     def set_params(self, params: RowStateMachineParams) -> None:
         """New parameters (live tuning); the state, its timers and the exit in progress stay."""
         machine_params = params.machine_params()
@@ -142,6 +157,7 @@ class RowStateMachineNode:
                                         queue_size=self.params.queue_size, tcp_nodelay=True)
         self.follow_sub = rospy.Subscriber('cmd_vel_follow', Twist, self.on_follow,
                                            queue_size=self.params.queue_size, tcp_nodelay=True)
+        self.odom_sub = rospy.Subscriber('odom', Odometry, self.on_odom, queue_size=10)
         self.reset_srv = rospy.Service('~reset', Empty, self.on_reset)
         self.rows, self.follows = InputStats(), InputStats()
         self._tick = None
@@ -195,6 +211,9 @@ class RowStateMachineNode:
             'cmd_vel [m/s, rad/s]': (f'{tick.v:.3f}, {tick.omega:.3f}' if tick is not None
                                      else 'n/a'),
             **_live.summary_values('cmd_vel_follow', follows)}, level=level)
+
+    def on_odom(self, msg):
+        self.core.on_odom(msg, self._now())
 
     def on_reset(self, _req):
         self.core.reset(self._now())
