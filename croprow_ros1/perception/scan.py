@@ -273,10 +273,17 @@ def triangle_scan(mask: np.ndarray, params: ScanParams | None = None) -> RowDete
     if p.full_support > 0 and confidence > 0:
         support = row_support(m, top, bottom, min(shifts, p.max_shifts) * h)
         confidence *= min(1.0, support / p.full_support)
-    if (line_score <= 0 or confidence < p.min_confidence
-            or (shifts == SHIFTS_ALL_FAILED and not p.fallback_valid)):
+    if line_score <= 0 or confidence < p.min_confidence:
         det = RowDetection.invalid(shifts=shifts, anchor_score=anchor_score)
         det.line_score, det.confidence, det.eor_raw = line_score, confidence, eor_raw
+        return det
+    if shifts == SHIFTS_ALL_FAILED and not p.fallback_valid:
+        # No band held a row: the line from the guessed anchor is no row to steer by on its own.
+        # It is kept as the frame's raw line: a row tracker may accept it as the lower part of
+        # the row it has been following (the row ends ahead), nothing else does.
+        det = RowDetection.invalid(shifts=shifts, anchor_score=anchor_score)
+        det.line_score, det.confidence, det.eor_raw = line_score, confidence, eor_raw
+        det.raw_anchor_x, det.raw_bottom_x = top, bottom
         return det
     return RowDetection.from_points(top, 0.0, bottom, float(SCAN_SIZE - 1), shifts=shifts,
                                     eor_raw=eor_raw, anchor_score=anchor_score,

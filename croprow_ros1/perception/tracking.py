@@ -15,9 +15,12 @@ frame, measurement noise ``measurement_px``). Each frame:
    row); until then the output row is invalid (nothing is extrapolated). After ``max_coast``
    frames without any row the track ends.
 
-The track ends on ``reset()`` (the ``~reset`` service between rows) and at the end of a row (the
-end-of-row filter fires, or no anchor band holds a row: shifts = 3). The tracked row is what the
-controller steers by; the frame's own scan stays in the detection's ``raw_*`` fields.
+When no anchor band holds a row (shifts = 3: the row ends ahead), the line the scan found from
+its fallback anchor is never a row on its own; it continues the track when it lies within the
+gate (the lower part of the row being followed, up to the end-of-row trigger). The track ends on
+``reset()`` (the ``~reset`` service between rows) and at the end of a row (after the frame whose
+end-of-row filter fires). The tracked row is what the controller steers by; the frame's own scan
+stays in the detection's ``raw_*`` fields.
 """
 
 from __future__ import annotations
@@ -120,12 +123,20 @@ class RowTracker:
 
     def update(self, mask: np.ndarray | None, det: RowDetection) -> RowDetection:
         """The tracked row for this frame (``det`` is the frame's own scan, end-of-row filtered)."""
+        out = self._update(mask, det)
+        if det.eor_detected:
+            self.reset()  # the end of the row: the next row starts a new track
+        return out
+
+    def _update(self, mask: np.ndarray | None, det: RowDetection) -> RowDetection:
         p = self.params
-        raw = dict(raw_valid=bool(det.valid), raw_anchor_x=det.anchor_x if det.valid else math.nan,
-                   raw_bottom_x=det.bottom_x if det.valid else math.nan)
-        if det.eor_detected or det.shifts == SHIFTS_ALL_FAILED:
-            self.reset()  # end of the row: the next row starts a new track
-            return replace(det, tracked=False, **raw)
+        raw = dict(raw_valid=bool(det.valid),
+                   raw_anchor_x=det.anchor_x if det.valid else det.raw_anchor_x,
+                   raw_bottom_x=det.bottom_x if det.valid else det.raw_bottom_x)
+        # the line a scan found from its fallback anchor (no band held a row: the row ends
+        # ahead) counts only as the continuation of the followed row, inside the gate
+        ending = (not det.valid and det.shifts == SHIFTS_ALL_FAILED
+                  and math.isfinite(det.raw_anchor_x) and math.isfinite(det.raw_bottom_x))
         if self.state is None:
             if not det.valid:
                 return replace(det, tracked=False, **raw)
@@ -135,6 +146,8 @@ class RowTracker:
         meas = None
         if det.valid and self._within(det.anchor_x, det.bottom_x, p.gate_px):
             meas = (det.anchor_x, det.bottom_x, det.confidence)
+        elif ending and self._within(det.raw_anchor_x, det.raw_bottom_x, p.gate_px):
+            meas = (det.raw_anchor_x, det.raw_bottom_x, det.confidence)
         elif det.valid and mask is not None:  # a row elsewhere: is the tracked one still there?
             top, bottom, score = search_line(mask, self.state[0], self.state[1], p.search_px,
                                              p.search_step_px)
@@ -155,7 +168,8 @@ class RowTracker:
             invalid = RowDetection.invalid(shifts=det.shifts, width=det.width, height=det.height,
                                            anchor_score=det.anchor_score)
             return replace(invalid, eor_raw=det.eor_raw, eor_filtered=det.eor_filtered,
-                           eor_detected=det.eor_detected, line_score=det.line_score, tracked=False, **raw)
+                           eor_detected=det.eor_detected, line_score=det.line_score,
+                           confidence=det.confidence, tracked=False, **raw)
         self._correct(meas[0], meas[1])
         top, bottom = float(self.state[0]), float(self.state[1])
         out = RowDetection.from_points(top, 0.0, bottom, float(det.height - 1), width=det.width,

@@ -75,7 +75,24 @@ def test_reset_and_end_of_row_end_the_track():
     det = triangle_scan(m)
     det.eor_detected = True
     out = tracker.update(m, det)
-    assert not tracker.active and not out.tracked
+    assert out.valid and out.tracked  # the frame that fires the exit still carries the row
+    assert not tracker.active  # ... and the next row starts a new track
+
+
+def test_fallback_row_continues_only_the_followed_row():
+    from croprow_ros1.evaluation.synthetic import draw_rows
+    from croprow_ros1.perception.scan import SHIFTS_ALL_FAILED
+
+    full = draw_rows(256, 250, 190, -250).astype(np.float32)
+    ending = draw_rows(256, 250, 190, -250, y_end=330).astype(np.float32)  # no anchor band holds it
+    alone = triangle_scan(ending)
+    assert alone.shifts == SHIFTS_ALL_FAILED and not alone.valid and math.isfinite(alone.raw_bottom_x)
+    assert not RowTracker().update(ending, alone).valid  # no track: no row to steer by
+    tracker = RowTracker()
+    tracker.update(full, triangle_scan(full))
+    out = tracker.update(ending, triangle_scan(ending))
+    assert out.valid and out.tracked and out.shifts == SHIFTS_ALL_FAILED
+    assert abs(out.bottom_x - 256) < 6
 
 
 def test_perception_sequence_tracks_and_reset_forgets():
