@@ -18,6 +18,30 @@ def _fmt(v: float) -> str:
     return f"{v:.2f}" if math.isfinite(v) else ""
 
 
+def _out_file(path) -> Path:
+    """``--out`` as a file to write: a clear error when it is a folder or lies below a file."""
+    out = Path(path)
+    if out.is_dir():
+        raise ValueError(f"--out {out} is a folder; give a file name (e.g. {out / 'rows.csv'})")
+    for parent in out.parents:
+        if parent.exists():
+            if not parent.is_dir():
+                raise ValueError(f"--out {out}: {parent} is a file, not a folder")
+            break
+    return out
+
+
+def _out_dir(path) -> Path:
+    """``--out`` as a folder: a clear error when it is a file or lies below one."""
+    out = Path(path)
+    for p in (out, *out.parents):
+        if p.exists():
+            if not p.is_dir():
+                raise ValueError(f"--out {out}: {p} is a file, not a folder")
+            break
+    return out
+
+
 def _scan_params(a):
     """Scan settings: the paper's scan on mask files, the measured refit on network masks."""
     from .perception.pipeline import UNET_REFINE_PX
@@ -102,9 +126,9 @@ def _cmd_detect(a) -> int:
     images = list_images(a.images)
     if not images:
         raise FileNotFoundError(f"no images in {a.images}")
+    out = _out_file(a.out)
     perception = _perception(a)
     detect = _sequence_fn(a, perception) if a.sequence else _detect_fn(a, perception)
-    out = Path(a.out)
     out.parent.mkdir(parents=True, exist_ok=True)
     if a.overlays:
         Path(a.overlays).mkdir(parents=True, exist_ok=True)
@@ -129,6 +153,7 @@ def _cmd_detect(a) -> int:
                         _fmt(det.bottom_y), _fmt(det.theta_deg), _fmt(det.offset_px), det.shifts,
                         _fmt(det.eor_raw), f"{det.confidence:.3f}", int(det.tracked), int(det.raw_valid),
                         _fmt(det.raw_bottom_x), int(det.eor_detected)])
+            f.flush()  # row by row: an interrupted run keeps what it computed
             if a.overlays:
                 try:
                     bgr = read_color(path)
@@ -151,6 +176,7 @@ def _cmd_detect(a) -> int:
 def _cmd_evaluate(a) -> int:
     from .evaluation.report import evaluate_dataset
 
+    _out_dir(a.out)
     perception = _perception(a)
     detect = _detect_fn(a, perception)
     summary = evaluate_dataset(a.dataset, lambda p: detect(Path(p))[1], a.out,
@@ -297,6 +323,12 @@ def _cmd_pseudo(a) -> int:
     print(f"kept {kept} of {sum(reasons.values())} images -> {a.out}; " +
           ", ".join(f"{k}: {v}" for k, v in sorted(reasons.items())))
     return 0
+
+
+def _cmd_replay(a) -> int:
+    from .nodes import replay  # needs a sourced ROS workspace (rospy, roslaunch)
+
+    return replay.main(a)
 
 
 def _cmd_simulate(a) -> int:
@@ -487,6 +519,19 @@ def build_parser() -> argparse.ArgumentParser:
                     help="render the scenario as given (default: vary crop, spacing, soil, light, ...)")
     sy.add_argument("--out", required=True, help="output folder")
     sy.set_defaults(func=_cmd_synth)
+
+    r = sub.add_parser("replay", help="replay a bag (default: CRDLD v2 fixture frames, compressed) "
+                                      "through the launched ROS pipeline: overlay contact sheet, "
+                                      "GIF and a timeline plot")
+    r.add_argument("--out", required=True, help="output folder")
+    r.add_argument("--bag", help="bag with sensor_msgs/Image or CompressedImage (+ CameraInfo)")
+    r.add_argument("--rate", type=float, default=10.0, help="camera rate [Hz]")
+    r.add_argument("--repeat", type=int, default=5,
+                   help="hold each bag frame for this many camera frames (scene for repeat/rate s)")
+    r.add_argument("--loops", type=int, default=1, help="play the bag this many times")
+    r.add_argument("--law", choices=("ibvs", "plaw"), default="ibvs")
+    r.add_argument("--rviz-screenshot", help="also run rviz under Xvfb and save a screenshot (PNG)")
+    r.set_defaults(func=_cmd_replay)
 
     e = sub.add_parser("export", help="export a checkpoint (model.pt) to ONNX")
     e.add_argument("--model", required=True, help="model.pt written by train")
