@@ -15,13 +15,13 @@ from dataclasses import dataclass, field
 from .. import SCAN_SIZE
 from ..params import ParamError, check, check_range, param
 
-#: clearpath husky_velocity_controller caps (docs/husky.md).
+#: clearpath husky_velocity_controller caps (docs/requirements.md "Husky facts").
 HUSKY_MAX_V = 1.0       # [m/s]
 HUSKY_MAX_OMEGA = 2.0   # [rad/s]
 #: Default constant forward speed of both steering laws [m/s].
 FOLLOW_SPEED = 0.5
 
-#: Nominal RealSense D435i colour camera at 640x480 (docs/husky.md "Camera"): row-major K with
+#: Nominal RealSense D435i colour camera at 640x480 (docs/requirements.md "Camera"): K with
 #: fx = fy = 610 px and the principal point at the image centre. Used until a camera_info
 #: arrives and by the simulator and the test bags; the real intrinsics come from camera_info.
 D435I_WIDTH, D435I_HEIGHT = 640, 480
@@ -30,11 +30,13 @@ D435I_FOCAL_PX = 610.0
 EXIT_MODES = ("hold", "decay")
 
 
-def d435i_k(width: int = D435I_WIDTH) -> list[float]:
-    """Row-major K of the nominal D435i colour camera at ``width`` px (square pixels, focal
-    length scaled from 610 px at 640 px, principal point at the centre of a 4:3 image)."""
+def d435i_k(width: int = D435I_WIDTH, height: int | None = None) -> list[float]:
+    """Row-major K of the nominal D435i colour camera at ``width`` x ``height`` px (square
+    pixels, focal length scaled from 610 px at 640 px width, principal point at the image
+    centre; ``height`` defaults to the 4:3 one)."""
     f = D435I_FOCAL_PX * width / D435I_WIDTH
-    height = width * D435I_HEIGHT / D435I_WIDTH
+    if height is None:
+        height = width * D435I_HEIGHT / D435I_WIDTH
     return [f, 0.0, (width - 1) / 2.0, 0.0, f, (height - 1) / 2.0, 0.0, 0.0, 1.0]
 
 

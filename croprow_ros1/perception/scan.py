@@ -51,7 +51,8 @@ class ScanParams:
     fallback_valid: bool = param(
         False, "True: the paper's scoring convention, the fallback row (shifts = 3) counts as a "
         "detection; False: it is never valid (nothing may steer by a row no band held)", "")
-    min_confidence: float = param(0.02, "below this the mask holds no row structure: invalid",
+    min_confidence: float = param(0.02, "below this line contrast (the confidence without the "
+                                        "support term) the mask holds no row structure: invalid",
                                   "-", lo=0.0, hi=1.0, tunable=True)
     eor_method: str = param(
         "edge", "end-of-row row: 'edge' (first row reaching half the band's largest row sum; "
@@ -270,10 +271,11 @@ def triangle_scan(mask: np.ndarray, params: ScanParams | None = None) -> RowDete
         refined = _refine(m, top, bottom, p.refine_px)
         if refined is not None:
             top, bottom = refined
-    if p.full_support > 0 and confidence > 0:
+    contrast_confidence = confidence  # validity: the scan found a line (as the first release)
+    if p.full_support > 0 and confidence > 0:  # reported confidence: how far to trust it
         support = row_support(m, top, bottom, min(shifts, p.max_shifts) * h)
         confidence *= min(1.0, support / p.full_support)
-    if line_score <= 0 or confidence < p.min_confidence:
+    if line_score <= 0 or contrast_confidence < p.min_confidence:
         det = RowDetection.invalid(shifts=shifts, anchor_score=anchor_score)
         det.line_score, det.confidence, det.eor_raw = line_score, confidence, eor_raw
         return det

@@ -23,8 +23,9 @@ from ..perception.scan import ScanParams, triangle_scan
 from .infer import load_segmenter
 
 #: Pseudo-labels judge the whole mask, not a row to steer by: a central row that starts below
-#: every anchor band (the scan's fallback row, shifts = 3) is kept as the paper's scan keeps it.
-_SCAN = ScanParams(fallback_valid=True)
+#: every anchor band (the scan's fallback row, shifts = 3) is kept as the paper's scan keeps it,
+#: and min_confidence judges the line contrast alone (as when these thresholds were set).
+_SCAN = ScanParams(fallback_valid=True, full_support=0.0)
 
 
 @dataclass(frozen=True)
