@@ -29,9 +29,9 @@ GOLDEN = HERE / 'golden_rows.yaml'
 
 def compute() -> dict:
     """{'exg': {image: [theta_deg, bottom_x]}, 'pipeline': {...}} (null for an invalid row)."""
-    exg = RowDetector(RowDetectorParams(detector='exg'))
+    exg = RowDetector(RowDetectorParams(detector='exg', track=False))
     seg = Segmentation(SegmentationParams(threads=1))
-    mask = RowDetector(RowDetectorParams(detector='mask'))
+    mask = RowDetector(RowDetectorParams(detector='mask', track=False))
     out = {'exg': {}, 'pipeline': {}}
     for path in sorted(IMAGES.glob('*.jpg')):
         msg = numpy_to_image(cv2.imread(str(path)), 'bgr8')
