@@ -27,7 +27,17 @@ max_age: 0.25
 
 # a good row: fresh, valid, not from the scan's fallback anchor (shifts 3) and confidence >= this
 # (measured, docs/control.md). Live-tunable (dynamic_reconfigure). [-, [0, 1]]
-min_confidence: 0.1
+min_confidence: 0.3
+
+# a shifted row (its end in view, shifts 1-2) scores lower: good down to this confidence within
+# end_approach of the last good full-length row (measured, docs/control.md). Live-tunable
+# (dynamic_reconfigure). [-, [0, 1]]
+end_min_confidence: 0.02
+
+# the longest approach to a row's end: shifted rows count with end_min_confidence up to this long
+# after the last good full-length row (the end enters the image ~4.2 m ahead, the exit starts ~1.9
+# m ahead: 4.6 s at 0.5 m/s). [s, [0, 30]]
+end_approach: 5.0
 
 # window of the good-row share (arrival time). [s, (0, 10]]
 good_window: 1.0

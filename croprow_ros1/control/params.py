@@ -262,9 +262,19 @@ class StateMachineParams:
     max_age: float = param(0.25, "a CropRow whose image stamp is older (or newer) than this on "
                                  "arrival is stale: not a good row, not a fresh CropRow", "s",
                            lo=0.0, hi=5.0, lo_open=True)
-    min_confidence: float = param(0.1, "a good row: fresh, valid, not from the scan's fallback "
+    min_confidence: float = param(0.3, "a good row: fresh, valid, not from the scan's fallback "
                                        "anchor (shifts 3) and confidence >= this (measured, "
                                        "docs/control.md)", "-", lo=0.0, hi=1.0, tunable=True)
+    end_min_confidence: float = param(0.02, "a shifted row (its end in view, shifts 1-2) scores "
+                                            "lower: good down to this confidence within "
+                                            "end_approach of the last good full-length row "
+                                            "(measured, docs/control.md)", "-", lo=0.0, hi=1.0,
+                                      tunable=True)
+    end_approach: float = param(5.0, "the longest approach to a row's end: shifted rows count "
+                                     "with end_min_confidence up to this long after the last "
+                                     "good full-length row (the end enters the image ~4.2 m "
+                                     "ahead, the exit starts ~1.9 m ahead: 4.6 s at 0.5 m/s)",
+                                "s", lo=0.0, hi=30.0)
     good_window: float = param(1.0, "window of the good-row share (arrival time)", "s",
                                lo=0.0, hi=10.0, lo_open=True)
     stop_share: float = param(0.5, "good-row share below this -> SAFE_STOP; also needed to "

@@ -5,7 +5,8 @@ stamp on the same clock (None: taken as ``now``, for callers without stamps).
 
 A row is *fresh* when |now - stamp| <= ``max_age`` on arrival, and *good* when it is fresh,
 valid, finite, not from the scan's fallback anchor (``shifts`` = 3: every anchor band failed)
-and ``confidence >= min_confidence``. The *share* is the fraction of good rows among the CropRows
+and ``confidence >= min_confidence`` (a shifted row, its end in view, down to
+``end_min_confidence`` within ``end_approach`` of the last good full-length row). The *share* is the fraction of good rows among the CropRows
 that arrived in the last ``good_window`` seconds.
 
 - WAITING   -> FOLLOWING  ``acquire_frames`` consecutive good rows and share >= ``stop_share``
@@ -114,6 +115,7 @@ class RowStateMachine:
         self._last_row = -math.inf        # newest fresh CropRow [stamp]
         self._last_good = -math.inf       # newest good row [stamp]
         self._last_good_shifts = 0        # its anchor shifts (>= 1: the row's end is in view)
+        self._last_full = -math.inf       # newest good full-length row (shifts 0) [stamp]
         self._approach = False            # the last row was an end-of-row frame
         self._seen_row = False
         self._window: deque[tuple[float, bool]] = deque()  # (arrival, good)
@@ -159,6 +161,8 @@ class RowStateMachine:
             self._good_streak += 1
             self._last_good = max(self._last_good, min(stamp_f, self._now))
             self._last_good_shifts = int(_num(getattr(det, "shifts", 0)))
+            if self._last_good_shifts == 0:
+                self._last_full = max(self._last_full, min(stamp_f, self._now))
             if self.controller is not None:
                 try:
                     v, omega = self.controller(det)
@@ -328,8 +332,15 @@ class RowStateMachine:
         if _num(getattr(det, "shifts", math.nan)) == FALLBACK_SHIFTS:
             return "row from the fallback anchor"
         conf = _num(getattr(det, "confidence", math.nan))
-        if not conf >= self.params.min_confidence:
-            return f"confidence {conf:.3f} < {self.params.min_confidence:g}"
+        p = self.params
+        if not conf >= p.min_confidence:
+            # a row shortened by its end in view scores lower: accepted down to
+            # end_min_confidence, but only within end_approach of the last good full-length row
+            shifted = _num(getattr(det, "shifts", math.nan)) in (1, 2)
+            if (shifted and conf >= p.end_min_confidence
+                    and self._now - self._last_full <= p.end_approach):
+                return ""
+            return f"confidence {conf:.3f} < {p.min_confidence:g}"
         return ""
 
     def _end_of_row_frame(self, det) -> bool:

@@ -44,6 +44,8 @@ class RowStateMachineParams:
     invalid_grace: float = derived(StateMachineParams, 'invalid_grace')
     max_age: float = derived(StateMachineParams, 'max_age')
     min_confidence: float = derived(StateMachineParams, 'min_confidence')
+    end_min_confidence: float = derived(StateMachineParams, 'end_min_confidence')
+    end_approach: float = derived(StateMachineParams, 'end_approach')
     good_window: float = derived(StateMachineParams, 'good_window')
     stop_share: float = derived(StateMachineParams, 'stop_share')
     full_share: float = derived(StateMachineParams, 'full_share')

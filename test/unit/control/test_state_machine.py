@@ -329,6 +329,21 @@ def test_default_min_confidence_refuses_unconfident_rows():
     assert sm.state == RowState.WAITING and "confidence" in sm.last_problem
 
 
+def test_shifted_rows_score_lower_and_count_only_right_after_full_rows():
+    """A row shortened by its end in view (shifts 1-2) scores a lower confidence: good down to
+    end_min_confidence within end_approach of the last good full row, never on its own."""
+    sm = machine(min_confidence=0.3, end_min_confidence=0.02, end_approach=1.0)
+    short = good(shifts=2)
+    short.confidence = 0.05
+    run(sm, [short] * 20)
+    assert sm.state == RowState.WAITING and "confidence" in sm.last_problem  # alone: never
+    t = follow(sm)                                  # full rows, then the end comes into view
+    t, out = run(sm, [short] * 15, t)               # 0.75 s < end_approach: still good
+    assert sm.state == RowState.FOLLOWING and out[-1] == FOLLOW
+    run(sm, [short] * 10, t)                        # past end_approach: no longer good
+    assert sm.state == RowState.SAFE_STOP
+
+
 def test_end_of_row_is_confirmed_over_several_frames():
     sm = machine(exit_confirm_frames=3)
     t = follow(sm)
