@@ -6,8 +6,8 @@ stamp on the same clock (None: taken as ``now``, for callers without stamps).
 A row is *fresh* when |now - stamp| <= ``max_age`` on arrival, and *good* when it is fresh,
 valid, finite, not from the scan's fallback anchor (``shifts`` = 3: every anchor band failed)
 and ``confidence >= min_confidence`` (a shifted row, its end in view, down to
-``end_min_confidence`` within ``end_approach`` of the last good full-length row). The *share* is the fraction of good rows among the CropRows
-that arrived in the last ``good_window`` seconds.
+``end_min_confidence`` within ``end_approach`` of the last good full-length row). The *share*
+is the fraction of good rows among the CropRows that arrived in the last ``good_window`` s.
 
 - WAITING   -> FOLLOWING  ``acquire_frames`` consecutive good rows and share >= ``stop_share``
 - FOLLOWING -> EXITING    ``exit_confirm_frames`` consecutive fresh rows with the filtered EOR in

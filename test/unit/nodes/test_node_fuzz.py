@@ -13,12 +13,12 @@ from datetime import timedelta
 import genpy
 import numpy as np
 import pytest
+from croprow_ros1.msg import CropRow
 from geometry_msgs.msg import Twist
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from sensor_msgs.msg import Image
 
-from croprow_ros1.msg import CropRow
 from croprow_ros1.nodes.controller import ControllerParams, RowController
 from croprow_ros1.nodes.ros_image import SUPPORTED_ENCODINGS, msg_to_detection
 from croprow_ros1.nodes.row_detector import RowDetector, RowDetectorParams
@@ -28,7 +28,7 @@ from croprow_ros1.perception.detection import RowDetection
 EXAMPLES = int(os.environ.get('CROPROW_FUZZ_EXAMPLES', '100'))
 FUZZ = settings(max_examples=EXAMPLES, deadline=timedelta(seconds=2),
                 suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
-ENCODINGS = list(SUPPORTED_ENCODINGS) + ['yuv422', '', 'bgr16', 'jpeg']
+ENCODINGS = [*SUPPORTED_ENCODINGS, 'yuv422', '', 'bgr16', 'jpeg']
 BYTES = {'u1': 1, 'u2': 2, 'f4': 4}
 
 
