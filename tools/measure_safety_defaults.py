@@ -66,10 +66,11 @@ def measure_confidence(folder: Path, perception, limit: int) -> None:
     print(f'confidence: {len(files)} labelled images: {len(right)} right rows, {len(wrong)} '
           f'wrong rows, {len(neg)} negatives (scrambled tiles, noise, soil)')
     print('threshold | right rows kept | wrong rows kept | negatives kept')
+    def kept(xs, c):
+        return sum(x >= c for x in xs) / max(1, len(xs))
+
     for c in THRESHOLDS:
-        def kept(xs):
-            return sum(x >= c for x in xs) / max(1, len(xs))
-        print(f'{c:.2f} | {kept(right):.3f} | {kept(wrong):.3f} | {kept(neg):.3f}')
+        print(f'{c:.2f} | {kept(right, c):.3f} | {kept(wrong, c):.3f} | {kept(neg, c):.3f}')
     for name, xs in (('right', right), ('wrong', wrong), ('negatives (valid)', [x for x in neg
                                                                               if x >= 0])):
         if xs:
