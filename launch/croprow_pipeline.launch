@@ -44,6 +44,13 @@
        overrides respawn -->
   <arg name="required" default="false"/>
   <arg name="_respawn" value="$(eval arg('respawn') and not arg('required'))"/>
+  <!-- true: rviz with rviz/croprow.rviz in the namespace: the overlay on the camera frame, the
+       mask, the camera and a 3D view of the row markers in base_link -->
+  <arg name="rviz" default="false"/>
+  <!-- true: rosbag record of the inputs and outputs (bag name prefix record_prefix, relative to
+       ROS_HOME; compressed camera topics stay compressed) -->
+  <arg name="record" default="false"/>
+  <arg name="record_prefix" default="croprow"/>
 
   <group ns="$(arg ns)">
     <node pkg="croprow_ros1" type="segmentation_node" name="segmentation" output="$(arg output)"
@@ -63,6 +70,8 @@
       <rosparam command="load" file="$(arg detector_config)"/>
       <param name="detector" value="mask"/>
       <param name="queue_size" value="$(arg queue_size)"/>
+      <!-- the camera frames under the overlay (subscribed only while the overlay is watched) -->
+      <remap from="image" to="$(arg image)"/>
     </node>
 
     <node pkg="croprow_ros1" type="controller_node" name="controller" output="$(arg output)"
@@ -80,5 +89,17 @@
       <remap from="cmd_vel" to="$(arg cmd_vel)"/>
       <remap from="odom" to="$(arg odom)"/>
     </node>
+
+    <node if="$(arg rviz)" pkg="rviz" type="rviz" name="rviz"
+          args="-d $(find croprow_ros1)/rviz/croprow.rviz">
+      <!-- rviz shows raw images only (Debian has no compressed image_transport plugin): for a
+           .../compressed camera its Camera panel shows the raw topic beside it, if published;
+           the Overlay panel is the camera frame either way -->
+      <remap from="image" to="$(eval arg('image')[:-len('/compressed')] if arg('image').endswith('/compressed') else arg('image'))"/>
+    </node>
+
+    <node if="$(arg record)" pkg="rosbag" type="record" name="record" output="$(arg output)"
+          args="-o $(arg record_prefix) $(arg image) $(arg camera_info) crop_row_mask crop_row
+                cmd_vel_follow row_state row_markers $(arg cmd_vel) /tf /tf_static /diagnostics"/>
   </group>
 </launch>
