@@ -64,6 +64,13 @@ eor_band_end: 0.6
 # frames with n = 0 after which the filter forgets its value. [frames, >= 1]
 eor_reset_after: 5
 
+# follow the same row over frames (perception.tracking): crop_row carries the tracked row, raw_*
+# the frame's own scan. [bool]
+track: true
+
+# a frame's row continues the track when both its ends lie this close to the track. [px, > 0]
+track_gate_px: 40.0
+
 # exg/unet, and the overlay frames of mask: camera message type: 'auto' = CompressedImage when the
 # topic ends in /compressed, else whatever the publisher sends (Image or CompressedImage); 'raw' =
 # Image; 'compressed' = CompressedImage (JPEG/PNG, decoded in the node with OpenCV).

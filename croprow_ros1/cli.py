@@ -10,7 +10,8 @@ import sys
 from pathlib import Path
 
 CSV_HEADER = ["image", "valid", "anchor_x", "anchor_y", "bottom_x", "bottom_y", "theta_deg",
-              "offset_px", "shifts", "eor_y"]
+              "offset_px", "shifts", "eor_y", "confidence", "tracked", "raw_valid", "raw_bottom_x",
+              "eor_detected"]
 
 
 def _fmt(v: float) -> str:
@@ -47,7 +48,7 @@ def _scan_params(a):
     from .perception.scan import ScanParams
 
     refine = a.refine_px if a.refine_px is not None else (0.0 if a.masks is not None else UNET_REFINE_PX)
-    return ScanParams(refine_px=refine, anchor_peaks=a.anchor_peaks)
+    return ScanParams(refine_px=refine, anchor_peaks=a.anchor_peaks, fallback_valid=a.paper_fallback)
 
 
 def _perception(a):
@@ -88,21 +89,51 @@ def _detect_fn(a, perception):
     return detect
 
 
+def _sequence_fn(a, perception):
+    """--sequence: image path -> (mask, RowDetection) through the stateful RowPerception (end-of-row
+    filter and row tracking, as the row_detector node), frames in sorted order."""
+    from .perception.imageio import find_by_stem, read_color, read_gray
+    from .perception.pipeline import PerceptionConfig, RowPerception
+    from .perception.tracking import TrackParams
+
+    track = None if a.no_track else TrackParams()
+    if perception is None:  # --masks: the scan on mask files, no segmenter
+        from .evaluation.ground_truth import binarize_label
+
+        perception = RowPerception(PerceptionConfig(detector="exg", scan=_scan_params(a), track=track))
+
+        def detect(path: Path):
+            mpath = find_by_stem(a.masks, path.stem)
+            if mpath is None:
+                raise FileNotFoundError(f"no mask for {path.name} in {a.masks}")
+            mask = binarize_label(read_gray(mpath)).astype("float32")
+            return mask, perception.process_mask(mask)
+
+        return detect
+    perception.config.track = track
+    from .perception.tracking import RowTracker
+
+    perception.tracker = RowTracker(track) if track is not None else None
+    return lambda path: perception.process(read_color(path))
+
+
 def _cmd_detect(a) -> int:
     from .perception.detection import RowDetection
     from .perception.imageio import list_images, read_color
     from .perception.overlay import draw_overlay
+    from .perception.tracking import sequence_stats
 
     images = list_images(a.images)
     if not images:
         raise FileNotFoundError(f"no images in {a.images}")
     out = _out_file(a.out)
     perception = _perception(a)
-    detect = _detect_fn(a, perception)
+    detect = _sequence_fn(a, perception) if a.sequence else _detect_fn(a, perception)
     out.parent.mkdir(parents=True, exist_ok=True)
     if a.overlays:
         Path(a.overlays).mkdir(parents=True, exist_ok=True)
     n_valid = 0
+    raw_bottoms, bottoms = [], []
     with out.open("w", newline="") as f:
         w = csv.writer(f)
         w.writerow(CSV_HEADER)
@@ -113,10 +144,15 @@ def _cmd_detect(a) -> int:
             except (ValueError, FileNotFoundError) as exc:
                 print(f"warning: {path.name}: {exc}", file=sys.stderr)
                 det = RowDetection.invalid()
+            if not a.sequence:  # one frame on its own: the row is the frame's own scan
+                det.raw_valid, det.raw_anchor_x, det.raw_bottom_x = det.valid, det.anchor_x, det.bottom_x
             n_valid += det.valid
+            bottoms.append(det.bottom_x if det.valid else math.nan)
+            raw_bottoms.append(det.raw_bottom_x if det.raw_valid else math.nan)
             w.writerow([path.name, int(det.valid), _fmt(det.anchor_x), _fmt(det.anchor_y), _fmt(det.bottom_x),
                         _fmt(det.bottom_y), _fmt(det.theta_deg), _fmt(det.offset_px), det.shifts,
-                        _fmt(det.eor_raw)])
+                        _fmt(det.eor_raw), f"{det.confidence:.3f}", int(det.tracked), int(det.raw_valid),
+                        _fmt(det.raw_bottom_x), int(det.eor_detected)])
             f.flush()  # row by row: an interrupted run keeps what it computed
             if a.overlays:
                 try:
@@ -128,6 +164,12 @@ def _cmd_detect(a) -> int:
                 cv2.imwrite(str(Path(a.overlays) / f"{path.stem}.png"),
                             draw_overlay(bgr, mask, det, _scan_params(a)))
     print(f"{len(images)} images, {n_valid} with a row -> {out}")
+    if a.sequence:
+        for name, b in (("frame's own scan", raw_bottoms), ("tracked row", bottoms)):
+            s = sequence_stats(b, a.jump_px)
+            print(f"{name}: {s['frames_with_row']} frames with a row, {s['jumps']} of {s['pairs']} "
+                  f"neighbouring pairs with a bottom-point jump > {a.jump_px:g} px, frame-to-frame "
+                  f"change median {s['median_step_px']:.1f} px, p95 {s['p95_step_px']:.1f} px")
     return 0
 
 
@@ -142,6 +184,70 @@ def _cmd_evaluate(a) -> int:
     overall = summary.get("overall", summary)
     print(json.dumps({k: overall[k] for k in overall if not isinstance(overall[k], (dict, list))}, indent=1))
     print(f"report: {Path(a.out) / 'report.md'}")
+    return 0
+
+
+def _cmd_robustness(a) -> int:
+    from .evaluation.robustness import run_robustness
+    from .perception.pipeline import model_description
+
+    if a.masks is not None:
+        raise ValueError("robustness shifts images: --masks is not supported")
+    perception = _perception(a)
+    shifts = [s for s in a.shifts.split(",") if s] if a.shifts else None
+    severities = tuple(int(s) for s in a.severities.split(","))
+    res = run_robustness(a.dataset, lambda bgr: perception.detect_image(bgr)[1], a.out, shifts=shifts,
+                         severities=severities, n=a.n, seed=a.seed,
+                         description=f"{model_description(perception)}, "
+                                     f"refine {_scan_params(a).refine_px} px")
+    c = res["clean"]
+    print(f"clean: eps_fixed {100 * c['eps_fixed']:.2f} %, failures {100 * c['failures']:.2f} %, "
+          f"median {c['theta_median']:.2f} deg / {c['offset_median']:.1f} px ({res['n_images']} images)")
+    for sev, s in res["summary"].items():
+        print(f"severity {sev}: mean eps_fixed {100 * s['mean_eps_fixed']:.2f} %, mean failures "
+              f"{100 * s['mean_failures']:.2f} %, worst failures {100 * s['max_failures']:.2f} %, "
+              f"largest drop {100 * s['max_eps_fixed_drop']:.2f} pt, worst shift {s['worst_shift']}")
+    print(f"table: {Path(a.out) / 'table.md'}, plot: {Path(a.out) / 'robustness.png'}")
+    return 0
+
+
+def _cmd_no_row(a) -> int:
+    from .evaluation.norow import make_no_row_set, score_no_row
+
+    folder = a.images
+    if folder is None:
+        folder = Path(a.out) / "images"
+        make_no_row_set(folder, a.field_images, n_per_kind=a.n, seed=a.seed)
+    if a.masks is not None:
+        raise ValueError("no-row runs the detector on images: --masks is not supported")
+    perception = _perception(a)
+    res = score_no_row(lambda bgr: perception.detect_image(bgr)[1], folder)
+    Path(a.out).mkdir(parents=True, exist_ok=True)
+    (Path(a.out) / "no_row.json").write_text(json.dumps(res, indent=1))
+    print(f"{res['n']} images without a row ({folder}): {res['valid']} with a valid row")
+    for t, share in res["share_valid_at_or_above"].items():
+        print(f"  valid and confidence >= {t}: {100 * share:.1f} %")
+    print("  per kind (valid / images): " + ", ".join(f"{k} {v['valid']}/{v['n']}"
+                                                     for k, v in res["per_kind"].items()))
+    return 0
+
+
+def _cmd_reliability(a) -> int:
+    from .evaluation.reliability import load_rows, reliability, write_report
+
+    rows = load_rows([Path(d) / "per_image.csv" for d in a.results])
+    no_row = []
+    for path in a.no_row or []:
+        res = json.loads(Path(path).read_text())
+        no_row += [r["confidence"] for r in res["images"] if r["valid"]]
+    res = reliability(rows, no_row)
+    write_report(res, rows, a.out, no_row)
+    print(f"{res['n_valid']} valid rows, {res['n_wrong']} wrong ({res['wrong_rule']}); "
+          f"P(conf right > conf wrong) = {res['auc_right_over_wrong']:.3f}")
+    for t in res["thresholds"]:
+        print(f"  min_confidence {t['min_confidence']:g}: right kept {100 * t['right_kept']:.1f} %, "
+              f"wrong kept {100 * t['wrong_kept']:.1f} %, no-row rows kept {t['no_row_kept']}")
+    print(f"report: {Path(a.out) / 'reliability.md'}, plot: {Path(a.out) / 'reliability.png'}")
     return 0
 
 
@@ -197,9 +303,10 @@ def _cmd_train(a) -> int:
 
     cfg = TrainConfig(data=a.data, val=a.val, out=a.out, epochs=a.epochs, batch_size=a.batch_size,
                       lr=a.lr, dice_weight=a.dice_weight, seed=a.seed, threads=a.threads,
-                      max_minutes=a.max_minutes, init=a.init,
+                      max_minutes=a.max_minutes, init=a.init, negatives=a.negatives,
                       model=UNetConfig(base_width=a.width, depth=a.depth, input_size=a.input_size,
-                                       stem_stride=a.stem_stride, stem_kernel=a.stem_kernel))
+                                       stem_stride=a.stem_stride, stem_kernel=a.stem_kernel,
+                                       norm=a.norm))
     result = train(cfg, resume=a.resume)
     out = Path(a.out)
     if (out / "model.pt").exists() and not a.no_export:
@@ -284,12 +391,21 @@ def build_parser() -> argparse.ArgumentParser:
                             "scan; default: 4 on network masks, 0 on --masks files")
         p.add_argument("--anchor-peaks", type=int, default=1,
                        help="scan from this many anchor peaks, keep the row nearest the centre (1: paper)")
+        p.add_argument("--paper-fallback", action="store_true",
+                       help="the paper's scoring: the fallback row when every anchor band fails "
+                            "(shifts = 3) counts as a detection (default: it is never valid)")
 
     d = sub.add_parser("detect", help="detect the central crop row in a folder of images")
     d.add_argument("--images", required=True, type=Path)
     detector_args(d)
     d.add_argument("--out", required=True, help="CSV file")
     d.add_argument("--overlays", help="folder for overlay PNGs")
+    d.add_argument("--sequence", action="store_true",
+                   help="the sorted folder is consecutive frames of one camera: end-of-row filter and "
+                        "row tracking as in the row_detector node; prints flips and jitter")
+    d.add_argument("--no-track", action="store_true", help="with --sequence: no row tracking")
+    d.add_argument("--jump-px", type=float, default=100.0,
+                   help="with --sequence: a bottom-point change above this between frames is a flip [px]")
     d.set_defaults(func=_cmd_detect)
 
     v = sub.add_parser("evaluate", help="epsilon score of a detector on a CRDLD-layout folder")
@@ -298,6 +414,34 @@ def build_parser() -> argparse.ArgumentParser:
     v.add_argument("--images-per-class", type=int, help="K images per data class (CRDLD v2.1: 10)")
     v.add_argument("--out", required=True, help="output folder for tables, plots and report.md")
     v.set_defaults(func=_cmd_evaluate)
+
+    r = sub.add_parser("robustness",
+                       help="shift benchmark: epsilon under the documented shift suite, 3 severities")
+    r.add_argument("--dataset", required=True, type=Path, help="folder with image/ and label/")
+    detector_args(r)
+    r.add_argument("--out", required=True, help="output folder (table.md, results.json, robustness.png)")
+    r.add_argument("--n", type=int, help="score this many images spread over the set (default: all)")
+    r.add_argument("--shifts",
+                   help="comma-separated subset of the suite (default: all; see docs/perception.md)")
+    r.add_argument("--severities", default="1,2,3", help="comma-separated severities (default 1,2,3)")
+    r.add_argument("--seed", type=int, default=0, help="places the random parts (cast shadows, noise)")
+    r.set_defaults(func=_cmd_robustness)
+
+    nr = sub.add_parser("no-row", help="how often a row is reported on images without rows")
+    nr.add_argument("--out", required=True, help="output folder (images/ when generated, no_row.json)")
+    nr.add_argument("--images", type=Path, help="score this folder instead of generating the set")
+    nr.add_argument("--field-images", type=Path,
+                    help="field frames for the turned and blurred kinds (e.g. CRDLD v1 val/image)")
+    nr.add_argument("--n", type=int, default=8, help="images per kind")
+    nr.add_argument("--seed", type=int, default=0)
+    detector_args(nr)
+    nr.set_defaults(func=_cmd_no_row)
+
+    rl = sub.add_parser("reliability", help="error against confidence from robustness runs")
+    rl.add_argument("--results", nargs="+", required=True, help="croprow robustness output folders")
+    rl.add_argument("--no-row", nargs="*", help="no_row.json files of croprow no-row")
+    rl.add_argument("--out", required=True)
+    rl.set_defaults(func=_cmd_reliability)
 
     b = sub.add_parser("bench", help="benchmark the scan or the whole perception")
     b.add_argument("--stage", choices=("scan", "eor", "arch", "render", "all"), default="all",
@@ -337,10 +481,15 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("--input-size", type=int, default=256)
     t.add_argument("--stem-stride", type=int, default=2, choices=(1, 2))
     t.add_argument("--stem-kernel", type=int, default=4, choices=(3, 4))
+    t.add_argument("--norm", choices=("image", "fixed"), default="image",
+                   help="input normalisation: per-image channel standardisation (image) or fixed")
     t.add_argument("--seed", type=int, default=0)
     t.add_argument("--threads", type=int, default=2)
     t.add_argument("--max-minutes", type=float, default=0.0, help="stop after this wall time")
     t.add_argument("--init", help="start from the weights of this model.pt (fine-tuning)")
+    t.add_argument("--negatives", type=float, default=0.1,
+                   help="per epoch, this share of images without a row (turned frames, textures), "
+                        "with empty labels")
     t.add_argument("--resume", action="store_true", help="continue from OUT/checkpoint.pt")
     t.add_argument("--no-export", action="store_true", help="skip the ONNX export at the end")
     t.set_defaults(func=_cmd_train)

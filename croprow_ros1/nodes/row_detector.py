@@ -2,8 +2,9 @@
 
 Detector ``exg`` (excess-green baseline) and ``unet`` (U-Net segmentation in-process + triangle
 scan) read ``image``; ``mask`` reads ``crop_row_mask`` (mono8 from segmentation_node). Publishes
-``crop_row`` (croprow_ros1/CropRow, end-of-row filtered) and ``overlay`` (bgr8, 512 x 512) with the
-input header; service ``~reset`` (std_srvs/Empty) clears the end-of-row filter between rows. The
+``crop_row`` (croprow_ros1/CropRow, end-of-row filtered, the tracked row: perception.tracking) and
+``overlay`` (bgr8, 512 x 512) with the input header; service ``~reset`` (std_srvs/Empty) clears the
+end-of-row filter and the row track between rows. The
 algorithms live in the library (``croprow_ros1.perception``: ``pipeline.RowPerception``, ``scan``,
 ``eor``, ``overlay``); this module only converts messages.
 """
@@ -37,6 +38,7 @@ from croprow_ros1.perception.pipeline import (
     model_description,
 )
 from croprow_ros1.perception.scan import ScanParams, prepare_mask
+from croprow_ros1.perception.tracking import TrackParams
 
 #: ~detector values: excess-green baseline and U-Net on ``image``, triangle scan on ``crop_row_mask``.
 DETECTORS = ('exg', 'unet', 'mask')
@@ -65,6 +67,9 @@ class RowDetectorParams:
     eor_band_start: float = derived(EorParams, 'band_start')
     eor_band_end: float = derived(EorParams, 'band_end')
     eor_reset_after: int = derived(EorParams, 'reset_after')
+    track: bool = param(True, "follow the same row over frames (perception.tracking): crop_row "
+                              "carries the tracked row, raw_* the frame's own scan")
+    track_gate_px: float = derived(TrackParams, 'gate_px')
     image_transport: str = image_transport_param('exg/unet, and the overlay frames of mask: ')
     input_timeout: float = input_timeout_param('image (mask for detector mask)')
 
@@ -72,6 +77,7 @@ class RowDetectorParams:
         _params.validate(self)
         self.scan_params()
         self.eor_params()
+        self.track_params()
 
     def scan_params(self) -> ScanParams:
         return _params.build(self, ScanParams)
@@ -79,11 +85,15 @@ class RowDetectorParams:
     def eor_params(self) -> EorParams:
         return _params.build(self, EorParams)
 
+    def track_params(self) -> TrackParams | None:
+        return _params.build(self, TrackParams) if self.track else None
+
     def perception_config(self) -> PerceptionConfig:
         # 'mask' runs only the scan: a perception without a segmenter ('exg' loads none).
         return _params.build(self, PerceptionConfig,
                              detector='unet' if self.detector == 'unet' else 'exg',
-                             model=self.model or None, scan=self.scan_params())
+                             model=self.model or None, scan=self.scan_params(),
+                             track=self.track_params())
 
     @property
     def input_topic(self) -> str:
@@ -110,7 +120,7 @@ class RowDetector:
         return self.perception.eor
 
     def reset(self) -> None:
-        """Forget the end-of-row state (between rows)."""
+        """Forget the end-of-row state and the row track (between rows)."""
         with self._lock:
             self.perception.reset()
 
@@ -178,7 +188,7 @@ class RowDetectorNode:
 
     def on_reset(self, _req):
         self.core.reset()
-        rospy.loginfo('row_detector: end-of-row filter reset')
+        rospy.loginfo('row_detector: end-of-row filter and row track reset')
         return EmptyResponse()
 
     def _frames_for_overlay(self, want: bool) -> None:

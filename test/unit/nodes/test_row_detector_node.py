@@ -104,7 +104,7 @@ def test_unet_detector_is_the_library_perception_on_the_shipped_model():
     for path in sorted((FIXTURES / 'image').glob('*.jpg')):
         bgr = cv2.imread(str(path))
         det, overlay = core.process(numpy_to_image(bgr, 'bgr8'))
-        _, ref = library.detect_image(bgr)
+        _, ref = library.process(bgr)  # the same stateful path: EOR filter and row tracking
         assert det.valid and ref.valid, path.name
         assert (det.theta_rad, det.bottom_x, det.anchor_x) == pytest.approx(
             (ref.theta_rad, ref.bottom_x, ref.anchor_x), abs=1e-9), path.name

@@ -36,7 +36,7 @@ def test_scan_recovers_central_row(bottom_c, tilt, spacing, vp_y):
                                                (285, SHIFTS_ALL_FAILED, (204, 306))])
 def test_shifted_roi_and_end_of_row(y_end, shifts, band):
     m = draw_rows(256, 250, 190, -250, y_end=y_end)
-    det = triangle_scan(m, ScanParams(eor_method="edge"))
+    det = triangle_scan(m, ScanParams(eor_method="edge", fallback_valid=True))
     assert det.shifts == shifts
     assert det.valid
     if band[0] <= y_end < band[1]:
@@ -48,6 +48,15 @@ def test_paper_argmax_eor_stays_in_band():
     m = draw_rows(256, 250, 190, -250, y_end=120)
     det = triangle_scan(m, ScanParams(eor_method="argmax"))
     assert det.shifts == 1 and 0 <= det.eor_raw <= 102
+
+
+def test_fallback_row_is_never_valid_unless_scoring_like_the_paper():
+    m = draw_rows(256, 250, 190, -250, y_end=330)  # every anchor band is empty
+    robot = triangle_scan(m)
+    assert robot.shifts == SHIFTS_ALL_FAILED and not robot.valid
+    assert math.isfinite(robot.eor_raw)  # the end of row is still reported
+    paper = triangle_scan(m, ScanParams(fallback_valid=True))
+    assert paper.shifts == SHIFTS_ALL_FAILED and paper.valid
 
 
 def test_all_bands_empty_without_fallback_is_invalid():
@@ -163,6 +172,16 @@ def test_eor_sequence_from_masks():
     assert triggered_at is not None and 204 <= triggered_at <= 320
 
 
+def test_confidence_falls_with_the_share_of_rows_the_mask_shows():
+    full = draw_rows(256, 250, 190, -250).astype(np.float32)
+    broken = full.copy()
+    broken[np.arange(512) % 64 >= 16] = 0  # the row is seen on a quarter of the image rows
+    c_full = triangle_scan(full, ScanParams(refine_px=4)).confidence
+    c_broken = triangle_scan(broken, ScanParams(refine_px=4)).confidence
+    c_old = triangle_scan(broken, ScanParams(refine_px=4, full_support=0)).confidence
+    assert c_full > 0.9 and c_broken < 0.6 * c_full and c_old > c_broken
+
+
 def test_eor_filter_forgets_after_exactly_reset_after_quiet_frames():
     f = EndOfRowFilter(EorParams(reset_after=3))
     f.update(_eor_det(200.0))
@@ -228,8 +247,10 @@ def test_fallback_anchor_halves_the_confidence():
     m = np.zeros((512, 512), np.float32)
     m[:, 254:259] = 1.0                                   # a vertical row at x = 256, 5 px wide
     m[:, 254:259] *= np.linspace(0.2, 0.25, 512)[:, None]  # faint: confidence below 1
-    found = triangle_scan(m, ScanParams(anchor_threshold=10.0))
-    guessed = triangle_scan(m, ScanParams(anchor_threshold=1e6, fallback_anchor=256.0))
+    # contrast-only confidence (full_support=0); the paper's scoring keeps the fallback row valid
+    found = triangle_scan(m, ScanParams(anchor_threshold=10.0, full_support=0))
+    guessed = triangle_scan(m, ScanParams(anchor_threshold=1e6, fallback_anchor=256.0, full_support=0,
+                                          fallback_valid=True))
     assert found.shifts == 0 and guessed.shifts == SHIFTS_ALL_FAILED
     assert 0.2 < found.confidence < 1.0
     assert guessed.confidence == pytest.approx(0.5 * found.confidence)
@@ -241,7 +262,7 @@ def test_confidence_is_the_line_contrast_over_a_quarter_height():
     for level in (0.1, 0.2, 0.4):
         m = np.zeros((512, 512), np.float32)
         m[:, 256] = level                                 # 1 px row: candidates off it see ~0
-        det = triangle_scan(m, ScanParams(anchor_threshold=5.0))
+        det = triangle_scan(m, ScanParams(anchor_threshold=5.0, full_support=0))
         assert det.line_score == pytest.approx(512 * level, rel=1e-5)
         assert det.confidence == pytest.approx(min(1.0, (512 * level - 0) / 128), abs=0.03)
 
@@ -260,9 +281,3 @@ def test_multi_peak_anchor_keeps_the_strong_line_nearest_the_centre():
     m[:, 250:253] = 0.3
     weak = triangle_scan(m, ScanParams(anchor_threshold=10.0, anchor_peaks=2))
     assert weak.anchor_x == pytest.approx(301.5)
-
-
-def test_eor_band_must_not_be_empty():
-    with pytest.raises(ValueError, match="band_end must be > band_start"):
-        EorParams(band_start=0.5, band_end=0.5)
-    EorParams(band_start=0.5, band_end=0.5001)

@@ -1,0 +1,195 @@
+"""Keep following the same row over frames: a gated filter on the followed row's line.
+
+The triangle scan decides every frame on its own; when two rows are about equally central its
+choice can flip between them from one frame to the next. ``RowTracker`` holds the row being
+followed as a line (its x at the top, y = 0, and at the bottom, y = H - 1, of the scan space)
+with a scalar Kalman filter on each end (constant position, process noise ``process_px`` per
+frame, measurement noise ``measurement_px``). Each frame:
+
+1. the frame's own row is accepted when both of its ends lie within ``gate_px`` of the track;
+2. otherwise the mask is searched again near the tracked line (both ends within
+   ``search_px``); the strongest line there is the measurement when its line score reaches
+   ``min_score_ratio`` of the frame's row (the same row is still there, only less central);
+3. otherwise the tracked row is no longer in view: after ``switch_after`` such frames (default
+   1) whose own row lies elsewhere, the track moves to that row (the robot really is at another
+   row); until then the output row is invalid (nothing is extrapolated). After ``max_coast``
+   frames without any row the track ends.
+
+When no anchor band holds a row (shifts = 3: the row ends ahead), the line the scan found from
+its fallback anchor is never a row on its own; it continues the track when it lies within the
+gate (the lower part of the row being followed, up to the end-of-row trigger). The track ends on
+``reset()`` (the ``~reset`` service between rows) and at the end of a row (after the frame whose
+end-of-row filter fires). The tracked row is what the controller steers by; the frame's own scan
+stays in the detection's ``raw_*`` fields.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from .. import SCAN_SIZE
+from ..params import check, param
+from .detection import RowDetection
+from .scan import SHIFTS_ALL_FAILED, _refine
+
+
+@dataclass(frozen=True)
+class TrackParams:
+    """Row-tracking parameters (scan-space pixels, frames)."""
+
+    gate_px: float = param(40.0, "a frame's row continues the track when both its ends lie this "
+                                 "close to the track", "px", lo=0.0, lo_open=True)
+    search_px: float = param(36.0, "re-scan both ends of the tracked line this far around it when "
+                                   "the frame's row lies elsewhere", "px", lo=0.0, lo_open=True)
+    search_step_px: float = param(3.0, "grid step of that re-scan", "px", lo=0.0, lo_open=True)
+    min_score_ratio: float = param(0.6, "the re-scanned line needs this share of the frame row's "
+                                        "line score", "-", lo=0.0, hi=1.0, lo_open=True)
+    process_px: float = param(8.0, "process noise per frame (how far a row may move)", "px",
+                              lo=0.0, lo_open=True)
+    measurement_px: float = param(4.0, "measurement noise of a row's end", "px", lo=0.0,
+                                  lo_open=True)
+    switch_after: int = param(1, "frames whose row lies elsewhere while the tracked row is not "
+                                 "found near the track before the track moves there", "frames", lo=1)
+    max_coast: int = param(5, "frames without a row before the track ends", "frames", lo=0)
+    refine_px: float = param(4.0, "refit band of a re-scanned row (as the scan's refine_px)", "px",
+                             lo=0.0)
+
+    def __post_init__(self):
+        check(self)
+
+
+_SAMPLE_ROWS = np.arange(0, SCAN_SIZE, 4, dtype=np.int32)
+
+
+def search_line(mask: np.ndarray, top_x: float, bottom_x: float, half_width: float,
+                step: float) -> tuple[float, float, float]:
+    """Strongest straight line near (top_x at y = 0, bottom_x at y = H - 1): (top, bottom, line sum).
+
+    Both ends range over +-half_width in steps of ``step``; the line sum is over every 4th image
+    row, scaled to the full height (comparable with the scan's ``line_score``).
+    """
+    offs = np.arange(-half_width, half_width + 1e-6, step, dtype=np.float32)
+    tops = top_x + offs
+    bots = bottom_x + offs
+    t = (_SAMPLE_ROWS / (SCAN_SIZE - 1)).astype(np.float32)
+    # x(y) for every (top, bottom) pair: T x B x rows
+    xs = tops[:, None, None] * (1 - t)[None, None, :] + bots[None, :, None] * t[None, None, :]
+    xi = np.rint(xs).astype(np.int64)
+    inside = (xi >= 0) & (xi < SCAN_SIZE)
+    np.clip(xi, 0, SCAN_SIZE - 1, out=xi)
+    vals = mask[_SAMPLE_ROWS[None, None, :], xi] * inside
+    sums = vals.sum(axis=2) * (SCAN_SIZE / len(_SAMPLE_ROWS))
+    i, j = np.unravel_index(int(np.argmax(sums)), sums.shape)
+    return float(tops[i]), float(bots[j]), float(sums[i, j])
+
+
+class RowTracker:
+    """Gated filter on the followed row's line; ``update(mask, det)`` returns the tracked row."""
+
+    def __init__(self, params: TrackParams | None = None):
+        self.params = params or TrackParams()
+        self.reset()
+
+    def reset(self) -> None:
+        self.state: np.ndarray | None = None   # [top_x, bottom_x]
+        self.var = np.zeros(2)
+        self.misses = 0
+        self.elsewhere = 0
+        self.age = 0
+
+    @property
+    def active(self) -> bool:
+        return self.state is not None
+
+    def _start(self, det: RowDetection) -> None:
+        self.state = np.array([det.anchor_x, det.bottom_x], float)
+        self.var = np.full(2, self.params.measurement_px ** 2)
+        self.misses = self.elsewhere = 0
+        self.age = 1
+
+    def _within(self, top: float, bottom: float, gate: float) -> bool:
+        return abs(top - self.state[0]) <= gate and abs(bottom - self.state[1]) <= gate
+
+    def _correct(self, top: float, bottom: float) -> None:
+        r2 = self.params.measurement_px ** 2
+        k = self.var / (self.var + r2)
+        self.state = self.state + k * (np.array([top, bottom]) - self.state)
+        self.var = (1 - k) * self.var
+        self.misses = self.elsewhere = 0
+        self.age += 1
+
+    def update(self, mask: np.ndarray | None, det: RowDetection) -> RowDetection:
+        """The tracked row for this frame (``det`` is the frame's own scan, end-of-row filtered)."""
+        out = self._update(mask, det)
+        if det.eor_detected:
+            self.reset()  # the end of the row: the next row starts a new track
+        return out
+
+    def _update(self, mask: np.ndarray | None, det: RowDetection) -> RowDetection:
+        p = self.params
+        raw = dict(raw_valid=bool(det.valid),
+                   raw_anchor_x=det.anchor_x if det.valid else det.raw_anchor_x,
+                   raw_bottom_x=det.bottom_x if det.valid else det.raw_bottom_x)
+        # the line a scan found from its fallback anchor (no band held a row: the row ends
+        # ahead) counts only as the continuation of the followed row, inside the gate
+        ending = (not det.valid and det.shifts == SHIFTS_ALL_FAILED
+                  and math.isfinite(det.raw_anchor_x) and math.isfinite(det.raw_bottom_x))
+        if self.state is None:
+            if not det.valid:
+                return replace(det, tracked=False, **raw)
+            self._start(det)
+            return replace(det, tracked=True, **raw)
+        self.var = self.var + p.process_px ** 2  # predict: the row may have moved
+        meas = None
+        if det.valid and self._within(det.anchor_x, det.bottom_x, p.gate_px):
+            meas = (det.anchor_x, det.bottom_x, det.confidence)
+        elif ending and self._within(det.raw_anchor_x, det.raw_bottom_x, p.gate_px):
+            meas = (det.raw_anchor_x, det.raw_bottom_x, det.confidence)
+        elif det.valid and mask is not None:  # a row elsewhere: is the tracked one still there?
+            top, bottom, score = search_line(mask, self.state[0], self.state[1], p.search_px,
+                                             p.search_step_px)
+            if det.line_score > 0 and score >= p.min_score_ratio * det.line_score:
+                if p.refine_px > 0:
+                    fit = _refine(mask, top, bottom, p.refine_px)
+                    if fit is not None and self._within(fit[0], fit[1], p.search_px + p.refine_px):
+                        top, bottom = fit
+                meas = (top, bottom, det.confidence * min(1.0, score / det.line_score))
+        if meas is None:
+            self.misses += 1
+            self.elsewhere = self.elsewhere + 1 if det.valid else 0
+            if det.valid and self.elsewhere >= p.switch_after:
+                self._start(det)  # the robot is at another row now
+                return replace(det, tracked=True, **raw)
+            if self.misses > p.max_coast:
+                self.reset()
+            invalid = RowDetection.invalid(shifts=det.shifts, width=det.width, height=det.height,
+                                           anchor_score=det.anchor_score)
+            return replace(invalid, eor_raw=det.eor_raw, eor_filtered=det.eor_filtered,
+                           eor_detected=det.eor_detected, line_score=det.line_score,
+                           confidence=det.confidence, tracked=False, **raw)
+        self._correct(meas[0], meas[1])
+        top, bottom = float(self.state[0]), float(self.state[1])
+        out = RowDetection.from_points(top, 0.0, bottom, float(det.height - 1), width=det.width,
+                                       height=det.height, shifts=det.shifts, eor_raw=det.eor_raw,
+                                       anchor_score=det.anchor_score, line_score=det.line_score,
+                                       confidence=float(meas[2]), tracked=True, **raw)
+        out.eor_filtered, out.eor_detected = det.eor_filtered, det.eor_detected
+        return out
+
+
+def sequence_stats(bottoms: list[float], jump_px: float = 100.0) -> dict:
+    """Flips and jitter of a row's bottom point over consecutive frames (nan = no row).
+
+    ``jumps``: frame pairs (both with a row) whose bottom points differ by more than jump_px;
+    ``median_step_px`` / ``p95_step_px``: the frame-to-frame change; ``frames_with_row``.
+    """
+    b = np.asarray(bottoms, float)
+    both = np.isfinite(b[1:]) & np.isfinite(b[:-1])
+    steps = np.abs(np.diff(b))[both]
+    return {"frames": int(b.size), "frames_with_row": int(np.isfinite(b).sum()),
+            "pairs": int(both.sum()), "jumps": int((steps > jump_px).sum()),
+            "median_step_px": float(np.median(steps)) if steps.size else math.nan,
+            "p95_step_px": float(np.percentile(steps, 95)) if steps.size else math.nan}
