@@ -227,6 +227,10 @@ def detect_exg(bgr_image: np.ndarray, params: ExGParams | None = None,
     rows = fit_rows(centres, p)
     dbg = ExGDebug(mask=mask, centres=centres, rows=rows)
     H = W = p.size
+    # a line whose ends lie more than half an image outside it is no crop row ahead of the
+    # robot (a near-horizontal fit through scattered blobs): never offer it as the row
+    rows = [r for r in rows if all(-0.5 * W <= r.x_at(y) <= 1.5 * W for y in (0.0, H - 1.0))]
+    dbg.rows = rows
     if not rows:
         det = RowDetection.invalid(width=W, height=H)
     else:

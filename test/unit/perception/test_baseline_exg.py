@@ -58,3 +58,14 @@ def test_raw_exg_option_and_bad_input():
         detect_exg(np.zeros((10, 10), np.uint8))
     with pytest.raises(ValueError):
         detect_exg(np.zeros((0, 0, 3), np.uint8))
+
+
+def test_exg_never_offers_a_row_far_outside_the_image():
+    """Regression (found by the node-core fuzz): a faint regular pattern on a tiny dark frame
+    fitted a near-horizontal line whose top lay at x = 1431 in scan space, reported valid."""
+    data = np.zeros(35 * 69, np.uint8)
+    data[61::64] = 1
+    img = data.reshape(35, 69).reshape(35, 23, 3)
+    det = detect_exg(img)
+    if det.valid:
+        assert -256.0 <= det.anchor_x <= 768.0 and -256.0 <= det.bottom_x <= 768.0
