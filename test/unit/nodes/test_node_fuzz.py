@@ -26,7 +26,10 @@ from croprow_ros1.nodes.row_state_machine import RowStateMachineDriver, RowState
 from croprow_ros1.perception.detection import RowDetection
 
 EXAMPLES = int(os.environ.get('CROPROW_FUZZ_EXAMPLES', '100'))
+# derandomized: CI sees the same examples every run (the coverage check below must not flake);
+# CROPROW_FUZZ_RANDOM=1 draws new ones for a long exploratory run
 FUZZ = settings(max_examples=EXAMPLES, deadline=timedelta(seconds=2),
+                derandomize=os.environ.get('CROPROW_FUZZ_RANDOM', '') != '1',
                 suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
 ENCODINGS = [*SUPPORTED_ENCODINGS, 'yuv422', '', 'bgr16', 'jpeg']
 BYTES = {'u1': 1, 'u2': 2, 'f4': 4}
