@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import math
-
 from ..perception.detection import RowDetection
 from .params import PLawParams
 from .twist import ZERO, Twist, safe_twist
@@ -31,8 +29,7 @@ class PaperPController:
             dtheta, dp = float(det.theta_rad), float(det.offset_px)
         except (TypeError, ValueError):
             return ZERO
-        if not (math.isfinite(dtheta) and math.isfinite(dp)):
-            return ZERO
+        # a non-finite dtheta or dP makes omega non-finite, which safe_twist turns into ZERO
         return safe_twist(self.params.v, self.omega(dtheta, dp), self.params.limits)
 
     __call__ = compute

@@ -19,13 +19,8 @@ ZERO = Twist(0.0, 0.0)
 
 
 def _clip(x: float, limit: float) -> float:
-    try:
-        x = float(x)
-    except (TypeError, ValueError):
-        return 0.0
-    if not math.isfinite(x):
-        return 0.0
-    return max(-limit, min(limit, x))
+    """``x`` (finite, checked by the caller) within +-``limit``."""
+    return max(-limit, min(limit, float(x)))
 
 
 def safe_twist(v: float, omega: float, limits: RobotLimits) -> Twist:

@@ -62,3 +62,8 @@ def test_safe_twist_is_finite_and_bounded(v, omega):
         assert out.v == max(-1.0, min(1.0, v)) and out.omega == max(-2.0, min(2.0, omega))
     else:
         assert tuple(out) == (0.0, 0.0)
+
+
+@pytest.mark.parametrize('v, omega', [('fast', 0.5), (0.3, 'left'), (None, 0.5), (0.3, [1.0])])
+def test_safe_twist_zeroes_a_non_number_in_either_component(v, omega):
+    assert tuple(safe_twist(v, omega, RobotLimits())) == (0.0, 0.0)
