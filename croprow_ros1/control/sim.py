@@ -25,7 +25,8 @@ from .. import SCAN_SIZE
 from ..perception.detection import RowDetection
 from ..perception.eor import EndOfRowFilter
 from .geometry import camera_points, project, row_line_pixels
-from .params import CameraIntrinsics, CameraMounting, StateMachineParams
+from .params import CameraIntrinsics, CameraMounting, IbvsParams, PLawParams, StateMachineParams
+from .plaw import PaperPController
 from .state_machine import RowState, RowStateMachine
 from .twist import Twist
 
@@ -156,12 +157,11 @@ def zero_crossings(signal: np.ndarray, deadband: float) -> int:
 def make_controller(law: str, v: float = 0.5, camera: CameraIntrinsics | None = None,
                     mounting: CameraMounting | None = None):
     """'plaw' (the paper's law) or 'ibvs' (ViSP) with default gains."""
-    from .params import IbvsParams, PLawParams
     if law == "plaw":
-        from .plaw import PaperPController
         return PaperPController(PLawParams(v=v))
     if law == "ibvs":
-        from .ibvs import IbvsController
+        from .ibvs import IbvsController  # lazy: the ViSP extension is needed only for this law
+
         return IbvsController(IbvsParams(v=v, camera=camera or CameraIntrinsics.d435i_640x480(),
                                          mounting=mounting or CameraMounting()))
     raise ValueError(f"unknown law {law!r} (plaw, ibvs)")

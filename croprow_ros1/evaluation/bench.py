@@ -8,7 +8,11 @@ from pathlib import Path
 
 import numpy as np
 
+from ..perception.imageio import list_images, read_color
+from ..perception.pipeline import PerceptionConfig
 from ..perception.scan import ScanParams, triangle_scan
+from ..segmentation.infer import load_segmenter
+from ..segmentation.preprocess import postprocess, preprocess
 from .synthetic import draw_rows, noisy_sequence_mask
 
 
@@ -57,15 +61,9 @@ def bench_scan(n: int = 500, params: ScanParams | None = None) -> dict:
 def bench_perception(images: str | Path, n: int = 200, model=None, threads: int = 2,
                      backend: str = "onnx") -> dict:
     """Frames/s of segmentation, of the scan, and of read + resize + infer + scan (steady state)."""
-    from ..perception.imageio import list_images, read_color
-    from ..segmentation.infer import load_segmenter
-    from ..segmentation.preprocess import postprocess, preprocess
-
     paths = list_images(images)
     if not paths:
         raise FileNotFoundError(f"no images in {images}")
-    from ..perception.pipeline import PerceptionConfig
-
     scan = PerceptionConfig().scan  # the scan settings the U-Net perception runs with
     seg = load_segmenter(model, backend, threads)
     frames = [read_color(p) for p in paths[: min(len(paths), 64)]]

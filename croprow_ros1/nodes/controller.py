@@ -17,6 +17,7 @@ from dataclasses import dataclass
 import rospy
 from geometry_msgs.msg import Twist
 from sensor_msgs.msg import CameraInfo
+from visualization_msgs.msg import MarkerArray
 
 from croprow_ros1.cfg import ControllerConfig
 from croprow_ros1.control import (
@@ -36,6 +37,7 @@ from croprow_ros1.nodes.camera_pose import CameraPose, RowMarkers, pose_params
 from croprow_ros1.nodes.image_input import InputWatchdog, input_timeout_param
 from croprow_ros1.nodes.ros_image import msg_to_detection
 from croprow_ros1.params import derived, param
+from croprow_ros1.perception.eor import EorParams
 
 #: ~law values: ViSP image-based visual servoing, or the paper's proportional law.
 LAWS = ('ibvs', 'plaw')
@@ -201,10 +203,6 @@ class ControllerNode:
         self.pose = CameraPose(self.params, self.core.set_mounting)
         self.markers = None
         if self.params.publish_markers:
-            from visualization_msgs.msg import MarkerArray
-
-            from croprow_ros1.perception.eor import EorParams
-
             band = (rospy.get_param('row_detector/eor_band_start', EorParams().band_start),
                     rospy.get_param('row_detector/eor_band_end', EorParams().band_end))
             self.markers = RowMarkers(self.params.base_frame, band)

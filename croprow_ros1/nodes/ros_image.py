@@ -8,7 +8,12 @@ from __future__ import annotations
 
 import math
 
+import cv2
 import numpy as np
+from sensor_msgs.msg import CompressedImage, Image
+
+from croprow_ros1.msg import CropRow
+from croprow_ros1.perception.detection import RowDetection
 
 # encoding -> (numpy dtype without byte order, channels)
 _ENCODINGS = {
@@ -136,8 +141,6 @@ def numpy_to_image(arr: np.ndarray, encoding: str, header=None):
     The array's shape and dtype must match the encoding (e.g. uint8 (H, W, 3) for bgr8).
     The data is written little-endian, with ``step = width * channels * itemsize``.
     """
-    from sensor_msgs.msg import Image
-
     dtype, channels = _dtype(encoding, False)
     arr = np.asarray(arr)
     if arr.ndim == 3 and arr.shape[2] == 1 and channels == 1:
@@ -170,7 +173,6 @@ def _f(value) -> float:
 
 def detection_to_msg(det, header=None):
     """Return a croprow_ros1/CropRow with the fields of a RowDetection (1:1, NaN when absent)."""
-    from croprow_ros1.msg import CropRow
 
     msg = CropRow()
     if header is not None:
@@ -202,8 +204,6 @@ def detection_to_msg(det, header=None):
 
 def msg_to_detection(msg):
     """Inverse of :func:`detection_to_msg` (for tests and offline tools)."""
-    from croprow_ros1.perception.detection import RowDetection
-
     return RowDetection(
         valid=bool(msg.valid), anchor_x=msg.anchor_x, anchor_y=msg.anchor_y,
         bottom_x=msg.bottom_x, bottom_y=msg.bottom_y, theta_rad=msg.heading_error_rad,
@@ -235,8 +235,6 @@ def compressed_to_bgr8(msg) -> np.ndarray:
     Raises ``ValueError`` for empty data, a compressedDepth or other non-JPEG/PNG payload, data
     OpenCV cannot decode, or a frame larger than MAX_DECODED_PIXELS.
     """
-    import cv2
-
     fmt = str(getattr(msg, 'format', '')).lower()
     if 'compresseddepth' in fmt:
         raise ValueError(f"CompressedImage format {msg.format!r} is a depth image, not a colour frame")
@@ -273,9 +271,6 @@ def any_to_bgr8(msg) -> np.ndarray:
 
 def bgr8_to_compressed(bgr: np.ndarray, fmt: str = 'jpeg', header=None, quality: int = 90):
     """sensor_msgs/CompressedImage of a BGR array (``fmt`` 'jpeg' or 'png'; tests, bags)."""
-    import cv2
-    from sensor_msgs.msg import CompressedImage
-
     ext = {'jpeg': '.jpg', 'png': '.png'}.get(fmt)
     if ext is None:
         raise ValueError(f"format must be 'jpeg' or 'png', got {fmt!r}")

@@ -8,6 +8,8 @@ from pathlib import Path
 import numpy as np
 
 from ..params import check, param
+from ..segmentation.infer import load_segmenter
+from .baseline_exg import detect_exg
 from .detection import RowDetection
 from .eor import EndOfRowFilter, EorParams
 from .scan import ScanParams, prepare_mask, triangle_scan
@@ -50,8 +52,6 @@ class RowPerception:
         self.config = cfg = config or PerceptionConfig()
         self.segmenter = None
         if cfg.detector == "unet":
-            from ..segmentation.infer import load_segmenter
-
             self.segmenter = load_segmenter(cfg.model, cfg.backend, cfg.threads)
         self.eor = EndOfRowFilter(eor)
         self.tracker = RowTracker(cfg.track) if cfg.track is not None else None
@@ -59,8 +59,6 @@ class RowPerception:
     def detect_image(self, bgr: np.ndarray) -> tuple[np.ndarray, RowDetection]:
         """One frame, no sequence state: (mask, detection)."""
         if self.segmenter is None:
-            from .baseline_exg import detect_exg
-
             det, debug = detect_exg(bgr, return_debug=True)
             return prepare_mask(debug.mask), det
         mask = self.segmenter(bgr)

@@ -8,6 +8,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
+from ..evaluation.camera import camera_homography, max_tilt_up_deg, warp_camera
 from ..evaluation.ground_truth import binarize_label
 from ..perception.imageio import find_by_stem, list_images, read_color, read_gray
 from .preprocess import resize_rgb
@@ -116,8 +117,6 @@ def _geometry(img, lab, rng, p: AugmentParams):
     if rng.random() < p.hflip:
         img, lab = img[:, ::-1], lab[:, ::-1]
     if rng.random() < p.camera:
-        from ..evaluation.camera import camera_homography, max_tilt_up_deg, warp_camera
-
         lo, hi = p.height_range
         height = float(np.exp(rng.uniform(np.log(lo), np.log(hi))))
         tilt = rng.uniform(-min(p.max_tilt_deg, max_tilt_up_deg()), p.max_tilt_deg)
