@@ -1,4 +1,10 @@
-"""The `croprow` command line: detect, evaluate, bench, train, export."""
+"""The `croprow` command line: detect, evaluate, bench, train, export, simulate, sim-eval, ...
+
+Each subcommand imports its library modules inside its handler, on purpose: `croprow --help`
+starts in 0.09 s, while torch alone takes 2.3 s to import, matplotlib 0.8 s, ONNX Runtime and
+OpenCV 0.35 s each (measured with `/usr/bin/time python -c "import X"` on the 2-core dev
+machine), and the runtime commands (detect, bench) must work without torch installed.
+"""
 
 from __future__ import annotations
 
