@@ -332,36 +332,28 @@ def extract_lines(mask: np.ndarray, params: GTParams | None = None) -> list[Grou
             continue
         pieces = _split_component(pts, p, size)
         # re-join polyline rows: pieces of one component chained end to end
-        merged = True
-        while merged and len(pieces) > 1:
-            merged = False
-            lines = [_make_line(q, size) for q in pieces]
-            for i in range(len(pieces)):
-                for j in range(i + 1, len(pieces)):
-                    if _chained(lines[i], lines[j], p.chain_gap):
-                        pieces[i] = np.concatenate([pieces[i], pieces[j]])
-                        del pieces[j]
-                        merged = True
-                        break
-                if merged:
-                    break
+        pieces = _join_pairs(pieces, size, lambda l1, l2: _chained(l1, l2, p.chain_gap))
         groups.extend((k, q) for q in pieces)
     # join collinear pieces of one row (a row drawn broken, or split into components)
-    pixel_sets = [q for _, q in groups]
-    merged = True
-    while merged and len(pixel_sets) > 1:
-        merged = False
-        lines = [_make_line(q, size) for q in pixel_sets]
-        for i in range(len(lines)):
-            for j in range(i + 1, len(lines)):
-                if _collinear(lines[i], lines[j], p):
-                    pixel_sets[i] = np.concatenate([pixel_sets[i], pixel_sets[j]])
-                    del pixel_sets[j]
-                    merged = True
-                    break
-            if merged:
-                break
+    pixel_sets = _join_pairs([q for _, q in groups], size, lambda l1, l2: _collinear(l1, l2, p))
     return [_make_line(q, size) for q in pixel_sets]
+
+
+def _join_pairs(pixel_sets: list[np.ndarray], size: int, joinable) -> list[np.ndarray]:
+    """Merge the first pair of pixel sets whose lines are ``joinable`` (line, line -> bool), refit,
+    and repeat until no pair is; the order of the sets is kept (a merged pair takes the first's
+    place)."""
+    pixel_sets = list(pixel_sets)
+    while len(pixel_sets) > 1:
+        lines = [_make_line(q, size) for q in pixel_sets]
+        pair = next(((i, j) for i in range(len(lines)) for j in range(i + 1, len(lines))
+                     if joinable(lines[i], lines[j])), None)
+        if pair is None:
+            break
+        i, j = pair
+        pixel_sets[i] = np.concatenate([pixel_sets[i], pixel_sets[j]])
+        del pixel_sets[j]
+    return pixel_sets
 
 
 def central_row_from_label(label: np.ndarray, params: GTParams | None = None) -> GroundTruthRow:
