@@ -176,21 +176,25 @@ def ground_truths(pairs, dataset_dir: Path) -> list:
     return gts
 
 
-def score_image(img: Path, gt, detect_fn, cid: int | None, classes) -> dict:
-    """One per_image.csv row: the detection of ``img`` against its ground truth ``gt``."""
-    err = ""
-    det = None
-    if cv2.imread(str(img), cv2.IMREAD_UNCHANGED) is None:
-        err = "unreadable image"
-    else:
-        try:
-            det = detect_fn(img)
-        except Exception as e:  # a crashing detector is a failure, reported per image
-            err = f"{type(e).__name__}: {e}"
+def detect_and_score(detect_fn, x, gt) -> tuple[RowDetection | None, float, float, bool, str]:
+    """Run ``detect_fn`` on ``x`` and score it against ``gt``: (detection, dtheta [deg], dP [px],
+    failure, error text). A crashing detector or no valid row is a failure, reported per image."""
+    det, err = None, ""
+    try:
+        det = detect_fn(x)
+    except Exception as e:
+        err = f"{type(e).__name__}: {e}"
     dth, dp = row_errors(det, gt)
     fail = not (math.isfinite(dth) and math.isfinite(dp))
-    if fail and not err:
-        err = "no detection"
+    return det, dth, dp, fail, err or ("no detection" if fail else "")
+
+
+def score_image(img: Path, gt, detect_fn, cid: int | None, classes) -> dict:
+    """One per_image.csv row: the detection of ``img`` against its ground truth ``gt``."""
+    if cv2.imread(str(img), cv2.IMREAD_UNCHANGED) is None:
+        det, dth, dp, fail, err = None, math.nan, math.nan, True, "unreadable image"
+    else:
+        det, dth, dp, fail, err = detect_and_score(detect_fn, img, gt)
     valid = bool(det is not None and det.valid)
     return {
         "image": img.name,

@@ -28,8 +28,8 @@ import numpy as np
 
 from ..perception.detection import RowDetection
 from .ground_truth import LabelError, binarize_label, central_row_from_label, load_label
-from .metric import row_errors, summarize
-from .report import list_pairs
+from .metric import summarize
+from .report import detect_and_score, list_pairs
 from .shifts import SEVERITIES, SHIFTS, apply_shift
 
 __all__ = ["run_robustness", "subsample"]
@@ -48,18 +48,11 @@ def subsample(pairs: list, n: int | None) -> list:
 
 
 def _score(detect_fn, bgr, gt) -> dict:
-    err, det = "", None
-    try:
-        det = detect_fn(bgr)
-    except Exception as exc:  # a crashing detector is a failure, reported per image
-        err = f"{type(exc).__name__}: {exc}"
-    dth, dp = row_errors(det, gt)
-    fail = not (math.isfinite(dth) and math.isfinite(dp))
+    det, dth, dp, fail, err = detect_and_score(detect_fn, bgr, gt)
     valid = bool(det is not None and det.valid)
     return {"valid": int(valid), "confidence": round(float(det.confidence), 4) if det is not None else 0.0,
             "shifts": det.shifts if det is not None else "", "dtheta": None if fail else round(dth, 4),
-            "dp": None if fail else round(dp, 3), "failure": int(fail),
-            "error": err or ("no detection" if fail else "")}
+            "dp": None if fail else round(dp, 3), "failure": int(fail), "error": err}
 
 
 def _summary(rows: list[dict]) -> dict:
