@@ -58,17 +58,17 @@ class HeadingHoldExit:
         self.params = params or ExitParams()
         self.limits = limits or RobotLimits()
         self.v = safe_twist(v, 0.0, self.limits).v
-        self.yaw_ref = float(yaw_ref) if math.isfinite(yaw_ref) else math.nan
-        self.omega_eor = 0.0
+        self.yaw_ref = float(yaw_ref)  # nan (no row direction known): every command is zero
+        self.omega_eor = 0.0  # the exit starts straight (the state machine reports it)
 
     def done(self, t: float) -> bool:
         return not t < self.params.duration
 
     def command(self, t: float, yaw: float | None = None) -> Twist:
-        if self.done(t) or yaw is None or not math.isfinite(self.yaw_ref):
+        if self.done(t) or not math.isfinite(self.yaw_ref):
             return ZERO
         try:
-            yaw = float(yaw)
+            yaw = float(yaw)  # None (no odometry) raises: zero
         except (TypeError, ValueError):
             return ZERO
         if not math.isfinite(yaw):

@@ -50,10 +50,12 @@ def test_state_machine_holds_heading_with_odometry(mode):
     cmd = sm.command(t)
     if mode == "hold":
         assert cmd.v == pytest.approx(0.5) and cmd.omega == pytest.approx(2.0 * -0.05)
+        assert sm.exit_start_command == Twist(0.5, 0.0)  # the hold exit does not replay omega
         # odometry goes stale: zero twist
         assert sm.command(t + 0.6) == Twist(0.0, 0.0)
     else:
         assert cmd.omega == pytest.approx(0.3, rel=0.01)
+        assert sm.exit_start_command == Twist(0.5, 0.3)
 
 
 def test_without_odometry_the_paper_exit_runs():
@@ -76,3 +78,13 @@ def test_bad_exit_params():
         ExitParams(mode="spin")
     with pytest.raises(ValueError):
         ExitParams(heading_gain=0.0)
+
+
+def test_hold_exit_defaults_and_its_end():
+    ex = HeadingHoldExit(0.4, 0.0)  # default ExitParams and limits
+    T = ExitParams().duration
+    assert ex.command(0.0, 0.05).v == pytest.approx(0.4) and ex.command(0.0, 0.05).omega < 0.0
+    assert not ex.done(T - 1e-6) and ex.done(T) and ex.done(math.nan)
+    assert ex.command(T, 0.0) == Twist(0.0, 0.0)
+    assert tuple(HeadingHoldExit(0.4, math.nan).command(0.0, 0.0)) == (0.0, 0.0)  # no row yaw
+

@@ -79,3 +79,51 @@ def test_summarize_no_failures_and_degenerate():
     # zero finite errors plus a failure: the failure still scores 0
     s = summarize([0.0, nan], [0.0, nan])
     assert s["eps_paper"] == pytest.approx(0.5)
+
+
+def test_row_errors_never_score_a_row_not_marked_valid():
+    gt = SimpleNamespace(theta_deg=0.0, bottom_x=256.0)
+    det = RowDetection.from_points(256.0, 0.0, 256.0, 511.0)  # a perfect line ...
+    det.valid = False                                          # ... that the detector refused
+    assert all(math.isnan(v) for v in row_errors(det, gt))
+    no_flag = SimpleNamespace(theta_deg=0.0, bottom_x=256.0)   # a detection without a valid flag
+    assert all(math.isnan(v) for v in row_errors(no_flag, gt))
+
+
+def test_eps_half_failed_sample_is_a_failure():
+    # a heading without a bottom point (or the reverse) is no row: both terms at the bound
+    assert eps([1.0], [nan], 90, 512) == pytest.approx(0.0)
+    assert eps([nan], [1.0], 90, 512) == pytest.approx(0.0)
+    s = summarize([1.0, 2.0, 3.0], [10.0, nan, 30.0])
+    assert s["n_failures"] == 1 and s["theta_max_used"] == 3.0  # the half sample is not a max
+
+
+def test_eps_bounds_below_one_and_zero():
+    # a sub-pixel bound still normalises: 1 - (0/1 + 0.25/0.5) / 2 = 0.75
+    assert eps([0.0], [0.25], 1.0, 0.5) == pytest.approx(0.75)
+    # a zero bound makes that term 0: 1 - (0.5 + 0) / 2
+    assert eps([1.0], [0.0], 2.0, 0.0) == pytest.approx(0.75)
+    assert eps([0.0], [5.0], 0.0, 10.0) == pytest.approx(0.75)
+    # negative (signed) errors are clipped to 0, never counted better than perfect
+    assert eps([-45.0], [-256.0], 90, 512) == pytest.approx(1.0)
+
+
+def test_length_mismatch_is_named():
+    with pytest.raises(ValueError, match="differ in length"):
+        eps([1, 2], [1], 1, 1)
+    with pytest.raises(ValueError, match="differ in length"):
+        summarize([1, 2], [1])
+
+
+def test_summarize_small_errors_keep_their_own_bounds():
+    # finite maxima below 1 (deg / px) are the paper bounds, also with a failure present
+    s = summarize([0.5, 0.25, nan], [0.5, 0.25, nan])
+    assert s["theta_max_used"] == 0.5 and s["p_max_used"] == 0.5
+    assert s["eps_paper"] == pytest.approx(1 - (2 + 1 + 2) / 6)  # terms (1+1), (.5+.5), failure
+    # one image: its statistics are its own errors
+    one = summarize([1.5], [7.0])
+    assert (one["theta_median"], one["theta_max"], one["offset_median"]) == (1.5, 1.5, 7.0)
+    # no failures: raw statistics are the errors themselves (no fill value enters)
+    s = summarize([0.5, 0.5], [0.5, 0.5])
+    assert s["theta_max"] == 0.5 and s["offset_max"] == 0.5 and s["failures"] == 0.0
+    assert math.isnan(summarize([], [])["failures"]) and summarize([], [])["n"] == 0
