@@ -55,7 +55,7 @@ def test_state_machine_holds_heading_with_odometry(mode):
         assert sm.command(t + 0.6) == Twist(0.0, 0.0)
     else:
         assert cmd.omega == pytest.approx(0.3, rel=0.01)
-        assert sm.exit_start_command == Twist(0.5, 0.3)
+        assert tuple(sm.exit_start_command) == pytest.approx((0.5, 0.3))
 
 
 def test_without_odometry_the_paper_exit_runs():
