@@ -70,7 +70,8 @@ MODULES = {
                       ['test/unit/control/test_state_machine.py',
                        'test/unit/control/test_exit_hold.py',
                        'test/unit/nodes/test_row_state_machine_node.py']),
-    'ros_image': ('croprow_ros1/nodes/ros_image.py', ['test/unit/nodes/test_ros_image.py']),
+    'ros_image': ('croprow_ros1/nodes/ros_image.py', ['test/unit/nodes/test_ros_image.py',
+                                                      'test/unit/nodes/test_compressed_image.py']),
 }
 COPY = ('croprow_ros1', 'test', 'config', 'cfg', 'launch', 'docs', 'models', 'msg', 'rviz',
         'scripts', 'src', 'README.md', 'CMakeLists.txt', 'package.xml', 'setup.py')

@@ -131,8 +131,7 @@ def to_mask(msg) -> np.ndarray:
     scale = MASK_FULL_SCALE[msg.encoding]
     if scale != 1.0:
         arr *= np.float32(1.0 / scale)
-    arr = np.nan_to_num(arr, nan=0.0, posinf=1.0, neginf=0.0)
-    return np.clip(arr, 0.0, 1.0, out=arr)
+    return np.clip(np.nan_to_num(arr, nan=0.0), 0.0, 1.0)  # +-inf -> +-max -> 1 / 0
 
 
 def numpy_to_image(arr: np.ndarray, encoding: str, header=None):

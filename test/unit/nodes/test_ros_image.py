@@ -215,3 +215,76 @@ def test_detection_to_msg_invalid_is_nan():
     assert math.isnan(m.anchor_x) and math.isnan(m.heading_error_rad)
     assert math.isnan(m.lateral_offset_norm) and math.isnan(m.eor_filtered)
     assert m.anchor_score == pytest.approx(2.0) and m.confidence == 0.0
+
+
+@pytest.mark.parametrize('generic, named', [('8UC3', 'bgr8'), ('8UC4', 'bgra8'), ('8UC1', 'mono8'),
+                                            ('16UC1', 'mono16')])
+def test_generic_encodings_convert_like_their_named_twins(generic, named):
+    """OpenCV-style encodings (8UC3 = BGR, as cv_bridge writes them) convert as the named ones."""
+    arr = _array(named)
+    out = to_bgr8(_msg(arr, generic))
+    assert out.dtype == np.uint8 and out.shape == (*arr.shape[:2], 3)
+    np.testing.assert_array_equal(out, to_bgr8(_msg(arr, named)))
+
+
+@pytest.mark.parametrize('wrap', [lambda b: b.decode('latin-1'), list, tuple])
+def test_data_as_str_or_list_is_read(wrap):
+    """genpy may hand uint8[] over as str (Python 2 era code paths) or as a list of ints."""
+    arr = _array('bgr8')
+    m = _msg(arr, 'bgr8', pad=2)
+    m.data = wrap(m.data)
+    np.testing.assert_array_equal(image_to_numpy(m), arr)
+
+
+def test_zero_width_is_empty():
+    m = _msg(_array('bgr8'), 'bgr8')
+    m.width = 0
+    with pytest.raises(ValueError, match='empty'):
+        image_to_numpy(m)
+
+
+def test_generic_mask_encodings_and_infinities():
+    np.testing.assert_allclose(to_mask(_msg(np.array([[0, 51, 255]], np.uint8), '8UC1')),
+                               [[0.0, 0.2, 1.0]], rtol=1e-6)
+    np.testing.assert_allclose(to_mask(_msg(np.array([[65535, 0]], np.uint16), '16UC1')),
+                               [[1.0, 0.0]])
+    f = np.array([[np.inf, -np.inf, 0.5]], np.float32)
+    np.testing.assert_array_equal(to_mask(_msg(f, '32FC1')), [[1.0, 0.0, 0.5]])
+
+
+def test_numpy_to_image_writes_little_endian_with_the_right_step():
+    big = np.array([[1, 258, 65535]], dtype='>u2')  # a big-endian array is accepted and swapped
+    m = numpy_to_image(big, 'mono16')
+    assert m.is_bigendian == 0 and m.step == 6 and m.width == 3
+    assert bytes(m.data) == np.array([[1, 258, 65535]], '<u2').tobytes()
+    m = numpy_to_image(big[:, :, None], 'mono16')  # (H, W, 1) for a mono encoding
+    assert (m.height, m.width, m.step) == (1, 3, 6)
+    col = numpy_to_image(np.zeros((4, 1, 3), np.uint8), 'bgr8')  # one pixel wide is an image
+    assert (col.width, col.step) == (1, 3)
+    f = numpy_to_image(np.full((2, 2), 0.5, np.float32), '32FC1')
+    assert f.step == 8 and np.frombuffer(bytes(f.data), '<f4').tolist() == [0.5] * 4
+
+
+@pytest.mark.parametrize('arr, encoding, match', [
+    (np.zeros((4, 4, 1), np.uint8), 'bgr8', 'channel'),    # (H, W, 1) only for mono encodings
+    (np.zeros((4, 4, 3), np.uint8), 'mono8', 'channel'),
+    (np.zeros((4, 4), np.uint16), 'mono8', 'dtype'),       # same kind, other size
+    (np.zeros((4, 4), np.int32), '32FC1', 'dtype'),        # same size, other kind
+])
+def test_numpy_to_image_rejects_a_mismatch(arr, encoding, match):
+    with pytest.raises(ValueError, match=match):
+        numpy_to_image(arr, encoding)
+
+
+def test_detection_to_msg_flags_bounds_and_infinities():
+    _crop_row_msgs()
+    det = RowDetection.from_points(250.0, 0.0, 300.0, 511.0, confidence=0.9)
+    det.tracked, det.raw_valid, det.raw_anchor_x, det.raw_bottom_x = True, True, 251.0, 301.0
+    det.offset_px = math.inf                 # non-finite fields go out as nan, never inf
+    m = detection_to_msg(det)
+    assert math.isnan(m.lateral_offset_px) and m.tracked and m.raw_valid
+    back = msg_to_detection(m)
+    assert back.tracked and back.raw_valid and back.valid
+    assert (back.raw_anchor_x, back.raw_bottom_x) == (pytest.approx(251.0), pytest.approx(301.0))
+    assert detection_to_msg(RowDetection.invalid(shifts=0)).shifts == 0
+    assert detection_to_msg(RowDetection.invalid(shifts=999)).shifts == 255
