@@ -27,7 +27,9 @@ from pathlib import Path
 out = Path(sys.argv[1])
 s = json.loads((out / "summary.json").read_text())
 s = s.get("overall", s)
-print(f"  eps_fixed {100 * s['eps_fixed']:.1f} % (fixed 10 deg / 50 px normalisation), "
+from croprow_ros1.evaluation.metric import P_MAX_FIXED, THETA_MAX_FIXED
+print(f"  eps_fixed {100 * s['eps_fixed']:.1f} % (fixed bounds {THETA_MAX_FIXED:g} deg / "
+      f"{P_MAX_FIXED:g} px), "
       f"median |dtheta| {s['theta_median']:.2f} deg, median |dP| {s['offset_median']:.1f} px, "
       f"{s['n_failures']} failures of {s['n']}")
 print("  image    dtheta [deg]  dP [px]")
