@@ -24,10 +24,10 @@ croprow evaluate --dataset test/fixtures/crdld --out demo_out/evaluation > demo_
 python - demo_out/evaluation <<'PY'
 import csv, json, sys
 from pathlib import Path
+from croprow_ros1.evaluation.metric import P_MAX_FIXED, THETA_MAX_FIXED
 out = Path(sys.argv[1])
 s = json.loads((out / "summary.json").read_text())
 s = s.get("overall", s)
-from croprow_ros1.evaluation.metric import P_MAX_FIXED, THETA_MAX_FIXED
 print(f"  eps_fixed {100 * s['eps_fixed']:.1f} % (fixed bounds {THETA_MAX_FIXED:g} deg / "
       f"{P_MAX_FIXED:g} px), "
       f"median |dtheta| {s['theta_median']:.2f} deg, median |dP| {s['offset_median']:.1f} px, "
