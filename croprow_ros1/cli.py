@@ -472,6 +472,8 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--compressed", action="store_true",
                    help="--ros: JPEG sensor_msgs/CompressedImage frames instead of raw bgr8")
     b.add_argument("--law", choices=("ibvs", "plaw"), default="ibvs", help="--ros: steering law")
+    b.add_argument("--in-process", action="store_true",
+                   help="--ros: launch with segmentation_node:=false (the U-Net in row_detector)")
     b.set_defaults(func=_cmd_bench)
 
     t = sub.add_parser("train", help="train the crop-row U-Net on CRDLD-layout folders")

@@ -27,6 +27,10 @@
   <arg name="backend" default="onnx"/>
   <!-- inference threads [threads] -->
   <arg name="threads" default="2"/>
+  <!-- true: segmentation_node publishes crop_row_mask (rviz's Mask panel, other consumers) and
+       row_detector scans it; false: row_detector runs the same U-Net in-process (one ROS hop and
+       one mask conversion less: lower image -> cmd_vel latency, no crop_row_mask topic) -->
+  <arg name="segmentation_node" default="true"/>
   <!-- image / mask queues [messages]: 1 keeps the newest frame; larger for lossless bag replay -->
   <arg name="queue_size" default="1"/>
   <!-- parameter files (every key documented in them) -->
@@ -53,8 +57,8 @@
   <arg name="record_prefix" default="croprow"/>
 
   <group ns="$(arg ns)">
-    <node pkg="croprow_ros1" type="segmentation_node" name="segmentation" output="$(arg output)"
-          required="$(arg required)"
+    <node if="$(arg segmentation_node)" pkg="croprow_ros1" type="segmentation_node"
+          name="segmentation" output="$(arg output)" required="$(arg required)"
           respawn="$(arg _respawn)" respawn_delay="$(arg respawn_delay)">
       <rosparam command="load" file="$(arg segmentation_config)"/>
       <param name="model" value="$(arg model)"/>
@@ -68,9 +72,13 @@
           required="$(arg required)"
           respawn="$(arg _respawn)" respawn_delay="$(arg respawn_delay)">
       <rosparam command="load" file="$(arg detector_config)"/>
-      <param name="detector" value="mask"/>
+      <param name="detector" value="$(eval 'mask' if arg('segmentation_node') else 'unet')"/>
+      <param unless="$(arg segmentation_node)" name="model" value="$(arg model)"/>
+      <param unless="$(arg segmentation_node)" name="backend" value="$(arg backend)"/>
+      <param unless="$(arg segmentation_node)" name="threads" value="$(arg threads)"/>
       <param name="queue_size" value="$(arg queue_size)"/>
-      <!-- the camera frames under the overlay (subscribed only while the overlay is watched) -->
+      <!-- detector unet: the camera; mask: the frames under the overlay (subscribed only while
+           the overlay is watched) -->
       <remap from="image" to="$(arg image)"/>
     </node>
 

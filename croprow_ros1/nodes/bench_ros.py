@@ -11,6 +11,9 @@ restamped with the wall clock at publication, and measures in this process:
 * the rate of every topic, frames in / processed / dropped, and per node CPU % (of one core)
   and RSS from /proc.
 
+``--in-process`` launches it with ``segmentation_node:=false``: row_detector runs the U-Net
+itself (no ``crop_row_mask`` topic, one ROS hop less).
+
 It needs a sourced ROS workspace (rospy, roslaunch); the library itself never imports rospy.
 """
 
@@ -201,7 +204,7 @@ def match_cmd_latencies(rows, follows, cmds, stamps: set) -> list[float]:
 
 def run(bag: str | None = None, rate: float = 15.0, size: str = '640x480', seconds: float = 20.0,
         warmup: float = 3.0, compressed: bool = False, law: str = 'ibvs', threads: int = 2,
-        log=print) -> dict:
+        in_process: bool = False, log=print) -> dict:
     """Run the benchmark; return the figures (the JSON of ``croprow bench --ros``)."""
     if not (0.5 <= rate <= 200):
         raise ValueError(f"--rate must be in 0.5..200 Hz, got {rate}")
@@ -224,10 +227,11 @@ def run(bag: str | None = None, rate: float = 15.0, size: str = '640x480', secon
 
         hh, ww = any_to_bgr8(images[0]).shape[:2]
         info = CameraInfo(width=ww, height=hh, K=camera_k(ww, hh))
-    launch, _ = launch_pipeline(topic, tmp, law=law, threads=threads, log=log)
+    extra = ('segmentation_node:=false',) if in_process else ()
+    launch, _ = launch_pipeline(topic, tmp, law=law, threads=threads, extra=extra, log=log)
     try:
         return _measure(launch, images, info, topic, rate, seconds, warmup, law, threads,
-                        bag, log, is_comp)
+                        bag, log, is_comp, in_process)
     finally:
         stop(launch)
 
@@ -258,8 +262,9 @@ def stop(launch) -> None:
             launch.kill()
 
 
-def wait_for_pipeline(launch, topic: str, timeout: float = 60.0):
-    """Block until the master is up and the four nodes subscribe; returns rosgraph.Master."""
+def wait_for_pipeline(launch, topic: str, timeout: float = 60.0, in_process: bool = False):
+    """Block until the master is up and the nodes subscribe (four, or three with the U-Net
+    in row_detector); returns rosgraph.Master."""
     import rosgraph
 
     deadline = time.monotonic() + timeout
@@ -268,8 +273,9 @@ def wait_for_pipeline(launch, topic: str, timeout: float = 60.0):
             raise RuntimeError('the pipeline launch did not start a master')
         time.sleep(0.2)
     master = rosgraph.Master('/croprow_tool')
-    want = {topic: '/segmentation', '/crop_row_mask': '/row_detector', '/crop_row': '/controller',
-            '/cmd_vel_follow': '/row_state_machine'}
+    want = ({topic: '/row_detector'} if in_process else
+            {topic: '/segmentation', '/crop_row_mask': '/row_detector'})
+    want.update({'/crop_row': '/controller', '/cmd_vel_follow': '/row_state_machine'})
     while True:
         _, subs, _ = master.getSystemState()
         by = {t: set(n) for t, n in subs}
@@ -281,14 +287,15 @@ def wait_for_pipeline(launch, topic: str, timeout: float = 60.0):
 
 
 def _measure(launch, images, info, topic, rate, seconds, warmup, law, threads, bag, log,
-             is_comp) -> dict:
+             is_comp, in_process=False) -> dict:
     import rospy
     from geometry_msgs.msg import Twist
     from sensor_msgs.msg import CameraInfo, CompressedImage, Image
 
     from croprow_ros1.msg import CropRow
 
-    master = wait_for_pipeline(launch, topic)
+    master = wait_for_pipeline(launch, topic, in_process=in_process)
+    nodes = NODES[1:] if in_process else NODES
     rospy.init_node('croprow_bench', anonymous=True, disable_signals=True)
     lock = threading.Lock()
     rec = {'crop_row': [], 'crop_row_mask': [], 'cmd_vel_follow': [], 'cmd_vel': []}
@@ -319,7 +326,7 @@ def _measure(launch, images, info, topic, rate, seconds, warmup, law, threads, b
     pub = rospy.Publisher(topic, CompressedImage if is_comp else Image, queue_size=1)
     info_pub = rospy.Publisher(INFO_TOPIC, CameraInfo, queue_size=1)
     pids = {}
-    for name in NODES:
+    for name in nodes:
         uri = master.lookupNode('/' + name)
         from xmlrpc.client import ServerProxy
 
@@ -375,21 +382,22 @@ def _measure(launch, images, info, topic, rate, seconds, warmup, law, threads, b
         'config': {'bag': str(bag), 'rate_hz': rate, 'size': f'{images[0].width}x{images[0].height}'
                    if hasattr(images[0], 'width') else 'compressed', 'compressed': is_comp,
                    'seconds': round(window, 2), 'law': law, 'threads': threads,
+                   'segmentation': 'in row_detector' if in_process else 'segmentation_node',
                    'nproc': os.cpu_count(), 'loadavg_1min': round(os.getloadavg()[0], 2)},
         'latency_ms': {'crop_row': _percentiles(lat_row), 'cmd_vel': _percentiles(lat_cmd)},
         'rates_hz': {topic: round(frames_in / window, 2), '/crop_row_mask': rate_of(masks),
                      '/crop_row': rate_of(rows), '/cmd_vel_follow': rate_of(follows),
                      '/cmd_vel': rate_of(cmds)},
         'frames_in': frames_in,
-        'frames_segmented': len(masks),
+        'frames_segmented': len(rows) if in_process else len(masks),
         'frames_processed': len(rows),
         'dropped_frames': frames_in - len(rows),
-        'rss_mb': {n: round(mem[n][0], 1) for n in NODES},
-        'peak_rss_mb': {n: round(mem[n][1], 1) for n in NODES},
-        'cpu_percent': {n: round(100.0 * (cpu1[n] - cpu0[n]) / window, 1) for n in NODES},
+        'rss_mb': {n: round(mem[n][0], 1) for n in nodes},
+        'peak_rss_mb': {n: round(mem[n][1], 1) for n in nodes},
+        'cpu_percent': {n: round(100.0 * (cpu1[n] - cpu0[n]) / window, 1) for n in nodes},
     }
-    res['rss_mb']['total'] = round(sum(res['rss_mb'][n] for n in NODES), 1)
-    res['cpu_percent']['total'] = round(sum(res['cpu_percent'][n] for n in NODES), 1)
+    res['rss_mb']['total'] = round(sum(res['rss_mb'][n] for n in nodes), 1)
+    res['cpu_percent']['total'] = round(sum(res['cpu_percent'][n] for n in nodes), 1)
     if images and hasattr(images[0], 'format'):
         from croprow_ros1.nodes.ros_image import any_to_bgr8
 
@@ -402,6 +410,7 @@ def _measure(launch, images, info, topic, rate, seconds, warmup, law, threads, b
 def summary(res: dict) -> str:
     c, lr, lc = res['config'], res['latency_ms']['crop_row'], res['latency_ms']['cmd_vel']
     return (f"{c['size']} at {c['rate_hz']:g} Hz ({'compressed' if c['compressed'] else 'raw'}, "
+            f"U-Net {c.get('segmentation', 'segmentation_node')}, "
             f"{c['seconds']:.0f} s, load {c['loadavg_1min']}): image->crop_row p50 {lr['p50']} / "
             f"p95 {lr['p95']} / p99 {lr['p99']} ms; image->cmd_vel p50 {lc['p50']} / p95 {lc['p95']} "
             f"/ p99 {lc['p99']} ms (n {lc['n']}); processed {res['frames_processed']}/"
@@ -412,7 +421,8 @@ def summary(res: dict) -> str:
 
 def main(args) -> int:
     res = run(bag=args.bag, rate=args.rate, size=args.size, seconds=args.seconds,
-              compressed=args.compressed, law=args.law, threads=args.threads)
+              compressed=args.compressed, law=args.law, threads=args.threads,
+              in_process=getattr(args, 'in_process', False))
     print(summary(res))
     if args.json:
         Path(args.json).parent.mkdir(parents=True, exist_ok=True)
