@@ -177,27 +177,37 @@ def _proc_mem_mb(pid: int) -> tuple[float, float]:
     return rss, hwm
 
 
-def match_cmd_latencies(rows, follows, cmds, stamps: set) -> list[float]:
+def match_cmd_latencies(rows, follows, cmds, stamps: set, skew: float | None = None
+                        ) -> list[float]:
     """Image stamp -> cmd_vel latencies [ms]. rows: (arrival, stamp) of CropRows; follows / cmds:
     (arrival, v, omega). For each row, the first follow twist after it, then the first cmd_vel
-    at or after that follow equal to it (within 0.5 s)."""
+    at or after that follow equal to it (within 0.5 s). Each topic reaches the benchmark on its
+    own connection, and the benchmark's own publishing holds its callbacks back, so a twist
+    caused by a row can be recorded before that row (by 0.1-0.5 ms at 15 Hz, more at 30 Hz
+    with 1280x720 frames); a twist up to ``skew`` [s] early still answers the row. Default:
+    half the median interval between rows (at least 5 ms), so the previous row's twist never
+    does; without it the next row's twist, one frame later, was matched instead."""
+    if skew is None:
+        gaps = np.diff([t for t, _ in rows])
+        skew = max(0.005, 0.5 * float(np.median(gaps))) if len(gaps) else 0.005
     out = []
     fi = ci = 0
     for t_row, stamp in rows:
         if stamp not in stamps:
             continue
-        while fi < len(follows) and follows[fi][0] < t_row:
+        while fi < len(follows) and follows[fi][0] < t_row - skew:
             fi += 1
         if fi >= len(follows) or follows[fi][0] - t_row > 0.5:
             continue
         t_f, v, w = follows[fi]
-        while ci < len(cmds) and cmds[ci][0] < t_f:
+        fi += 1  # one follow twist answers one row
+        while ci < len(cmds) and cmds[ci][0] < t_f - skew:
             ci += 1
         for t_c, cv, cw in cmds[ci:]:
             if t_c - t_f > 0.5:
                 break
             if abs(cv - v) < 1e-6 and abs(cw - w) < 1e-6:
-                out.append((t_c - stamp) * 1e3)
+                out.append((max(t_c, t_row) - stamp) * 1e3)
                 break
     return out
 

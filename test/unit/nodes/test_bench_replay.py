@@ -44,6 +44,20 @@ def test_cmd_latency_matches_the_twist_that_carries_the_row():
     assert lat == pytest.approx([24.0])
 
 
+def test_cmd_latency_allows_twists_that_overtake_their_row():
+    # each topic has its own connection: the follow twist (1.0002) and its cmd_vel (1.0003) may
+    # reach the benchmark before the row itself (1.0004); they still answer that row, not the
+    # next row's twists 0.1 s later
+    rows = [(1.0004, 0.980), (1.1004, 1.080)]
+    follows = [(1.0002, 0.5, 0.1), (1.1010, 0.5, 0.2)]
+    cmds = [(1.0003, 0.5, 0.1), (1.050, 0.5, 0.1), (1.1011, 0.5, 0.2)]
+    lat = bench_ros.match_cmd_latencies(rows, follows, cmds, {0.980, 1.080})
+    assert lat == pytest.approx([20.4, 21.1])
+    # a twist 20 ms before its row is an older one, not this row's
+    lat = bench_ros.match_cmd_latencies([(1.0204, 0.980)], follows[:1], cmds[:1], {0.980})
+    assert lat == []
+
+
 def test_read_xwd_lsb_first_32bpp():
     h, w = 3, 4
     hdr = np.zeros(25, '>u4')
