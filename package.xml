@@ -49,7 +49,6 @@
   <!-- camera pose from tf, its static transform, the row markers, rviz:=true, record:=true -->
   <exec_depend>tf2_ros</exec_depend>
   <exec_depend>visualization_msgs</exec_depend>
-  <exec_depend>rviz</exec_depend>
   <exec_depend>rosbag</exec_depend>
 
   <test_depend>rostest</test_depend>
