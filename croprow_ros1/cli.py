@@ -357,8 +357,20 @@ def _cmd_sim_eval(a) -> int:
     if a.trials < 1:
         raise ValueError(f"--trials must be >= 1, got {a.trials}")
     sc = load_scenario(a.scenario)
-    run = experiments.servo if a.experiment == "servo" else experiments.exit_experiment
     progress = None if a.quiet else (lambda m: print(m, file=sys.stderr, flush=True))
+    if a.experiment == "field":
+        from .sim import field_run
+
+        if a.rows < 1:
+            raise ValueError(f"--rows must be >= 1, got {a.rows}")
+        summary = field_run.field_experiment(sc, a.trials, a.seed, a.perception, a.law, a.out,
+                                             threads=a.threads, model=a.model, progress=progress,
+                                             rows=a.rows, row_step=a.row_step,
+                                             alternate=not a.no_alternate)
+        print(json.dumps(summary, indent=1))
+        print(field_run.summary_line(summary))
+        return 0
+    run = experiments.servo if a.experiment == "servo" else experiments.exit_experiment
     summary = run(sc, a.trials, a.seed, a.perception, a.law, a.out, threads=a.threads,
                   model=a.model, progress=progress, frames=a.frames)
     print(json.dumps(summary, indent=1))
@@ -509,8 +521,10 @@ def build_parser() -> argparse.ArgumentParser:
     s.set_defaults(func=_cmd_simulate)
 
     se = sub.add_parser("sim-eval", help="closed-loop experiments in the rendered field simulator")
-    se.add_argument("experiment", choices=("servo", "exit"),
-                    help="servo: row following from random starts; exit: follow, exit, halt")
+    se.add_argument("experiment", choices=("servo", "exit", "field"),
+                    help="servo: row following from random starts; exit: follow, exit, halt; "
+                         "field: a field plan of --rows rows with headland turns (summary.json, "
+                         "field.png)")
     se.add_argument("--trials", type=int, default=20)
     se.add_argument("--seed", type=int, default=0)
     se.add_argument("--scenario", help="scenario YAML (default: straight 6 m sugar-beet rows)")
@@ -519,7 +533,13 @@ def build_parser() -> argparse.ArgumentParser:
     se.add_argument("--law", choices=("ibvs", "p"), default="ibvs")
     se.add_argument("--model", help="model folder or .onnx for --perception unet; default: shipped")
     se.add_argument("--threads", type=int, default=1, help="inference threads")
-    se.add_argument("--out", required=True, help="output folder (summary.json, servo.png/exit.png)")
+    se.add_argument("--out", required=True,
+                    help="output folder (summary.json, servo.png / exit.png / field.png)")
+    se.add_argument("--rows", type=int, default=6, help="field: rows of the field plan")
+    se.add_argument("--row-step", type=int, default=1,
+                    help="field: rows to the next row at the first turn, + left, - right")
+    se.add_argument("--no-alternate", action="store_true",
+                    help="field: every turn to the same side (default: serpentine)")
     se.add_argument("--quiet", action="store_true", help="no per-trial progress on stderr")
     se.add_argument("--frames", type=int, default=0,
                     help="keep the first N frames of trial 1 and write every 10th as an overlay "

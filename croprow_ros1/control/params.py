@@ -244,6 +244,106 @@ class ExitParams:
         check(self)
 
 
+#: headland turn types: U turn (arcs), pivot turn (turn on the spot, skid steer), auto
+TURN_TYPES = ("auto", "u", "pivot")
+
+
+@dataclass(frozen=True)
+class TurnParams:
+    """Field plan, headland turn into the next row (wheel odometry) and its re-acquisition by
+    vision (``control.headland_turn``). Footprint defaults: Clearpath Husky A200."""
+
+    rows: int = param(1, "rows of the field plan: after the last row's exit HALTED, after the "
+                         "others a headland turn into the next row (1 = one row, then HALTED)",
+                      "rows", lo=1, hi=1000)
+    row_step: int = param(1, "rows to the next row at the first turn, signed: + left, - right "
+                             "of the travel direction (its sign is the first turn's side)",
+                          "rows", lo=-10, hi=10)
+    alternate: bool = param(True, "flip row_step's side after each turn (serpentine: left, "
+                                  "right, left, ...; false: every turn to the same side)")
+    row_spacing: float = param(0.5, "distance between crop-row centre lines", "m", lo=0.1,
+                               hi=3.0)
+    turn_type: str = param("auto", "auto = a U turn when it fits the headland and min_radius, "
+                                   "else a pivot turn; u = arcs only; pivot = turn on the spot, "
+                                   "drive across, turn on the spot", "-", choices=TURN_TYPES)
+    turn_radius: float = param(0.0, "U-turn radius; 0 = |row_step| * row_spacing / 2 (a "
+                                    "semicircle); smaller: arc, straight, arc", "m", lo=0.0,
+                               hi=10.0)
+    min_radius: float = param(0.2, "smallest arc radius the U turn may use (below it: pivot "
+                                   "turn)", "m", lo=0.0, hi=10.0)
+    headland_depth: float = param(3.0, "headland depth beyond the row ends: every part of the "
+                                       "robot stays within it (minus margin) during the turn",
+                                  "m", lo=0.5, hi=50.0)
+    row_end_ahead: float = param(1.5, "base_link's distance before the row's end when the exit "
+                                      "starts (places the row ends for the headland checks; "
+                                      "measured in the simulator, docs/control.md)", "m",
+                                 lo=0.0, hi=10.0)
+    margin: float = param(0.1, "safety margin to the headland edge and, for the wheels off the "
+                               "row direction, to the row ends", "m", lo=0.0, hi=2.0)
+    speed: float = param(0.3, "turn speed on lines and arcs (arcs: at most 0.8 max_omega r)",
+                         "m/s", lo=0.0, hi=1.0, lo_open=True)
+    pivot_omega: float = param(0.8, "yaw rate of a pivot (turn on the spot)", "rad/s", lo=0.0,
+                               hi=2.0, lo_open=True)
+    heading_gain: float = param(2.5, "path tracking: omega = v kappa + gain * (desired heading "
+                                     "- heading), desired = path heading - atan(lateral_gain "
+                                     "* cross-track error)", "1/s", lo=0.0, hi=20.0,
+                                lo_open=True)
+    lateral_gain: float = param(2.0, "path tracking gain on the cross-track error", "1/m",
+                                lo=0.0, hi=20.0)
+    timeout: float = param(60.0, "a turn not done after this long -> HALTED", "s", lo=1.0,
+                           hi=600.0)
+    acquire_speed: float = param(0.25, "ACQUIRING: slow speed into the new row (blind on "
+                                       "odometry, then steered by vision)", "m/s", lo=0.0,
+                                 hi=1.0, lo_open=True)
+    acquire_distance: float = param(3.0, "ACQUIRING: no aligned, consistent row within this "
+                                         "distance -> HALTED (says why)", "m", lo=0.1, hi=20.0)
+    acquire_max_offset: float = param(0.35, "ACQUIRING: a row is the target row only when its "
+                                            "bottom point lies within this share of the half "
+                                            "width of the image centre (a neighbour lies about "
+                                            "one spacing off)", "-", lo=0.0, hi=1.0,
+                                      lo_open=True)
+    acquire_max_heading_deg: float = param(15.0, "ACQUIRING: and its angle to the vertical "
+                                                 "within this", "deg", lo=0.0, hi=60.0,
+                                           lo_open=True)
+    entry_max_offset: float = param(0.05, "ACQUIRING -> FOLLOWING once the target row's "
+                                          "bottom point is within this share of the half width "
+                                          "of the centre ...", "-", lo=0.0, hi=1.0,
+                                    lo_open=True)
+    entry_max_heading_deg: float = param(1.5, "... and its angle within this (both: the mean "
+                                              "over the last acquire_frames consistent rows; "
+                                              "vision steers at acquire_speed until then)",
+                                         "deg", lo=0.0,
+                                         hi=60.0, lo_open=True)
+    max_odom_error: float = param(0.5, "ACQUIRING: odometry puts the robot more than this "
+                                       "share of a row spacing off the target row line -> "
+                                       "HALTED (the turn went wrong)", "-", lo=0.0, hi=1.0,
+                                  lo_open=True)
+    body_length: float = param(0.99, "robot length (footprint, centred on base_link)", "m",
+                               lo=0.1, hi=5.0)
+    body_width: float = param(0.67, "robot width (footprint)", "m", lo=0.1, hi=5.0)
+    track_width: float = param(0.555, "wheel track (centre to centre)", "m", lo=0.1, hi=5.0)
+    wheel_base: float = param(0.512, "wheel base (front to rear axle)", "m", lo=0.0, hi=5.0)
+    wheel_width: float = param(0.11, "tyre width", "m", lo=0.01, hi=1.0)
+    wheel_diameter: float = param(0.33, "tyre diameter", "m", lo=0.05, hi=2.0)
+
+    def __post_init__(self):
+        check(self)
+        if self.row_step == 0:
+            raise ParamError("row_step", "must not be 0 (the next row is at least one over)")
+        if self.track_width + self.wheel_width > self.body_width + 0.2:
+            raise ParamError("track_width", "plus wheel_width must fit the body width (+0.2 m)")
+        if self.entry_max_offset > self.acquire_max_offset:
+            raise ParamError("entry_max_offset", f"must be <= acquire_max_offset "
+                                                 f"({self.acquire_max_offset})")
+        if self.entry_max_heading_deg > self.acquire_max_heading_deg:
+            raise ParamError("entry_max_heading_deg", f"must be <= acquire_max_heading_deg "
+                                                      f"({self.acquire_max_heading_deg})")
+
+    def step(self, turn: int) -> int:
+        """Signed row step (+ left) of turn number ``turn`` (0 = the first)."""
+        return -self.row_step if self.alternate and turn % 2 else self.row_step
+
+
 @dataclass(frozen=True)
 class StateMachineParams:
     """Row-end state machine and watchdog (docs/control.md "Safety behaviour"). The exit band
@@ -302,6 +402,7 @@ class StateMachineParams:
         "command, as the paper; 1 s measured better under detection noise, docs/control.md)",
         "s", lo=0.0, hi=10.0)
     exit: ExitParams = field(default_factory=ExitParams)
+    turn: TurnParams = field(default_factory=TurnParams)
     limits: RobotLimits = field(default_factory=RobotLimits)
 
     def __post_init__(self):

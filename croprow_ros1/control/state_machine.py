@@ -22,15 +22,37 @@ is the fraction of good rows among the CropRows that arrived in the last ``good_
                           anchor band at the image top finds the row): the rows continue ahead,
                           the end of row was false
 - EXITING   -> HALTED     ``exit.distance`` travelled (wheel odometry while it is fresh, else
-                          v*t of the commands) or ``exit.duration`` elapsed (stopped time excluded)
-- WAITING, FOLLOWING, EXITING -> SAFE_STOP
-                          no fresh CropRow for ``row_timeout`` (by image stamp); while
+                          v*t of the commands) or ``exit.duration`` elapsed (stopped time excluded),
+                          after the field plan's last row (``turn.rows``), or when no headland
+                          turn fits or no fresh odometry is there to drive one (the reason says)
+- EXITING   -> TURNING    the same, with rows of the plan left: the headland turn
+                          (``control.headland_turn``) planned from the odometry pose, the row's
+                          heading held in the exit and the row step of this turn
+                          (``turn.row_step``, alternating sides by default), driven closed-loop
+                          on wheel odometry
+- TURNING   -> ACQUIRING  the turn's last segment done: the robot faces the target row in the
+                          headland. ACQUIRING drives slowly (``turn.acquire_speed``) along the
+                          target row's line on odometry until ``acquire_frames`` consecutive
+                          good rows *consistent* with the target row (bottom point near the
+                          image centre, angle small: a neighbour would lie about one spacing
+                          off), then steers by the follow twist at that speed
+- ACQUIRING -> FOLLOWING  consistent rows and the row within ``turn.entry_max_offset`` /
+                          ``turn.entry_max_heading_deg`` of the image centre line: the next row
+- TURNING, ACQUIRING -> HALTED
+                          the turn not done in ``turn.timeout``; no consistent, aligned row within
+                          ``turn.acquire_distance``; odometry more than ``turn.max_odom_error``
+                          spacings off the target row line (each with its reason)
+- WAITING, FOLLOWING, EXITING, TURNING, ACQUIRING -> SAFE_STOP
+                          no fresh CropRow for ``row_timeout`` (by image stamp); TURNING and
+                          ACQUIRING also without fresh odometry (``odom_timeout``); while
                           FOLLOWING also no good row for ``invalid_grace``, a share below
                           ``stop_share`` or (external follow) no follow twist for
                           ``follow_timeout``
 - SAFE_STOP -> FOLLOWING  ``recover_frames`` consecutive good rows and share >= ``stop_share``
                (also after an interrupted exit: an exit is never resumed blind, and an invalid
-               CropRow resumes nothing); -> WAITING on a fresh CropRow if it interrupted WAITING
+               CropRow resumes nothing); -> WAITING on a fresh CropRow if it interrupted WAITING;
+               -> TURNING / ACQUIRING (the interrupted one: its plan is in the odometry frame)
+               after ``recover_frames`` consecutive fresh CropRows with fresh odometry
 - any       -> WAITING    on ``reset()`` (for the next row) or when the clock jumps back
 
 Outputs: zero twist in WAITING, HALTED and SAFE_STOP; in FOLLOWING the latest follow twist scaled
@@ -51,6 +73,7 @@ import numpy as np
 
 from ..perception.detection import RowDetection
 from .exit import ExitManoeuvre, HeadingHoldExit, circular_mean
+from .headland_turn import LineHold, TurnPlan, TurnTracker, plan_turn
 from .params import StateMachineParams
 from .twist import ZERO, Twist, safe_twist
 
@@ -64,6 +87,8 @@ class RowState(str, enum.Enum):  # enum.StrEnum is 3.11+; the runtime supports P
     EXITING = "EXITING"
     HALTED = "HALTED"
     SAFE_STOP = "SAFE_STOP"
+    TURNING = "TURNING"
+    ACQUIRING = "ACQUIRING"
 
     def __str__(self) -> str:  # as StrEnum: str(RowState.X) == "X"
         return self.value
@@ -135,6 +160,19 @@ class RowStateMachine:
         self._odom: tuple[float, float, float] | None = None  # (time, x, y)
         self._odom_pose: tuple[float, float, float, float] | None = None  # (time, x, y, yaw)
         self._yaw_hist: deque[tuple[float, float]] = deque(maxlen=2000)  # FOLLOWING odom yaw
+        self._exit_start_odom: tuple[float, float] | None = None  # odom (x, y) at the exit start
+        self._row_heading: float | None = None  # the row's heading in odom (exit start)
+        self.rows_done = 0                # rows of the field plan driven to their exit's end
+        self.turns = 0                    # headland turns started
+        self.plan: TurnPlan | None = None  # the current (or last) headland turn
+        self._tracker: TurnTracker | None = None
+        self._approach_line: LineHold | None = None
+        self._turn_started = math.nan     # [s] of the current turn (time in SAFE_STOP included)
+        self._acq_distance = 0.0          # [m] driven while ACQUIRING (odometry)
+        self._acq_streak = 0              # consecutive fresh rows consistent with the target
+        self._acq_locked = False          # vision steers (consistent rows seen)
+        self._acq_rows: deque[tuple[float, float]] = deque(maxlen=64)  # (offset, deg) of the streak
+        self._fresh_streak = 0            # consecutive fresh CropRows (resume of a turn)
 
     def on_row(self, det: RowDetection | None, now: float, stamp: float | None = None
                ) -> RowState:
@@ -172,6 +210,7 @@ class RowStateMachine:
         else:
             self._good_streak = 0
         self._eor_streak = self._eor_streak + 1 if fresh and self.eor_in_band(det) else 0
+        self._fresh_streak = self._fresh_streak + 1 if fresh else 0
         full_row = good and _num(getattr(det, "shifts", math.nan)) == 0
         self._abort_streak = self._abort_streak + 1 if full_row else 0
 
@@ -190,10 +229,16 @@ class RowStateMachine:
                 self._window = deque(x for x in self._window if x[1])
                 self._start_following(
                     f"false end of row: {self._abort_streak} full rows ahead")
+        elif self._state == RowState.ACQUIRING:
+            self._acquire(det, good)
         elif self._state == RowState.SAFE_STOP:
             if self._resume == RowState.WAITING:
                 if fresh:
                     self._go(RowState.WAITING, "crop_row again")
+            elif self._resume in (RowState.TURNING, RowState.ACQUIRING):
+                if self._fresh_streak >= p.recover_frames and self.odom_pose() is not None:
+                    self._go(self._resume, "crop_row and odometry again: "
+                                           f"{self._resume.value.lower()} resumed")
             elif self._good_streak >= p.recover_frames and share >= p.stop_share:
                 self._start_following("good rows again")
         self._watchdog()
@@ -217,11 +262,14 @@ class RowStateMachine:
             self._odom_pose = None
             return
         prev = self._odom
-        if (prev is not None and self._state == RowState.EXITING
+        if (prev is not None and self._state in (RowState.EXITING, RowState.ACQUIRING)
                 and self._now - prev[0] <= self.params.odom_timeout):
             step = math.hypot(x - prev[1], y - prev[2])
             if step < 10.0:  # a jump (odometry reset) is not travel
-                self._exit_distance += step
+                if self._state == RowState.EXITING:
+                    self._exit_distance += step
+                else:
+                    self._acq_distance += step
         self._odom = (self._now, x, y)
         if not math.isfinite(yaw_f):
             self._odom_pose = None
@@ -232,10 +280,15 @@ class RowStateMachine:
 
     def odom_yaw(self) -> float | None:
         """The odometry yaw when fresh (at most ``odom_timeout`` old), else None."""
+        o = self.odom_pose()
+        return None if o is None else o[2]
+
+    def odom_pose(self) -> tuple[float, float, float] | None:
+        """The odometry (x, y, yaw) when fresh (at most ``odom_timeout`` old), else None."""
         o = self._odom_pose
         if o is None or self._now - o[0] > self.params.odom_timeout:
             return None
-        return o[3]
+        return o[1], o[2], o[3]
 
     def update(self, det: RowDetection | None, now: float, stamp: float | None = None
                ) -> RowState:
@@ -265,6 +318,17 @@ class RowStateMachine:
                 cmd = self._exit.command(self.exit_elapsed)
             self._last_cmd = (self._now, cmd.v)
             return cmd
+        if self._state == RowState.TURNING and self._tracker is not None:
+            pose = self.odom_pose()
+            if pose is None:
+                return ZERO
+            cmd = self._tracker.command(*pose)
+            if self._tracker.done:
+                self._start_acquiring()
+                return self._acquire_command()
+            return cmd
+        if self._state == RowState.ACQUIRING:
+            return self._acquire_command()
         return ZERO
 
     # -- queries ------------------------------------------------------------------------------
@@ -312,6 +376,23 @@ class RowStateMachine:
     def exit_start_command(self) -> Twist | None:
         """(v, omega_EOR) of the current or last exit manoeuvre."""
         return None if self._exit is None else Twist(self._exit.v, self._exit.omega_eor)
+
+    @property
+    def target_step(self) -> int:
+        """Signed row step (+ left) of the next (or current) headland turn."""
+        return self.params.turn.step(self.turns)
+
+    def is_target_row(self, det: RowDetection | None, tol_offset: float, tol_deg: float
+                      ) -> bool:
+        """ACQUIRING: a good row whose bottom point lies within ``tol_offset`` of the half width
+        of the image centre and whose angle is within ``tol_deg``: the target row (the turn
+        ends on its line; a neighbour would appear about one spacing to the side)."""
+        try:
+            off = abs(float(det.offset_px)) / (float(det.width) / 2.0)
+            ang = abs(math.degrees(float(det.theta_rad)))
+        except (AttributeError, TypeError, ValueError, ZeroDivisionError):
+            return False
+        return math.isfinite(off) and math.isfinite(ang) and off <= tol_offset and ang <= tol_deg
 
     def is_good(self, det: RowDetection | None) -> bool:
         """A row to follow (freshness aside): valid, finite, not from the fallback anchor,
@@ -400,6 +481,12 @@ class RowStateMachine:
         if window > 0.0:
             recent = [w for t, w in self._follow_hist if t >= self._now - window]
             omega = sum(recent) / len(recent) if recent else omega
+        pose = self.odom_pose()
+        self._exit_start_odom = None if pose is None else (pose[0], pose[1])
+        w = max(0.5, window)
+        recent = [yaw for t, yaw in self._yaw_hist if t >= self._now - w]
+        self._row_heading = (circular_mean(recent) if pose is not None and len(recent) >= 3
+                             else None)
         hold = self._hold_heading(window)
         if hold is not None:
             self._exit = HeadingHoldExit(v, hold, self.params.exit, self.params.limits)
@@ -442,19 +529,26 @@ class RowStateMachine:
         if state == RowState.EXITING:
             if self._exit_distance >= p.exit.distance:
                 self._pause_exit()
-                self._go(RowState.HALTED, f"exit done: {self._exit_distance:.2f} m")
+                self._end_exit(f"exit done: {self._exit_distance:.2f} m")
                 return
             if self.exit_elapsed >= p.exit.duration:
                 self._pause_exit()
-                self._go(RowState.HALTED, f"exit done: {p.exit.duration:g} s")
+                self._end_exit(f"exit done: {p.exit.duration:g} s")
                 return
-        if state not in (RowState.WAITING, RowState.FOLLOWING, RowState.EXITING):
+        turning = state in (RowState.TURNING, RowState.ACQUIRING)
+        if turning and self._turn_checks():
+            return
+        if state not in (RowState.WAITING, RowState.FOLLOWING, RowState.EXITING,
+                         RowState.TURNING, RowState.ACQUIRING):
             return
         if state == RowState.WAITING and not self._seen_row:
             return
         if now - self._last_row > p.row_timeout:
             self._safe_stop(f"no fresh crop_row for {p.row_timeout:g} s",
                             self._last_row + p.row_timeout)
+        elif turning and self.odom_pose() is None:
+            self._safe_stop(f"no fresh odometry for {p.odom_timeout:g} s during the "
+                            f"{'turn' if state == RowState.TURNING else 're-acquisition'}")
         elif state == RowState.FOLLOWING:
             share = self.good_share
             grace = p.end_hold if self._approach else p.invalid_grace
@@ -469,6 +563,113 @@ class RowStateMachine:
                   and now - max(self._follow_time, self._following_since) > p.follow_timeout):
                 self._safe_stop(f"no follow twist for {p.follow_timeout:g} s")
 
+    # -- field plan: headland turn and re-acquisition ----------------------------------------
+
+    def _end_exit(self, reason: str) -> None:
+        """The exit is done: HALTED after the plan's last row, else the headland turn."""
+        tp = self.params.turn
+        self.rows_done += 1
+        if self.rows_done >= tp.rows:
+            self._go(RowState.HALTED, reason + (f" (row {self.rows_done} of {tp.rows}: field "
+                                                "done)" if tp.rows > 1 else ""))
+            return
+        pose = self.odom_pose()
+        if pose is None or self._exit_start_odom is None or self._row_heading is None:
+            self._go(RowState.HALTED, f"{reason}; no headland turn: no fresh odometry through "
+                                      "the exit")
+            return
+        step = self.target_step
+        psi = self._row_heading
+        ux, uy = math.cos(psi), math.sin(psi)
+        sx, sy = self._exit_start_odom
+        along = (pose[0] - sx) * ux + (pose[1] - sy) * uy
+        # the row frame: on the row line through the exit's start, level with the robot now
+        origin = (sx + along * ux, sy + along * uy, psi)
+        plan = plan_turn(origin, step, tp.row_end_ahead - along, tp)
+        self.plan = plan
+        if not plan.ok:
+            self._go(RowState.HALTED, f"{reason}; no headland turn: {plan.reason}")
+            return
+        self.turns += 1
+        self._tracker = TurnTracker(plan, tp, self.params.limits)
+        self._approach_line = None
+        self._turn_started = self._now
+        self._go(RowState.TURNING, f"{reason}; {plan.reason} (row {self.rows_done + 1} of "
+                                   f"{tp.rows})")
+
+    def _start_acquiring(self) -> None:
+        tp, plan = self.params.turn, self.plan
+        speed = min(tp.acquire_speed, self.params.limits.max_v)
+        self._approach_line = LineHold(plan, (plan.turn_x, plan.target_y), math.pi, tp, speed,
+                                       self.params.limits)
+        self._acq_distance = 0.0
+        self._acq_streak = 0
+        self._acq_rows.clear()
+        self._acq_locked = False
+        self._go(RowState.ACQUIRING, f"turn done ({plan.kind}): approaching the row "
+                                     f"{plan.step:+d} over")
+
+    def _acquire(self, det, good: bool) -> None:
+        """A CropRow while ACQUIRING: count rows consistent with the target row."""
+        tp, p = self.params.turn, self.params
+        if good and self.is_target_row(det, tp.acquire_max_offset, tp.acquire_max_heading_deg):
+            self._acq_streak += 1
+            self._acq_rows.append((float(det.offset_px) / (float(det.width) / 2.0),
+                                   math.degrees(float(det.theta_rad))))
+        else:
+            self._acq_streak = 0
+            self._acq_rows.clear()
+            if self._acq_locked and self._now - self._last_good > p.invalid_grace:
+                self._acq_locked = False  # vision lost: back to the blind approach on odometry
+        if self._acq_streak >= p.acquire_frames:
+            self._acq_locked = True
+            # aligned: the mean of the last acquire_frames consistent rows (one noisy frame
+            # neither admits nor refuses the entry)
+            last = list(self._acq_rows)[-p.acquire_frames:]
+            off = sum(o for o, _ in last) / len(last)
+            ang = sum(a for _, a in last) / len(last)
+            if abs(off) <= tp.entry_max_offset and abs(ang) <= tp.entry_max_heading_deg:
+                # the headland frames of the turn and the approach say nothing about the row
+                # now ahead (as after a false end of row)
+                self._window = deque(x for x in self._window if x[1])
+                self._start_following(
+                    f"row {self.rows_done + 1} acquired after {self._acq_distance:.2f} m "
+                    f"(offset {off:+.3f}, angle {ang:+.1f} deg over {len(last)} rows)")
+
+    def _acquire_command(self) -> Twist:
+        pose = self.odom_pose()
+        if pose is None or self._approach_line is None:
+            return ZERO
+        speed = self._approach_line.speed
+        if (self._acq_locked and self._acq_streak >= 1
+                and self._follow_time >= self._last_good - 1e-9 and self._follow.v > 1e-6):
+            k = speed / self._follow.v  # the follow path, slower
+            return safe_twist(self._follow.v * k, self._follow.omega * k, self.params.limits)
+        return self._approach_line.command(*pose)
+
+    def _turn_checks(self) -> bool:
+        """TURNING / ACQUIRING limits; True when they ended the manoeuvre (HALTED)."""
+        tp = self.params.turn
+        if self._now - self._turn_started > tp.timeout:
+            self._go(RowState.HALTED, f"headland turn and re-acquisition not done after "
+                                      f"{tp.timeout:g} s")
+            return True
+        if self._state != RowState.ACQUIRING:
+            return False
+        if self._acq_distance > tp.acquire_distance:
+            self._go(RowState.HALTED, f"re-acquisition failed: no row consistent with the target "
+                                      f"row and aligned within {tp.acquire_distance:g} m "
+                                      f"({self.last_problem or 'rows off the image centre'})")
+            return True
+        pose = self.odom_pose()
+        if pose is not None and self._approach_line is not None:
+            _, e, _ = self._approach_line.offset(*pose)
+            if abs(e) > tp.max_odom_error * tp.row_spacing:
+                self._go(RowState.HALTED, f"re-acquisition failed: odometry {e:+.2f} m off the "
+                                          "target row line")
+                return True
+        return False
+
     def _pause_exit(self, at: float | None = None) -> None:
         """Stop the exit clock at ``at`` (default now)."""
         if math.isfinite(self._exit_resumed):
@@ -480,7 +681,11 @@ class RowStateMachine:
     def _safe_stop(self, reason: str, since: float | None = None) -> None:
         if self._state == RowState.EXITING:
             self._pause_exit(since)
-        self._resume = RowState.WAITING if self._state == RowState.WAITING else RowState.FOLLOWING
+        if self._state in (RowState.WAITING, RowState.TURNING, RowState.ACQUIRING):
+            self._resume = self._state
+        else:
+            self._resume = RowState.FOLLOWING
+        self._fresh_streak = 0
         self._good_streak = 0
         self._go(RowState.SAFE_STOP, reason)
 

@@ -163,11 +163,19 @@ class Renderer:
     def _row_polylines(self, pose) -> list[np.ndarray]:
         """Each row's visible centre line in scan-space pixels (N x 2, N may be 0)."""
         fld, cam = self.field, self.camera
-        s_robot = fld.row_frame(pose[0], pose[1])[0]
-        s = np.arange(max(0.0, s_robot - 1.0), fld.cfg.row_length + 1e-9, 0.02)
-        if s.size == 0 or fld.cfg.row_length < s_robot - 1.0:
-            return [np.zeros((0, 2)) for _ in fld.offsets]
-        s = np.append(s, fld.cfg.row_length)
+        s_robot, _, tang = fld.row_frame(pose[0], pose[1])
+        L = fld.cfg.row_length
+        if math.cos(pose[2] - tang) >= 0.0:  # facing along the rows: they lie ahead
+            s = np.arange(max(0.0, s_robot - 1.0), L + 1e-9, 0.02)
+            if s.size == 0 or L < s_robot - 1.0:
+                return [np.zeros((0, 2)) for _ in fld.offsets]
+            s = np.append(s, L)
+        else:  # facing back along the rows (the next row of a field, a headland turn)
+            hi = min(L, s_robot + 1.0)
+            s = np.arange(max(0.0, s_robot - 20.0), hi + 1e-9, 0.02)
+            if s.size == 0 or hi < 0.0:
+                return [np.zeros((0, 2)) for _ in fld.offsets]
+            s = np.append(s, hi)
         sx, sy = SCAN_SIZE / cam.width, SCAN_SIZE / cam.height
         out = []
         for off in fld.offsets:

@@ -140,9 +140,22 @@ class RobotConfig:
     odom_omega_scale: float = 0.02   # [-] wheel-odometry scale error on yaw rate (skid steer)
     odom_omega_bias: float = 0.001   # [rad/s] wheel-odometry yaw-rate bias
     odom_noise: float = 0.005        # [rad/s] std of the odometry yaw-rate noise
+    # footprint (Clearpath Husky A200), centred on base_link: crop crossings, headland use
+    length: float = 0.99             # [m] body length
+    width: float = 0.67              # [m] body width
+    track_width: float = 0.555       # [m] wheel centre to wheel centre, across
+    wheel_base: float = 0.512        # [m] front to rear axle
+    wheel_width: float = 0.11        # [m] tyre width
+    wheel_diameter: float = 0.33     # [m] tyre diameter
 
     def __post_init__(self):
         s = "robot"
+        _num(s, "length", self.length, 0.1, 5.0)
+        _num(s, "width", self.width, 0.1, 5.0)
+        _num(s, "track_width", self.track_width, 0.1, 5.0)
+        _num(s, "wheel_base", self.wheel_base, 0.0, 5.0)
+        _num(s, "wheel_width", self.wheel_width, 0.01, 1.0)
+        _num(s, "wheel_diameter", self.wheel_diameter, 0.05, 2.0)
         _num(s, "v", self.v, 0.0, self.max_v)
         _num(s, "omega_noise", self.omega_noise, 0.0, 2.0)
         _num(s, "v_noise", self.v_noise, 0.0, 1.0)
