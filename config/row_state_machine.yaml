@@ -95,6 +95,106 @@ exit_mode: hold
 # [1/s, (0, 20]]
 exit_heading_gain: 2.0
 
+# rows of the field plan: after the last row's exit HALTED, after the others a headland turn into
+# the next row (1 = one row, then HALTED). [rows, [1, 1000]]
+field_rows: 1
+
+# rows to the next row at the first turn, signed: + left, - right of the travel direction (its
+# sign is the first turn's side). [rows, [-10, 10]]
+row_step: 1
+
+# flip row_step's side after each turn (serpentine: left, right, left, ...; false: every turn to
+# the same side). [bool]
+alternate_turns: true
+
+# distance between crop-row centre lines. [m, [0.1, 3]]
+row_spacing: 0.5
+
+# auto = a U turn when it fits the headland and min_radius, else a pivot turn; u = arcs only;
+# pivot = turn on the spot, drive across, turn on the spot. [-, auto, u, pivot]
+turn_type: auto
+
+# U-turn radius; 0 = |row_step| * row_spacing / 2 (a semicircle); smaller: arc, straight, arc.
+# [m, [0, 10]]
+turn_radius: 0.0
+
+# smallest arc radius the U turn may use (below it: pivot turn). [m, [0, 10]]
+min_turn_radius: 0.2
+
+# headland depth beyond the row ends: every part of the robot stays within it (minus margin)
+# during the turn. [m, [0.5, 50]]
+headland_depth: 3.0
+
+# base_link's distance before the row's end when the exit starts (places the row ends for the
+# headland checks; measured in the simulator, docs/control.md). [m, [0, 10]]
+row_end_ahead: 1.5
+
+# safety margin to the headland edge and, for the wheels off the row direction, to the row ends.
+# [m, [0, 2]]
+turn_margin: 0.1
+
+# turn speed on lines and arcs (arcs: at most 0.8 max_omega r). [m/s, (0, 1]]
+turn_speed: 0.3
+
+# yaw rate of a pivot (turn on the spot). [rad/s, (0, 2]]
+pivot_omega: 0.8
+
+# path tracking: omega = v kappa + gain * (desired heading - heading), desired = path heading -
+# atan(lateral_gain * cross-track error). [1/s, (0, 20]]
+turn_heading_gain: 2.5
+
+# path tracking gain on the cross-track error. [1/m, [0, 20]]
+turn_lateral_gain: 2.0
+
+# a turn not done after this long -> HALTED. [s, [1, 600]]
+turn_timeout: 60.0
+
+# ACQUIRING: slow speed into the new row (blind on odometry, then steered by vision).
+# [m/s, (0, 1]]
+acquire_speed: 0.25
+
+# ACQUIRING: no aligned, consistent row within this distance -> HALTED (says why). [m, [0.1, 20]]
+acquire_distance: 3.0
+
+# ACQUIRING: a row is the target row only when its bottom point lies within this share of the half
+# width of the image centre (a neighbour lies about one spacing off). [-, (0, 1]]
+acquire_max_offset: 0.35
+
+# ACQUIRING: and its angle to the vertical within this. [deg, (0, 60]]
+acquire_max_heading_deg: 15.0
+
+# ACQUIRING -> FOLLOWING once the target row line's x at the image bottom and at the image top
+# both lie within this share of the half width of the centre (in each of the last acquire_frames
+# consistent rows; the top bounds the heading, the bottom the offset); vision steers at
+# acquire_speed until then. [-, (0, 1]]
+entry_max_offset: 0.05
+
+# ACQUIRING: odometry puts the robot more than this share of a row spacing off the target row line
+# -> HALTED (the turn went wrong). [-, (0, 1]]
+max_odom_error: 0.5
+
+# robot length (footprint, centred on base_link). [m, [0.1, 5]]
+robot_length: 0.99
+
+# robot width (footprint). [m, [0.1, 5]]
+robot_width: 0.67
+
+# wheel track (centre to centre). [m, [0.1, 5]]
+track_width: 0.555
+
+# wheel base (front to rear axle). [m, [0, 5]]
+wheel_base: 0.512
+
+# tyre width. [m, [0.01, 1]]
+wheel_width: 0.11
+
+# tyre diameter. [m, [0.05, 2]]
+wheel_diameter: 0.33
+
+# std_srvs/Empty service called when a headland turn starts (row_detector's ~reset: its end-of-row
+# filter and row track belong to the row just left); '' = none. [service]
+detector_reset: row_detector/reset
+
 # input subscriber queue (1 keeps only the newest message). [messages, >= 1]
 queue_size: 10
 

@@ -305,15 +305,14 @@ class TurnParams:
     acquire_max_heading_deg: float = param(15.0, "ACQUIRING: and its angle to the vertical "
                                                  "within this", "deg", lo=0.0, hi=60.0,
                                            lo_open=True)
-    entry_max_offset: float = param(0.05, "ACQUIRING -> FOLLOWING once the target row's "
-                                          "bottom point is within this share of the half width "
-                                          "of the centre ...", "-", lo=0.0, hi=1.0,
-                                    lo_open=True)
-    entry_max_heading_deg: float = param(1.5, "... and its angle within this (both: the mean "
-                                              "over the last acquire_frames consistent rows; "
-                                              "vision steers at acquire_speed until then)",
-                                         "deg", lo=0.0,
-                                         hi=60.0, lo_open=True)
+    entry_max_offset: float = param(0.05, "ACQUIRING -> FOLLOWING once the target row line's "
+                                          "x at the image bottom and at the image top both lie "
+                                          "within this share of the half width of the centre "
+                                          "(in each of the last acquire_frames consistent "
+                                          "rows; the top bounds the heading, the bottom the "
+                                          "offset); "
+                                          "vision steers at acquire_speed until then", "-",
+                                    lo=0.0, hi=1.0, lo_open=True)
     max_odom_error: float = param(0.5, "ACQUIRING: odometry puts the robot more than this "
                                        "share of a row spacing off the target row line -> "
                                        "HALTED (the turn went wrong)", "-", lo=0.0, hi=1.0,
@@ -335,9 +334,6 @@ class TurnParams:
         if self.entry_max_offset > self.acquire_max_offset:
             raise ParamError("entry_max_offset", f"must be <= acquire_max_offset "
                                                  f"({self.acquire_max_offset})")
-        if self.entry_max_heading_deg > self.acquire_max_heading_deg:
-            raise ParamError("entry_max_heading_deg", f"must be <= acquire_max_heading_deg "
-                                                      f"({self.acquire_max_heading_deg})")
 
     def step(self, turn: int) -> int:
         """Signed row step (+ left) of turn number ``turn`` (0 = the first)."""

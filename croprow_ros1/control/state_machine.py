@@ -36,8 +36,8 @@ is the fraction of good rows among the CropRows that arrived in the last ``good_
                           good rows *consistent* with the target row (bottom point near the
                           image centre, angle small: a neighbour would lie about one spacing
                           off), then steers by the follow twist at that speed
-- ACQUIRING -> FOLLOWING  consistent rows and the row within ``turn.entry_max_offset`` /
-                          ``turn.entry_max_heading_deg`` of the image centre line: the next row
+- ACQUIRING -> FOLLOWING  consistent rows, and the row line's x at the image bottom and top
+                          within ``turn.entry_max_offset`` of the centre: the next row
 - TURNING, ACQUIRING -> HALTED
                           the turn not done in ``turn.timeout``; no consistent, aligned row within
                           ``turn.acquire_distance``; odometry more than ``turn.max_odom_error``
@@ -101,6 +101,16 @@ class Transition(NamedTuple):
     source: RowState
     target: RowState
     reason: str
+
+
+def _line_offsets(det) -> tuple[float, float]:
+    """The row line's x at the image bottom and at the image top (row 0), as shares of the half
+    width from the centre (+ right)."""
+    half = float(det.width) / 2.0
+    ax, ay, bx, by = (float(det.anchor_x), float(det.anchor_y), float(det.bottom_x),
+                      float(det.bottom_y))
+    top = ax + (bx - ax) * (0.0 - ay) / (by - ay) if by != ay else ax
+    return (bx - half) / half, (top - half) / half
 
 
 def _flag(x) -> bool:
@@ -614,8 +624,7 @@ class RowStateMachine:
         tp, p = self.params.turn, self.params
         if good and self.is_target_row(det, tp.acquire_max_offset, tp.acquire_max_heading_deg):
             self._acq_streak += 1
-            self._acq_rows.append((float(det.offset_px) / (float(det.width) / 2.0),
-                                   math.degrees(float(det.theta_rad))))
+            self._acq_rows.append(_line_offsets(det))
         else:
             self._acq_streak = 0
             self._acq_rows.clear()
@@ -623,18 +632,20 @@ class RowStateMachine:
                 self._acq_locked = False  # vision lost: back to the blind approach on odometry
         if self._acq_streak >= p.acquire_frames:
             self._acq_locked = True
-            # aligned: the mean of the last acquire_frames consistent rows (one noisy frame
-            # neither admits nor refuses the entry)
+            # aligned: the row line's x at the image bottom (offset) and top (heading) near the
+            # centre in each of the last acquire_frames consistent rows (the robot no longer
+            # swinging through the alignment at the end of the turn)
             last = list(self._acq_rows)[-p.acquire_frames:]
             off = sum(o for o, _ in last) / len(last)
-            ang = sum(a for _, a in last) / len(last)
-            if abs(off) <= tp.entry_max_offset and abs(ang) <= tp.entry_max_heading_deg:
+            top = sum(a for _, a in last) / len(last)
+            if all(max(abs(o), abs(a)) <= tp.entry_max_offset for o, a in last):
                 # the headland frames of the turn and the approach say nothing about the row
                 # now ahead (as after a false end of row)
                 self._window = deque(x for x in self._window if x[1])
                 self._start_following(
                     f"row {self.rows_done + 1} acquired after {self._acq_distance:.2f} m "
-                    f"(offset {off:+.3f}, angle {ang:+.1f} deg over {len(last)} rows)")
+                    f"(bottom {off:+.3f}, top {top:+.3f} of the half width over {len(last)} "
+                    "rows)")
 
     def _acquire_command(self) -> Twist:
         pose = self.odom_pose()

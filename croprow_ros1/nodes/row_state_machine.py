@@ -2,11 +2,14 @@
 
 Subscribes ``crop_row`` (croprow_ros1/CropRow; its freshness is judged by its ``header.stamp``,
 the image's), ``cmd_vel_follow`` (geometry_msgs/Twist, from controller_node) and ``odom``
-(nav_msgs/Odometry, optional: the exit's distance and heading hold; v*t without it); on a
+(nav_msgs/Odometry: the exit's distance and heading hold, v*t without it; needed for the
+headland turns of a field plan, ``~field_rows`` > 1); on a
 ROS-time timer (``~rate_hz`` >= 10 Hz, works with /use_sim_time) publishes ``cmd_vel``
 (geometry_msgs/Twist: the follow twist while FOLLOWING, the exit manoeuvre while EXITING, zero
 otherwise and whenever the input is stale or invalid) and ``row_state`` (croprow_ros1/RowState).
-Service ``~reset`` (std_srvs/Empty): back to WAITING for the next row.
+Service ``~reset`` (std_srvs/Empty): back to WAITING for the next row. When a headland turn
+starts it calls ``~detector_reset`` (std_srvs/Empty, row_detector's ``~reset``): the end-of-row
+filter and the row track belong to the row just left.
 The logic is ``croprow_ros1.control.RowStateMachine``; this module only converts messages.
 """
 
@@ -23,11 +26,12 @@ from std_srvs.srv import Empty, EmptyResponse
 
 from croprow_ros1.cfg import RowStateMachineConfig
 from croprow_ros1.control import ExitParams, RowStateMachine, StateMachineParams
+from croprow_ros1.control.params import TurnParams
 from croprow_ros1.msg import CropRow, RowState
 from croprow_ros1.nodes import _live, _params
 from croprow_ros1.nodes._live import Health, InputStats, LiveParams
 from croprow_ros1.nodes.ros_image import msg_to_detection
-from croprow_ros1.params import derived
+from croprow_ros1.params import derived, param
 
 
 @dataclass(frozen=True)
@@ -61,6 +65,37 @@ class RowStateMachineParams:
     exit_distance: float = derived(ExitParams, 'distance')
     exit_mode: str = derived(ExitParams, 'mode')
     exit_heading_gain: float = derived(ExitParams, 'heading_gain')
+    field_rows: int = derived(TurnParams, 'rows')
+    row_step: int = derived(TurnParams, 'row_step')
+    alternate_turns: bool = derived(TurnParams, 'alternate')
+    row_spacing: float = derived(TurnParams, 'row_spacing')
+    turn_type: str = derived(TurnParams, 'turn_type')
+    turn_radius: float = derived(TurnParams, 'turn_radius')
+    min_turn_radius: float = derived(TurnParams, 'min_radius')
+    headland_depth: float = derived(TurnParams, 'headland_depth')
+    row_end_ahead: float = derived(TurnParams, 'row_end_ahead')
+    turn_margin: float = derived(TurnParams, 'margin')
+    turn_speed: float = derived(TurnParams, 'speed')
+    pivot_omega: float = derived(TurnParams, 'pivot_omega')
+    turn_heading_gain: float = derived(TurnParams, 'heading_gain')
+    turn_lateral_gain: float = derived(TurnParams, 'lateral_gain')
+    turn_timeout: float = derived(TurnParams, 'timeout')
+    acquire_speed: float = derived(TurnParams, 'acquire_speed')
+    acquire_distance: float = derived(TurnParams, 'acquire_distance')
+    acquire_max_offset: float = derived(TurnParams, 'acquire_max_offset')
+    acquire_max_heading_deg: float = derived(TurnParams, 'acquire_max_heading_deg')
+    entry_max_offset: float = derived(TurnParams, 'entry_max_offset')
+    max_odom_error: float = derived(TurnParams, 'max_odom_error')
+    robot_length: float = derived(TurnParams, 'body_length')
+    robot_width: float = derived(TurnParams, 'body_width')
+    track_width: float = derived(TurnParams, 'track_width')
+    wheel_base: float = derived(TurnParams, 'wheel_base')
+    wheel_width: float = derived(TurnParams, 'wheel_width')
+    wheel_diameter: float = derived(TurnParams, 'wheel_diameter')
+    detector_reset: str = param('row_detector/reset', "std_srvs/Empty service called when a "
+                                "headland turn starts (row_detector's ~reset: its end-of-row "
+                                "filter and row track belong to the row just left); '' = none",
+                                'service')
     queue_size: int = _params.queue_size(10)
     warn_period: float = _params.warn_period()
 
@@ -69,7 +104,8 @@ class RowStateMachineParams:
         self.machine_params()
 
     def machine_params(self) -> StateMachineParams:
-        return _params.build(self, StateMachineParams, exit=_params.build(self, ExitParams))
+        return _params.build(self, StateMachineParams, exit=_params.build(self, ExitParams),
+                             turn=_params.build(self, TurnParams))
 
     @classmethod
     def from_dict(cls, values: dict) -> RowStateMachineParams:
@@ -96,6 +132,7 @@ class RowStateMachineDriver:
         self._lock = threading.Lock()
         self._state = self.machine.state
         self._since = math.nan
+        self._turns_seen = 0
 
     def on_row(self, msg, now: float) -> None:
         """A CropRow arrived at ROS time ``now``; its ``header.stamp`` (the image's) decides its
@@ -144,6 +181,15 @@ class RowStateMachineDriver:
         with self._lock:
             self.machine.reset(now, 'reset service')
 
+    def turn_started(self) -> bool:
+        """True once per headland turn (on the first tick in TURNING after it started): the
+        node then resets the row detector."""
+        with self._lock:
+            turns = self.machine.turns
+        new = turns > self._turns_seen
+        self._turns_seen = turns
+        return new
+
     def tick(self, now: float) -> Tick:
         with self._lock:
             m = self.machine
@@ -177,6 +223,8 @@ class RowStateMachineNode:
                                            queue_size=self.params.queue_size, tcp_nodelay=True)
         self.odom_sub = rospy.Subscriber('odom', Odometry, self.on_odom, queue_size=10)
         self.reset_srv = rospy.Service('~reset', Empty, self.on_reset)
+        self._detector_reset = (rospy.ServiceProxy(self.params.detector_reset, Empty)
+                                if self.params.detector_reset else None)
         self.rows, self.follows = InputStats(), InputStats()
         self._tick = None
         self.live = LiveParams('row_state_machine', RowStateMachineConfig, self.params,
@@ -246,6 +294,8 @@ class RowStateMachineNode:
             rospy.logerr_throttle(self.params.warn_period, 'row_state_machine: %s', exc)
             tick = Tick(0.0, 0.0, 'SAFE_STOP', 0.0, f'internal error: {exc}')
         self._tick = tick
+        if self._detector_reset is not None and self.core.turn_started():
+            threading.Thread(target=self._reset_detector, daemon=True).start()
         cmd = Twist()
         cmd.linear.x, cmd.angular.z = tick.v, tick.omega
         self.cmd_pub.publish(cmd)
@@ -263,6 +313,15 @@ class RowStateMachineNode:
             else:
                 log('row_state_machine: %s -> %s (%s)', self._last_state, tick.state, tick.reason)
             self._last_state = tick.state
+
+    def _reset_detector(self):
+        try:
+            self._detector_reset.wait_for_service(timeout=1.0)
+            self._detector_reset()
+            rospy.loginfo('row_state_machine: headland turn: %s called',
+                          self._detector_reset.resolved_name)
+        except Exception as exc:  # the turn runs on odometry; the tracker's gate drops the old row
+            rospy.logwarn('row_state_machine: %s not called (%s)', self.params.detector_reset, exc)
 
     def on_shutdown(self):
         try:

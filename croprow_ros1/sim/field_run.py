@@ -105,6 +105,19 @@ def _footprint_in_field(fld: Field, pose, tp: TurnParams):
     return to_field(wheel_corners(pose, tp)), to_field(body_corners(pose, tp))
 
 
+def wheel_row_contacts(fld: Field, pose, tp: TurnParams) -> np.ndarray:
+    """(4 wheels, rows) bool: the wheel's ground rectangle touches the row's centre line within
+    the rows (0 <= s <= row_length; the headlands are bare)."""
+    wheels, _ = _footprint_in_field(fld, pose, tp)
+    L = fld.cfg.row_length
+    out = np.zeros((4, len(fld.offsets)), bool)
+    for w in range(4):
+        ws, wl = wheels[w, :, 0], wheels[w, :, 1]
+        if ws.max() >= 0.0 and ws.min() <= L:
+            out[w] = (wl.min() <= fld.offsets) & (wl.max() >= fld.offsets)
+    return out
+
+
 def run_field_trial(scenario: Scenario, seed: int, perception, kind: str = "unet",
                     law: str = "ibvs", rows: int = 6, row_step: int = 1, alternate: bool = True,
                     sm_params: StateMachineParams | None = None, t_max: float | None = None
@@ -167,7 +180,7 @@ def run_field_trial(scenario: Scenario, seed: int, perception, kind: str = "unet
                 direction = 1.0 if math.cos(pose[2] - fld.row_frame(pose[0], pose[1])[2]) >= 0 \
                     else -1.0
                 # + left of the travel direction; the field's row index grows to the left of +x
-                target = current_row + int(round(step * direction))
+                target = current_row + round(step * direction)
                 res.turns.append({"t": t, "from": current_row, "target": target, "step": step,
                                   "kind": sm.plan.kind if sm.plan else "", "outcome": "none"})
                 res.plans.append(sm.plan)
@@ -190,14 +203,10 @@ def run_field_trial(scenario: Scenario, seed: int, perception, kind: str = "unet
                 res.rows_completed = sm.rows_done
             prev_state = state
         # crop crossings: a wheel's ground rectangle touching a row centre line within the rows
-        wheels, body = _footprint_in_field(fld, pose, smp.turn)
-        for w in range(4):
-            ws, wl = wheels[w, :, 0], wheels[w, :, 1]
-            inside = (ws.max() >= 0.0) and (ws.min() <= L)
-            touch = inside & (wl.min() <= fld.offsets) & (wl.max() >= fld.offsets)
-            res.crossings += int(np.sum(touch & ~contact[w]))
-            contact[w] = touch
-        bs = body[:, 0]
+        touch = wheel_row_contacts(fld, pose, smp.turn)
+        res.crossings += int(np.sum(touch & ~contact))   # each new contact counts once
+        contact = touch
+        bs = _footprint_in_field(fld, pose, smp.turn)[1][:, 0]
         res.headland_max = max(res.headland_max, float(bs.max() - L), float(-bs.min()))
         if state in (RowState.SAFE_STOP, RowState.WAITING):
             stuck_since = t if not math.isfinite(stuck_since) else stuck_since

@@ -140,7 +140,7 @@ def test_tracker_is_closed_loop_on_odometry():
     # pushed 15 cm sideways half way round: the tracker sees it on odometry and takes most of
     # it out within the rest of the arc (open-loop timing would keep all 15 cm)
     traj, _ = _drive(plan, p, (0.0, 0.0, 0.0), push=(60, 0.15))
-    ex, ey, eh = traj[-1]
+    _, ey, eh = traj[-1]
     assert abs(ey - plan.target_y) < 0.06 and abs(wrap(eh - math.pi)) < math.radians(15)
     # the odometry over-reports the yaw rate by 2 %: the robot ends where the odometry says
     # the row is (within the 2 deg lag of the arc's end), the true heading off by 2 % of the

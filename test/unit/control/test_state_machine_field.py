@@ -78,7 +78,7 @@ def test_two_rows_turn_reacquire_follow_and_halt_after_the_last():
     assert w.sm.rows_done == 1
     # the turn drives on odometry alone: rows are invalid headland frames meanwhile
     w.until(RowState.ACQUIRING, headland)
-    x, y, yaw = w.pose
+    _, y, yaw = w.pose
     assert y == pytest.approx(0.5, abs=0.04)          # one row over to the left
     assert abs(math.atan2(math.sin(yaw - math.pi), math.cos(yaw - math.pi))) < math.radians(4)
     # slowly, straight back along the target row while no row is seen

@@ -191,3 +191,58 @@ def test_odometry_bounds_the_exit():
         x += 2.0 * 0.05          # the wheels report 2 m/s: 1 m in 0.5 s
         t += 0.05
     assert d.tick(t).state == 'HALTED' and t - 1.05 == pytest.approx(0.5, abs=0.15)
+
+
+def test_field_plan_parameters_reach_the_turn():
+    from croprow_ros1.control.params import TurnParams
+
+    p = RowStateMachineParams(field_rows=6, row_step=-2, alternate_turns=False, row_spacing=0.75,
+                              headland_depth=4.0, turn_type='pivot', robot_width=0.8,
+                              acquire_distance=2.0, entry_max_offset=0.1)
+    assert p.machine_params().turn == TurnParams(
+        rows=6, row_step=-2, alternate=False, row_spacing=0.75, headland_depth=4.0,
+        turn_type='pivot', body_width=0.8, acquire_distance=2.0, entry_max_offset=0.1)
+    with pytest.raises(ValueError, match='^~row_step must not be 0'):
+        RowStateMachineParams(row_step=0)
+    with pytest.raises(ValueError, match='^~turn_type must be one of'):
+        RowStateMachineParams(turn_type='k-turn')
+    with pytest.raises(ValueError, match='^~field_rows '):
+        RowStateMachineParams(field_rows=0)
+
+
+def test_headland_turn_from_odometry_and_the_detector_reset_signal():
+    from nav_msgs.msg import Odometry
+
+    d = RowStateMachineDriver(RowStateMachineParams(field_rows=2, exit_distance=1.0,
+                                                    row_timeout=5.0, headland_depth=4.0))
+    odom = Odometry()
+    odom.pose.pose.orientation.w = 1.0
+    t = 0.0
+    while t < 1.0:
+        odom.pose.pose.position.x = 0.5 * t
+        d.on_odom(odom, t)
+        d.on_row(stamped(GOOD, t - 0.02), t)
+        d.on_follow(follow(omega=0.0), t)
+        d.tick(t)
+        t += 0.05
+    eor = RowDetection.from_points(250.0, 204.0, 270.0, 511.0, confidence=0.7, shifts=2)
+    eor.eor_filtered, eor.eor_detected = 250.0, True
+    for _ in range(3):
+        d.on_row(stamped(detection_to_msg(eor), t - 0.02), t)
+        t += 0.02
+    assert d.tick(t).state == 'EXITING'
+    assert not d.turn_started()
+    x = 0.5 * t
+    while d.tick(t).state == 'EXITING' and t < 10.0:
+        x += 0.5 * 0.05
+        odom.pose.pose.position.x = x
+        d.on_odom(odom, t)
+        d.on_row(stamped(BAD, t - 0.02), t)
+        t += 0.05
+    tick = d.tick(t)
+    assert tick.state == 'TURNING' and 'u turn left' in tick.reason
+    assert d.turn_started() and not d.turn_started()   # once per turn
+    # 1 m of exit leaves base_link 0.5 m before the row's end (row_end_ahead 1.5 m): the turn
+    # first drives straight on to its turn point, clear of the rows
+    assert 'turn point +1.0' in tick.reason
+    assert tick.v > 0.0 and tick.omega == pytest.approx(0.0, abs=0.05)
