@@ -202,11 +202,11 @@ def test_field_plan_parameters_reach_the_turn():
     assert p.machine_params().turn == TurnParams(
         rows=6, row_step=-2, alternate=False, row_spacing=0.75, headland_depth=4.0,
         turn_type='pivot', body_width=0.8, acquire_distance=2.0, entry_max_offset=0.1)
-    with pytest.raises(ValueError, match='^~row_step must not be 0'):
+    with pytest.raises(ValueError, match=r'^~row_step must not be 0'):
         RowStateMachineParams(row_step=0)
-    with pytest.raises(ValueError, match='^~turn_type must be one of'):
+    with pytest.raises(ValueError, match=r'^~turn_type must be one of'):
         RowStateMachineParams(turn_type='k-turn')
-    with pytest.raises(ValueError, match='^~field_rows '):
+    with pytest.raises(ValueError, match=r'^~field_rows '):
         RowStateMachineParams(field_rows=0)
 
 
