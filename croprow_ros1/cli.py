@@ -304,6 +304,7 @@ def _cmd_train(a) -> int:
     cfg = TrainConfig(data=a.data, val=a.val, out=a.out, epochs=a.epochs, batch_size=a.batch_size,
                       lr=a.lr, dice_weight=a.dice_weight, seed=a.seed, threads=a.threads,
                       max_minutes=a.max_minutes, init=a.init, negatives=a.negatives,
+                      select=a.select,
                       model=UNetConfig(base_width=a.width, depth=a.depth, input_size=a.input_size,
                                        stem_stride=a.stem_stride, stem_kernel=a.stem_kernel,
                                        norm=a.norm))
@@ -313,7 +314,7 @@ def _cmd_train(a) -> int:
         from .segmentation.export import export_onnx
         onnx_path = export_onnx(out / "model.pt", out / "model.onnx")
         print(f"exported {onnx_path}")
-    print(f"best val eps_paper {result['best_eps_paper']:.4f}")
+    print(f"best val {result['select']} {result['best']:.4f}")
     return 0
 
 
@@ -490,6 +491,8 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("--negatives", type=float, default=0.1,
                    help="per epoch, this share of images without a row (turned frames, textures), "
                         "with empty labels")
+    t.add_argument("--select", choices=("eps_fixed", "eps_paper"), default="eps_fixed",
+                   help="keep the epoch with the best val eps_fixed (default) or eps_paper")
     t.add_argument("--resume", action="store_true", help="continue from OUT/checkpoint.pt")
     t.add_argument("--no-export", action="store_true", help="skip the ONNX export at the end")
     t.set_defaults(func=_cmd_train)

@@ -46,6 +46,9 @@ class TrainConfig:
     threads: int = 2
     max_minutes: float = 0.0      # > 0: stop after this wall time (the best epoch is kept)
     init: str | None = None       # start from these weights (model.pt of the same architecture)
+    select: str = "eps_fixed"     # the kept epoch: best val eps_fixed (robust) or eps_paper (it
+                                  # divides by the worst errors, so a model whose worst image
+                                  # improves scores lower: measured in the model card)
     negatives: float = 0.1        # per epoch, this share (of the training set) of images without a
                                   # row to follow, with empty labels: training frames turned by 90
                                   # degrees and synthetic noise / textures (evaluation.norow)
@@ -143,7 +146,9 @@ def _batch(data, idx, rng, cfg: TrainConfig, out_size: int, negatives=None):
 
 
 def train(cfg: TrainConfig, resume: bool = False, log=print) -> dict:
-    """Train, validate every epoch, keep the best epoch by val eps_paper; returns the history."""
+    """Train, validate every epoch, keep the best epoch by ``cfg.select``; returns the history."""
+    if cfg.select not in ("eps_fixed", "eps_paper"):
+        raise ValueError(f"select must be 'eps_fixed' or 'eps_paper', got {cfg.select!r}")
     out = Path(cfg.out)
     out.mkdir(parents=True, exist_ok=True)
     torch.set_num_threads(cfg.threads)
@@ -163,7 +168,7 @@ def train(cfg: TrainConfig, resume: bool = False, log=print) -> dict:
         history, start_epoch, best = ck["history"], ck["epoch"] + 1, ck["best"]
         rng.bit_generator.state = ck["rng"]
         torch.set_rng_state(ck["torch_rng"])
-        log(f"resumed from epoch {ck['epoch'] + 1}, best val eps_paper {best:.4f}")
+        log(f"resumed from epoch {ck['epoch'] + 1}, best val {cfg.select} {best:.4f}")
 
     if cfg.init and not resume:
         from .export import load_checkpoint
@@ -214,9 +219,9 @@ def train(cfg: TrainConfig, resume: bool = False, log=print) -> dict:
         rec = {"epoch": epoch + 1, "loss": float(np.mean(losses)), "elapsed_s": elapsed,
                "lr": sched.get_last_lr()[0], **{f"val_{k}": v for k, v in scores.items()}}
         history.append(rec)
-        is_best = scores["eps_paper"] > best
+        is_best = scores[cfg.select] > best
         if is_best:
-            best = scores["eps_paper"]
+            best = scores[cfg.select]
             torch.save({"model": model.state_dict(), "config": cfg.model.to_dict(), "epoch": epoch + 1,
                         "val": scores}, out / "model.pt")
         log(f"epoch {epoch + 1}: loss {rec['loss']:.4f} val eps_paper {scores['eps_paper']:.4f} "
@@ -231,11 +236,11 @@ def train(cfg: TrainConfig, resume: bool = False, log=print) -> dict:
         if cfg.max_minutes > 0 and elapsed + 0.5 * epoch_s >= cfg.max_minutes * 60:
             log(f"time budget of {cfg.max_minutes} min reached after epoch {epoch + 1}")
             break
-    best_rec = max(history, key=lambda r: r["val_eps_paper"])
+    best_rec = max(history, key=lambda r: r[f"val_{cfg.select}"])
     summary = {"command": " ".join(["croprow", *sys.argv[1:]]) if sys.argv[0].endswith(("croprow", "cli.py"))
                else " ".join(sys.argv), "config": asdict(cfg), "n_train": len(data.images),
                "n_val": len(val.cache.images), "parameters": count_parameters(model),
                "epochs_run": len(history), "best_epoch": best_rec["epoch"],
                "training_minutes": history[-1]["elapsed_s"] / 60, "best_val": best_rec}
     (out / "training.json").write_text(json.dumps(summary, indent=1))
-    return {"history": history, "best_eps_paper": best}
+    return {"history": history, "best": best, "select": cfg.select}
