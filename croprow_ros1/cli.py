@@ -297,6 +297,28 @@ def _cmd_bench(a) -> int:
     return 0
 
 
+def _augment_params(a):
+    """AugmentParams with the camera-geometry options of `croprow train` (None: the default)."""
+    from dataclasses import replace
+
+    from .segmentation.dataset import AugmentParams
+
+    p = AugmentParams()
+    over = {}
+    if a.aug_camera is not None:
+        over["camera"] = a.aug_camera
+    if a.aug_height_range is not None:
+        lo, hi = a.aug_height_range
+        if not 0 < lo <= 1 <= hi:
+            raise SystemExit(f"--aug-height-range: need 0 < LO <= 1 <= HI, got {lo} {hi}")
+        over["height_range"] = (lo, hi)
+    if a.aug_max_tilt is not None:
+        over["max_tilt_deg"] = a.aug_max_tilt
+    if a.aug_max_roll is not None:
+        over["max_roll_deg"] = a.aug_max_roll
+    return replace(p, **over)
+
+
 def _cmd_train(a) -> int:
     from .segmentation.model import UNetConfig
     from .segmentation.train import TrainConfig, train
@@ -304,7 +326,7 @@ def _cmd_train(a) -> int:
     cfg = TrainConfig(data=a.data, val=a.val, out=a.out, epochs=a.epochs, batch_size=a.batch_size,
                       lr=a.lr, dice_weight=a.dice_weight, seed=a.seed, threads=a.threads,
                       max_minutes=a.max_minutes, init=a.init, negatives=a.negatives,
-                      select=a.select,
+                      select=a.select, keep_epochs=a.keep_epochs, augment=_augment_params(a),
                       model=UNetConfig(base_width=a.width, depth=a.depth, input_size=a.input_size,
                                        stem_stride=a.stem_stride, stem_kernel=a.stem_kernel,
                                        norm=a.norm))
@@ -493,6 +515,15 @@ def build_parser() -> argparse.ArgumentParser:
                         "with empty labels")
     t.add_argument("--select", choices=("eps_fixed", "eps_paper"), default="eps_fixed",
                    help="keep the epoch with the best val eps_fixed (default) or eps_paper")
+    t.add_argument("--keep-epochs", action="store_true",
+                   help="also save every epoch's weights as OUT/epoch_N.pt")
+    t.add_argument("--aug-camera", type=float,
+                   help="probability of the camera height / tilt / roll augmentation (default 0.5)")
+    t.add_argument("--aug-height-range", type=float, nargs=2, metavar=("LO", "HI"),
+                   help="camera height factors of that augmentation, log-uniform (default 0.7 1.6)")
+    t.add_argument("--aug-max-tilt", type=float,
+                   help="largest downward tilt change of that augmentation [deg] (default 7)")
+    t.add_argument("--aug-max-roll", type=float, help="largest roll of that augmentation [deg] (default 7)")
     t.add_argument("--resume", action="store_true", help="continue from OUT/checkpoint.pt")
     t.add_argument("--no-export", action="store_true", help="skip the ONNX export at the end")
     t.set_defaults(func=_cmd_train)

@@ -49,6 +49,8 @@ class TrainConfig:
     select: str = "eps_fixed"     # the kept epoch: best val eps_fixed (robust) or eps_paper (it
                                   # divides by the worst errors, so a model whose worst image
                                   # improves scores lower: measured in the model card)
+    keep_epochs: bool = False     # also save every epoch's weights as OUT/epoch_N.pt (to choose by
+                                  # other measurements than the val score afterwards)
     negatives: float = 0.1        # per epoch, this share (of the training set) of images without a
                                   # row to follow, with empty labels: training frames turned by 90
                                   # degrees and synthetic noise / textures (evaluation.norow)
@@ -224,6 +226,9 @@ def train(cfg: TrainConfig, resume: bool = False, log=print) -> dict:
             best = scores[cfg.select]
             torch.save({"model": model.state_dict(), "config": cfg.model.to_dict(), "epoch": epoch + 1,
                         "val": scores}, out / "model.pt")
+        if cfg.keep_epochs:
+            torch.save({"model": model.state_dict(), "config": cfg.model.to_dict(), "epoch": epoch + 1,
+                        "val": scores}, out / f"epoch_{epoch + 1}.pt")
         log(f"epoch {epoch + 1}: loss {rec['loss']:.4f} val eps_paper {scores['eps_paper']:.4f} "
             f"eps_fixed {scores['eps_fixed']:.4f} theta_med {scores['theta_median']:.2f} deg "
             f"offset_med {scores['offset_median']:.1f} px failures {scores['failures']:.3f}"

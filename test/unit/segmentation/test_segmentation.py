@@ -55,6 +55,38 @@ def test_resume_continues_from_checkpoint(tiny_model, crdld_dir):
     assert [h["epoch"] for h in resumed["history"]] == [1, 2, 3, 4, 5]
 
 
+def test_keep_epochs_saves_every_epoch_and_select_picks_by_eps_fixed(tmp_path, crdld_dir):
+    from croprow_ros1.segmentation.export import load_checkpoint
+
+    cfg = TrainConfig(data=[str(crdld_dir)], val=str(crdld_dir), out=str(tmp_path), model=TINY, epochs=3,
+                      batch_size=4, lr=1e-2, seed=1, keep_epochs=True)
+    result = train(cfg, log=lambda *_: None)
+    for e in (1, 2, 3):
+        model, _ = load_checkpoint(tmp_path / f"epoch_{e}.pt")
+        assert model.config == TINY
+    assert result["select"] == "eps_fixed"
+    best = max(result["history"], key=lambda r: r["val_eps_fixed"])
+    assert torch.load(tmp_path / "model.pt", weights_only=False)["epoch"] == best["epoch"]
+    with pytest.raises(ValueError):
+        train(TrainConfig(data=[str(crdld_dir)], val=str(crdld_dir), out=str(tmp_path), model=TINY,
+                          select="iou"), log=lambda *_: None)
+
+
+def test_train_cli_camera_augmentation_options():
+    from croprow_ros1.cli import _augment_params, build_parser
+    from croprow_ros1.segmentation.dataset import AugmentParams
+
+    base = ["train", "--data", "d", "--val", "v", "--out", "o"]
+    assert _augment_params(build_parser().parse_args(base)) == AugmentParams()
+    a = build_parser().parse_args([*base, "--aug-camera", "0.6", "--aug-height-range", "0.55", "1.6",
+                                          "--aug-max-tilt", "12", "--aug-max-roll", "5"])
+    p = _augment_params(a)
+    assert (p.camera, p.height_range, p.max_tilt_deg, p.max_roll_deg) == (0.6, (0.55, 1.6), 12.0, 5.0)
+    assert p.jpeg == AugmentParams().jpeg
+    with pytest.raises(SystemExit):
+        _augment_params(build_parser().parse_args([*base, "--aug-height-range", "1.2", "1.6"]))
+
+
 def test_onnx_and_torch_backends_agree(tiny_model, crdld_dir, tmp_path):
     out, _ = tiny_model
     onnx_path = export_onnx(out / "model.pt", tmp_path / "tiny.onnx")
