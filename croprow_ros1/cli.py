@@ -322,6 +322,10 @@ def _augment_params(a):
         over["max_tilt_deg"] = a.aug_max_tilt
     if a.aug_max_roll is not None:
         over["max_roll_deg"] = a.aug_max_roll
+    if a.aug_row_end is not None:
+        if not 0 <= a.aug_row_end <= 1:
+            raise SystemExit(f"--aug-row-end: need a probability in [0, 1], got {a.aug_row_end}")
+        over["row_end"] = a.aug_row_end
     return replace(p, **over)
 
 
@@ -530,6 +534,9 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("--aug-max-tilt", type=float,
                    help="largest downward tilt change of that augmentation [deg] (default 7)")
     t.add_argument("--aug-max-roll", type=float, help="largest roll of that augmentation [deg] (default 7)")
+    t.add_argument("--aug-row-end", type=float,
+                   help="probability that the rows end in view: bare ground above a random image "
+                        "row, label cleared there (default 0)")
     t.add_argument("--resume", action="store_true", help="continue from OUT/checkpoint.pt")
     t.add_argument("--no-export", action="store_true", help="skip the ONNX export at the end")
     t.set_defaults(func=_cmd_train)

@@ -70,6 +70,10 @@ class AugmentParams:
     scale_range: tuple[float, float] = (0.85, 1.2)
     max_shift: float = 0.06        # fraction of the side
     line_width: float = 0.3        # widen or thin the label line
+    row_end: float = 0.0           # the rows end in view: above a random image row (row_end_range
+                                   # of the height) the crop is replaced by bare ground and the label
+                                   # is cleared (a headland; CRDLD rarely shows one)
+    row_end_range: tuple[float, float] = (0.15, 0.7)
     clean: float = 0.12            # this share of samples keeps its original colours
     exposure: float = 0.6          # exposure gain 2^U(-1.5, 1)
     low_light: float = 0.12        # exposure 2^U(-4, -2) with shot and read noise
@@ -103,6 +107,48 @@ def _shadow(img: np.ndarray, rng: np.random.Generator) -> np.ndarray:
     mask = cv2.GaussianBlur(mask, (0, 0), rng.uniform(2, 10))
     dark = rng.uniform(0.25, 0.7)
     return img * (1.0 - (1.0 - dark) * mask[..., None])
+
+
+def _ground(rgb: np.ndarray, ground: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+    """Bare ground (S x S x 3 float): the mean and spread of the ``ground`` pixels' colour with a
+    multi-scale noise texture (clods and stones at 2-32 px of a 512 image)."""
+    s = rgb.shape[0]
+    pix = rgb[ground > 0] if int(ground.sum()) >= 16 else rgb.reshape(-1, 3)
+    mean, std = pix.mean(axis=0), np.clip(0.6 * pix.std(axis=0), 3.0, 25.0)
+    tex = np.zeros((s, s), np.float32)
+    for cell in (2, 4, 8, 16, 32):  # [px of a 512 image]; coarser cells weigh more
+        n = max(2, round(512 / cell))
+        tex += cv2.resize(rng.normal(0, 1, (n, n)).astype(np.float32), (s, s),
+                          interpolation=cv2.INTER_CUBIC) * (cell / 32.0) ** 0.5 * rng.uniform(0.5, 1.0)
+    tex = (tex - tex.mean()) / max(float(tex.std()), 1e-6)
+    tint = rng.normal(0, 0.15, 3).astype(np.float32)  # channels not perfectly correlated
+    return mean + std * (tex[..., None] * (1.0 + tint))
+
+
+def _row_end(img: np.ndarray, lab: np.ndarray, rng: np.random.Generator,
+             p: AugmentParams) -> tuple[np.ndarray, np.ndarray]:
+    """The crop rows end at a random image row y_c (``row_end_range`` of the height): above it the
+    field is bare ground (``_ground``, from the colours of this image's pixels that are neither
+    labelled row nor green), and the label above y_c is cleared. RGB float 0-255 and a float
+    label in [0, 1], same size; returns new arrays."""
+    s = img.shape[0]
+    y_c = round(rng.uniform(*p.row_end_range) * s)
+    if y_c <= 0:
+        return img, lab
+    rgb = img.astype(np.float32)
+    r = max(1, round(s / 64))
+    crop = cv2.dilate((lab > 0.05).astype(np.uint8), np.ones((2 * r + 1, 2 * r + 1), np.uint8))
+    green = (2.0 * rgb[..., 1] - rgb[..., 0] - rgb[..., 2]) > 20.0
+    ground = ((crop == 0) & ~green).astype(np.uint8)
+    bare = _ground(rgb, ground, rng)
+    w = np.zeros((s, 1, 1), np.float32)  # 1 above y_c, a short ramp to 0 below it (no seam)
+    w[:y_c] = 1.0
+    band = max(1, round(s / 128))
+    w[y_c:y_c + band, 0, 0] = np.linspace(1.0, 0.0, band + 2)[1:-1][: max(0, min(band, s - y_c))]
+    out = rgb * (1.0 - w) + bare * w
+    lab = lab.copy()
+    lab[:y_c] = 0.0
+    return np.clip(out, 0, 255), lab
 
 
 def _motion_kernel(n: int, angle_deg: float) -> np.ndarray:
@@ -201,6 +247,8 @@ def augment(img: np.ndarray, lab: np.ndarray, rng: np.random.Generator,
     img = img.astype(np.float32)
     lab = lab.astype(np.float32) / 255.0
     img, lab = _geometry(img, lab, rng, p)
+    if p.row_end > 0 and rng.random() < p.row_end:
+        img, lab = _row_end(img, lab, rng, p)
     if rng.random() >= p.clean:
         img = _photometry(img, rng, p)
     img = _optics(img, rng, p)

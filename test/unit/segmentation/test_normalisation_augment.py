@@ -84,3 +84,28 @@ def test_camera_homography_identity_and_label_row_moves(crdld_dir):
     rolled = warp_camera(lab.astype(np.float32), camera_homography(512, roll_deg=6.0)) > 0.5
     gt_r = central_row_from_label(rolled.astype(np.uint8))
     assert abs(gt_r.theta_deg - gt.theta_deg) > 2.0  # the row turned with the camera
+
+
+def test_row_end_clears_the_label_and_the_crop_above_the_cut(crdld_dir):
+    """The rows end in view: above the cut the label is empty and no plant is left (the image is
+    less green there than the rows below were), below the ramp image and label are untouched."""
+    data = load_crdld([crdld_dir], 256)
+    assert AugmentParams().row_end == 0.0  # off unless asked for
+    only = AugmentParams(hflip=0.0, camera=0.0, affine=0.0, line_width=0.0, clean=1.0, blur=0.0,
+                         resolution=0.0, jpeg=0.0, noise=0.0, row_end=1.0, row_end_range=(0.4, 0.4))
+    y_c = round(0.4 * 256)
+    for i in range(len(data.images)):
+        src, lab0 = data.images[i].astype(np.float32), data.labels[i].astype(np.float32) / 255
+        img, lab = augment(data.images[i], data.labels[i], np.random.default_rng(i), only)
+        assert lab[:y_c].max() == 0.0 and lab0[:y_c].max() > 0.5
+        np.testing.assert_array_equal(lab[y_c:], lab0[y_c:])
+        np.testing.assert_allclose(img[y_c + 3:], src[y_c + 3:], atol=1e-4)
+        exg = lambda a: 2 * a[..., 1] - a[..., 0] - a[..., 2]  # noqa: E731
+        on_rows = lab0[:y_c] > 0.5
+        assert exg(img[:y_c])[on_rows].mean() < exg(src[:y_c])[on_rows].mean() - 5
+        assert (exg(img[:y_c]) > 30).mean() < 0.02  # no green plant left above the cut
+        assert np.isfinite(img).all() and 0 <= img.min() and img.max() <= 255
+    # off: the same draw gives the image without the cut
+    img, lab = augment(data.images[0], data.labels[0], np.random.default_rng(0),
+                       AugmentParams(**{**only.__dict__, "row_end": 0.0}))
+    np.testing.assert_allclose(lab, data.labels[0] / 255, atol=1e-6)

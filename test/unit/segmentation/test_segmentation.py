@@ -85,6 +85,9 @@ def test_train_cli_camera_augmentation_options():
     assert p.jpeg == AugmentParams().jpeg
     with pytest.raises(SystemExit):
         _augment_params(build_parser().parse_args([*base, "--aug-height-range", "1.2", "1.6"]))
+    assert _augment_params(build_parser().parse_args([*base, "--aug-row-end", "0.25"])).row_end == 0.25
+    with pytest.raises(SystemExit):
+        _augment_params(build_parser().parse_args([*base, "--aug-row-end", "1.5"]))
 
 
 def test_onnx_and_torch_backends_agree(tiny_model, crdld_dir, tmp_path):
