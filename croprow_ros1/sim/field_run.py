@@ -69,6 +69,17 @@ class FieldTrial:
     render_s: float = 0.0
     plans: list = field(default_factory=list)
 
+    @property
+    def end(self) -> dict:
+        """Where the trial ended: the last frame's state, row (index in the field), distance
+        along the rows and lateral offset from that row's line, and the rows completed."""
+        if not self.frames:
+            return {"state": self.final_state, "rows_completed": self.rows_completed}
+        f = self.frames[-1]
+        return {"state": self.final_state, "reason": self.final_reason, "row": f.row,
+                "s_m": round(f.s, 2), "lateral_cm": round(100 * f.lateral, 1),
+                "rows_completed": self.rows_completed}
+
 
 def turn_params_for(scenario: Scenario, rows: int, row_step: int, alternate: bool = True,
                     **kw) -> TurnParams:
@@ -238,9 +249,12 @@ def field_experiment(scenario: Scenario, trials: int, seed: int, perception: str
         results.append(tr)
         if progress:
             outcomes = ",".join(x["outcome"] for x in tr.turns)
+            end = tr.end
+            where = (f" on row {end['row']} at s {end['s_m']:.2f} m ({end['lateral_cm']:+.1f} cm)"
+                     if "row" in end else "")
             progress(f"field trial {i + 1}/{trials}: {tr.rows_completed}/{rows} rows, turns "
                      f"[{outcomes}], crossings {tr.crossings}, headland {tr.headland_max:.2f} m, "
-                     f"{tr.final_state}: {tr.final_reason}")
+                     f"{tr.final_state}{where}: {tr.final_reason}")
     wall = time.perf_counter() - t0
     turns = [x for tr in results for x in tr.turns]
     entered = [x for x in turns if "entry_lateral_cm" in x]
@@ -270,6 +284,7 @@ def field_experiment(scenario: Scenario, trials: int, seed: int, perception: str
         "turn_kinds": sorted({x["kind"] for x in turns}),
         "final_states": sorted({tr.final_state for tr in results}),
         "final_reasons": sorted({tr.final_reason for tr in results}),
+        "trial_ends": [tr.end for tr in results],
         "wall_s": wall,
     }
     if perception == "unet":

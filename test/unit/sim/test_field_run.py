@@ -86,4 +86,9 @@ def test_field_experiment_writes_summary_and_map(tmp_path):
     assert data["trials"] == 1 and data["rows_completed_mean"] == 2.0
     assert data["switch_success_rate"] == 1.0 and data["wrong_row_switches"] == 0
     assert (tmp_path / "field.png").stat().st_size > 10000
+    # where it ended: halted on the second row (start row 1, one to the left), past the end it
+    # drove towards (the second row runs back to s = 0), on the row line
+    end = data["trial_ends"][0]
+    assert end["state"] == "HALTED" and end["rows_completed"] == 2 and end["row"] == 2
+    assert -SHORT.field.headland < end["s_m"] < 0.0 and abs(end["lateral_cm"]) < 5.0
     assert "switch success 1.000" in summary_line(s)
