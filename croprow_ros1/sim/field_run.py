@@ -68,6 +68,7 @@ class FieldTrial:
     renders: int = 0
     render_s: float = 0.0
     plans: list = field(default_factory=list)
+    exit_starts: list = field(default_factory=list)  # base_link before the row's end [m]
 
     @property
     def end(self) -> dict:
@@ -184,6 +185,10 @@ def run_field_trial(scenario: Scenario, seed: int, perception, kind: str = "unet
         res.frames.append(FieldFrame(t, pose, state.value, (cmd.v, cmd.omega), row,
                                      lat - float(fld.offsets[row]), s))
         if state != prev_state:
+            if state == RowState.EXITING and prev_state == RowState.FOLLOWING:
+                # TurnParams.row_end_ahead places the row ends for the turn's footprint checks
+                ahead = math.cos(pose[2] - fld.row_frame(pose[0], pose[1])[2]) >= 0
+                res.exit_starts.append(L - s if ahead else s)
             if state == RowState.TURNING:
                 # the node calls row_detector's ~reset here: the new row is another row
                 perception.reset()
@@ -285,6 +290,12 @@ def field_experiment(scenario: Scenario, trials: int, seed: int, perception: str
         "final_states": sorted({tr.final_state for tr in results}),
         "final_reasons": sorted({tr.final_reason for tr in results}),
         "trial_ends": [tr.end for tr in results],
+        # base_link's distance before the row's end when the exit started (the turn planner
+        # assumes TurnParams.row_end_ahead)
+        "exit_start_before_end_m": {
+            k: stat([d for tr in results for d in tr.exit_starts], f)
+            for k, f in (("mean", np.mean), ("min", np.min), ("max", np.max))},
+        "row_end_ahead_m": TurnParams().row_end_ahead,
         "wall_s": wall,
     }
     if perception == "unet":

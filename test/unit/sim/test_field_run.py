@@ -91,4 +91,9 @@ def test_field_experiment_writes_summary_and_map(tmp_path):
     end = data["trial_ends"][0]
     assert end["state"] == "HALTED" and end["rows_completed"] == 2 and end["row"] == 2
     assert -SHORT.field.headland < end["s_m"] < 0.0 and abs(end["lateral_cm"]) < 5.0
+    # both exits (one per direction of travel) started the same distance before their row's
+    # end (1.59 m measured), about where the turn planner puts it (TurnParams.row_end_ahead)
+    ex = data["exit_start_before_end_m"]
+    assert 0.0 < ex["min"] <= ex["mean"] <= ex["max"] < ex["min"] + 0.1
+    assert abs(ex["mean"] - data["row_end_ahead_m"]) < 0.3
     assert "switch success 1.000" in summary_line(s)
