@@ -4,8 +4,12 @@ Pure Python (no rospy). The turn is planned once, at the end of the exit, in a *
 in the odometry frame: origin at base_link's odometry position then, x along the row just left
 (the row's heading in odometry, held during the exit), y to its left (REP-103). The row just
 left is the line y = 0; the target row, ``step`` rows over, is the line y = step * spacing,
-driven in the opposite direction (heading pi). The row ends lie at x = ``row_end_x`` (< 0:
-behind the robot), the headland reaches to x = row_end_x + headland_depth.
+driven in the opposite direction (heading pi). The row ends lie at x = ``row_end`` (< 0:
+behind the robot) give or take ``TurnParams.row_end_uncertainty`` (where the exit started
+depends on the perception): the checks take the worst case of each, the row ends as near the
+robot as they may be for the wheels' clearance (``TurnPlan.row_end_x`` = row_end +
+uncertainty) and the headland edge as near as it may be (``TurnPlan.headland_x`` = row_end -
+uncertainty + headland_depth).
 
 Turn types (``TurnParams.turn_type``):
 
@@ -253,12 +257,14 @@ def plan_turn(origin, step: int, row_end_x: float, params: TurnParams) -> TurnPl
     """Plan the turn ``step`` rows over (+ left) from the robot at the row frame's origin.
 
     ``origin``: (x, y, yaw) of the row frame in the odometry frame (the robot's odometry
-    position at the exit's end and the row's heading); ``row_end_x``: the row ends' x in the row
-    frame [m] (<= 0 when the robot is past them)."""
+    position at the exit's end and the row's heading); ``row_end_x``: the row ends' nominal x in
+    the row frame [m] (<= 0 when the robot is past them), uncertain by
+    ``params.row_end_uncertainty`` either way."""
     p = params
     y_t = step * p.row_spacing
-    plan = TurnPlan(tuple(float(v) for v in origin), int(step), y_t, float(row_end_x),
-                    float(row_end_x + p.headland_depth))
+    u = p.row_end_uncertainty
+    plan = TurnPlan(tuple(float(v) for v in origin), int(step), y_t, float(row_end_x + u),
+                    float(row_end_x - u + p.headland_depth))
     if not all(math.isfinite(v) for v in (*plan.origin, row_end_x)):
         plan.reason = "no usable odometry pose for the turn"
         return plan
@@ -279,7 +285,7 @@ def plan_turn(origin, step: int, row_end_x: float, params: TurnParams) -> TurnPl
     if p.turn_type in ("auto", "pivot"):
         kinds.append("pivot")
     limit = plan.headland_x - p.margin
-    clear = row_end_x + p.margin
+    clear = plan.row_end_x + p.margin
     reasons = []
     for kind in kinds:
         def make(x1, k=kind):
@@ -289,7 +295,7 @@ def plan_turn(origin, step: int, row_end_x: float, params: TurnParams) -> TurnPl
         lo = clear - minw0        # x1 >= lo keeps the off-direction wheels clear of the rows
         hi = limit - max0         # x1 <= hi keeps the robot inside the headland
         if lo > hi + 1e-9:
-            need = max0 - minw0 + 2 * p.margin
+            need = max0 - minw0 + 2 * p.margin + 2 * u
             reasons.append(f"{kind} turn needs a {need:.2f} m headland, "
                            f"{p.headland_depth:.2f} m given")
             continue

@@ -276,8 +276,14 @@ class TurnParams:
                                   "m", lo=0.5, hi=50.0)
     row_end_ahead: float = param(1.5, "base_link's distance before the row's end when the exit "
                                       "starts (places the row ends for the headland checks; "
-                                      "measured in the simulator, docs/control.md)", "m",
+                                      "measured in the simulator: 1.58 m with the true mask, "
+                                      "1.1-1.2 m with the shipped U-Net, docs/sim.md)", "m",
                                  lo=0.0, hi=10.0)
+    row_end_uncertainty: float = param(0.4, "the row ends lie within row_end_ahead +- this: the "
+                                            "turn keeps the wheels clear of them as near as "
+                                            "row_end_ahead + this and the robot inside the "
+                                            "headland as near as row_end_ahead - this", "m",
+                                       lo=0.0, hi=5.0)
     margin: float = param(0.1, "safety margin to the headland edge and, for the wheels off the "
                                "row direction, to the row ends", "m", lo=0.0, hi=2.0)
     speed: float = param(0.3, "turn speed on lines and arcs (arcs: at most 0.8 max_omega r)",

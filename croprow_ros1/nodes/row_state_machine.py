@@ -74,6 +74,7 @@ class RowStateMachineParams:
     min_turn_radius: float = derived(TurnParams, 'min_radius')
     headland_depth: float = derived(TurnParams, 'headland_depth')
     row_end_ahead: float = derived(TurnParams, 'row_end_ahead')
+    row_end_uncertainty: float = derived(TurnParams, 'row_end_uncertainty')
     turn_margin: float = derived(TurnParams, 'margin')
     turn_speed: float = derived(TurnParams, 'speed')
     pivot_omega: float = derived(TurnParams, 'pivot_omega')

@@ -77,14 +77,36 @@ def test_narrow_headland_or_small_step_gives_a_pivot_turn():
     plan = plan_turn((0.0, 0.0, 0.0), 1, -1.5, TurnParams(min_radius=0.3))
     assert plan.ok and plan.kind == "pivot"
     assert [type(s).__name__ for s in plan.segments] == ["Pivot", "Line", "Pivot"]
-    # a headland that holds a pivot (1.33 m) but no U turn (1.40 m)
-    p = TurnParams(headland_depth=1.36)
+    # a headland that holds a pivot (1.33 m) but no U turn (1.40 m), row ends known exactly
+    p = TurnParams(headland_depth=1.36, row_end_uncertainty=0.0)
     plan = plan_turn((0.0, 0.0, 0.0), 1, -0.6, p)
     assert plan.ok and plan.kind == "pivot", plan.reason
     poses = plan.poses()
     assert max(body_corners(q, p)[:, 0].max() for q in poses) <= plan.headland_x - p.margin + 1e-6
     # the robot stood 0.6 m past the row ends: it drives on to the turn point first
     assert plan.turn_x > 0 and plan.segments[0].length == pytest.approx(plan.turn_x)
+
+
+def test_row_end_uncertainty_takes_the_worst_case_of_each_check():
+    # the exit started somewhere within row_end_ahead +- u of the row's end (the perception
+    # decides): the headland edge may be u nearer, and so may the row ends behind the robot
+    exact = TurnParams(headland_depth=3.0, row_end_uncertainty=0.0)
+    unsure = TurnParams(headland_depth=3.0, row_end_uncertainty=0.4)
+    a = plan_turn((0.0, 0.0, 0.0), 1, -2.0, exact)
+    b = plan_turn((0.0, 0.0, 0.0), 1, -2.0, unsure)
+    assert a.ok and b.ok and a.kind == b.kind == "u"
+    assert b.headland_x == pytest.approx(-2.0 - 0.4 + 3.0)
+    assert b.row_end_x == pytest.approx(-2.0 + 0.4)
+    # 2.0 m past the nominal ends the U turn fits the exact headland where it stands, but not
+    # one 0.4 m shallower: it backs up until it fits that one too
+    assert a.turn_x == 0.0 and a.max_x <= a.headland_x - exact.margin
+    assert b.turn_x < 0.0 and b.segments[0].reverse
+    assert b.max_x == pytest.approx(b.headland_x - unsure.margin)
+    assert b.max_x <= -2.0 - 0.4 + 3.0 - unsure.margin + 1e-9
+    # right at the row ends the wheels need the margin from ends up to 0.4 m nearer: it drives on
+    c = plan_turn((0.0, 0.0, 0.0), 1, 0.0, unsure)
+    assert c.ok and c.turn_x > 0.0
+    assert c.min_wheel_x >= 0.4 + unsure.margin - 1e-9
 
 
 def test_robot_too_far_out_reverses_to_the_turn_point():
@@ -96,9 +118,15 @@ def test_robot_too_far_out_reverses_to_the_turn_point():
 
 
 def test_headland_too_shallow_refuses_with_a_reason():
-    plan = plan_turn((0.0, 0.0, 0.0), 1, -0.5, TurnParams(headland_depth=1.0))
+    plan = plan_turn((0.0, 0.0, 0.0), 1, -0.5, TurnParams(headland_depth=1.0,
+                                                          row_end_uncertainty=0.0))
     assert not plan.ok and not plan.segments
     assert "headland" in plan.reason and "1.00 m given" in plan.reason
+    assert "pivot turn needs a 1.33 m headland" in plan.reason
+    # the row ends' uncertainty counts twice (nearer for the headland, nearer for the wheels)
+    plan = plan_turn((0.0, 0.0, 0.0), 1, -0.5, TurnParams(headland_depth=1.0,
+                                                          row_end_uncertainty=0.3))
+    assert "pivot turn needs a 1.93 m headland" in plan.reason
     plan = plan_turn((0.0, 0.0, 0.0), 1, -1.5, TurnParams(turn_type="u", min_radius=0.4))
     assert not plan.ok and "min_radius" in plan.reason
     plan = plan_turn((math.nan, 0.0, 0.0), 1, -1.5, TurnParams())

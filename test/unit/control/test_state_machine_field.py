@@ -167,8 +167,10 @@ def test_unaligned_row_is_steered_onto_before_following():
 def test_stale_odometry_during_the_turn_stops_and_resumes():
     w = World(rows=2)
     w.to_turning()
-    for _ in range(10):
+    for _ in range(int(3.0 / DT)):   # on to the turn point, into the first arc
         w.tick(headland())
+        if abs(w.cmd.omega) > 0.1:
+            break
     assert w.sm.state == RowState.TURNING and abs(w.cmd.omega) > 0.1
     for _ in range(int(1.0 / DT)):
         w.tick(headland(), odom=False)
