@@ -126,14 +126,14 @@ min_turn_radius: 0.2
 headland_depth: 3.0
 
 # base_link's distance before the row's end when the exit starts (places the row ends for the
-# headland checks; measured in the simulator: 1.58 m with the true mask, 1.1-1.2 m with the
+# headland checks; measured in the simulator: 1.58 m with the true mask, 1.0-1.4 m with the
 # shipped U-Net, docs/sim.md). [m, [0, 10]]
 row_end_ahead: 1.5
 
 # the row ends lie within row_end_ahead +- this: the turn keeps the wheels clear of them as near
 # as row_end_ahead + this and the robot inside the headland as near as row_end_ahead - this.
 # [m, [0, 5]]
-row_end_uncertainty: 0.4
+row_end_uncertainty: 0.5
 
 # safety margin to the headland edge and, for the wheels off the row direction, to the row ends.
 # [m, [0, 2]]

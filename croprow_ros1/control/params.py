@@ -277,9 +277,9 @@ class TurnParams:
     row_end_ahead: float = param(1.5, "base_link's distance before the row's end when the exit "
                                       "starts (places the row ends for the headland checks; "
                                       "measured in the simulator: 1.58 m with the true mask, "
-                                      "1.1-1.2 m with the shipped U-Net, docs/sim.md)", "m",
+                                      "1.0-1.4 m with the shipped U-Net, docs/sim.md)", "m",
                                  lo=0.0, hi=10.0)
-    row_end_uncertainty: float = param(0.4, "the row ends lie within row_end_ahead +- this: the "
+    row_end_uncertainty: float = param(0.5, "the row ends lie within row_end_ahead +- this: the "
                                             "turn keeps the wheels clear of them as near as "
                                             "row_end_ahead + this and the robot inside the "
                                             "headland as near as row_end_ahead - this", "m",

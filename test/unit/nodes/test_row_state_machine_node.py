@@ -243,7 +243,7 @@ def test_headland_turn_from_odometry_and_the_detector_reset_signal():
     assert tick.state == 'TURNING' and 'u turn left' in tick.reason
     assert d.turn_started() and not d.turn_started()   # once per turn
     # 1 m of exit leaves base_link 0.5 m before the row's end (row_end_ahead 1.5 m), which may
-    # lie up to 0.4 m further on (row_end_uncertainty): the turn first drives straight on to
-    # its turn point, 0.5 + 0.4 + 0.1 (margin) + 0.42 (rear tyre's edge) m on, clear of the rows
-    assert 'turn point +1.42' in tick.reason
+    # lie up to 0.5 m further on (row_end_uncertainty): the turn first drives straight on to
+    # its turn point, 0.5 + 0.5 + 0.1 (margin) + 0.42 (rear tyre's edge) m on, clear of the rows
+    assert 'turn point +1.52' in tick.reason
     assert tick.v > 0.0 and tick.omega == pytest.approx(0.0, abs=0.05)
