@@ -303,6 +303,32 @@ def _cmd_bench(a) -> int:
     return 0
 
 
+def _augment_params(a):
+    """AugmentParams with the camera-geometry options of `croprow train` (None: the default)."""
+    from dataclasses import replace
+
+    from .segmentation.dataset import AugmentParams
+
+    p = AugmentParams()
+    over = {}
+    if a.aug_camera is not None:
+        over["camera"] = a.aug_camera
+    if a.aug_height_range is not None:
+        lo, hi = a.aug_height_range
+        if not 0 < lo <= 1 <= hi:
+            raise SystemExit(f"--aug-height-range: need 0 < LO <= 1 <= HI, got {lo} {hi}")
+        over["height_range"] = (lo, hi)
+    if a.aug_max_tilt is not None:
+        over["max_tilt_deg"] = a.aug_max_tilt
+    if a.aug_max_roll is not None:
+        over["max_roll_deg"] = a.aug_max_roll
+    if a.aug_row_end is not None:
+        if not 0 <= a.aug_row_end <= 1:
+            raise SystemExit(f"--aug-row-end: need a probability in [0, 1], got {a.aug_row_end}")
+        over["row_end"] = a.aug_row_end
+    return replace(p, **over)
+
+
 def _cmd_train(a) -> int:
     from .segmentation.model import UNetConfig
     from .segmentation.train import TrainConfig, train
@@ -310,6 +336,7 @@ def _cmd_train(a) -> int:
     cfg = TrainConfig(data=a.data, val=a.val, out=a.out, epochs=a.epochs, batch_size=a.batch_size,
                       lr=a.lr, dice_weight=a.dice_weight, seed=a.seed, threads=a.threads,
                       max_minutes=a.max_minutes, init=a.init, negatives=a.negatives,
+                      select=a.select, keep_epochs=a.keep_epochs, augment=_augment_params(a),
                       model=UNetConfig(base_width=a.width, depth=a.depth, input_size=a.input_size,
                                        stem_stride=a.stem_stride, stem_kernel=a.stem_kernel,
                                        norm=a.norm))
@@ -319,7 +346,7 @@ def _cmd_train(a) -> int:
         from .segmentation.export import export_onnx
         onnx_path = export_onnx(out / "model.pt", out / "model.onnx")
         print(f"exported {onnx_path}")
-    print(f"best val eps_paper {result['best_eps_paper']:.4f}")
+    print(f"best val {result['select']} {result['best']:.4f}")
     return 0
 
 
@@ -363,8 +390,20 @@ def _cmd_sim_eval(a) -> int:
     if a.trials < 1:
         raise ValueError(f"--trials must be >= 1, got {a.trials}")
     sc = load_scenario(a.scenario)
-    run = experiments.servo if a.experiment == "servo" else experiments.exit_experiment
     progress = None if a.quiet else (lambda m: print(m, file=sys.stderr, flush=True))
+    if a.experiment == "field":
+        from .sim import field_run
+
+        if a.rows < 1:
+            raise ValueError(f"--rows must be >= 1, got {a.rows}")
+        summary = field_run.field_experiment(sc, a.trials, a.seed, a.perception, a.law, a.out,
+                                             threads=a.threads, model=a.model, progress=progress,
+                                             rows=a.rows, row_step=a.row_step,
+                                             alternate=not a.no_alternate)
+        print(json.dumps(summary, indent=1))
+        print(field_run.summary_line(summary))
+        return 0
+    run = experiments.servo if a.experiment == "servo" else experiments.exit_experiment
     summary = run(sc, a.trials, a.seed, a.perception, a.law, a.out, threads=a.threads,
                   model=a.model, progress=progress, frames=a.frames)
     print(json.dumps(summary, indent=1))
@@ -498,6 +537,20 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("--negatives", type=float, default=0.1,
                    help="per epoch, this share of images without a row (turned frames, textures), "
                         "with empty labels")
+    t.add_argument("--select", choices=("eps_fixed", "eps_paper"), default="eps_fixed",
+                   help="keep the epoch with the best val eps_fixed (default) or eps_paper")
+    t.add_argument("--keep-epochs", action="store_true",
+                   help="also save every epoch's weights as OUT/epoch_N.pt")
+    t.add_argument("--aug-camera", type=float,
+                   help="probability of the camera height / tilt / roll augmentation (default 0.5)")
+    t.add_argument("--aug-height-range", type=float, nargs=2, metavar=("LO", "HI"),
+                   help="camera height factors of that augmentation, log-uniform (default 0.7 1.6)")
+    t.add_argument("--aug-max-tilt", type=float,
+                   help="largest downward tilt change of that augmentation [deg] (default 7)")
+    t.add_argument("--aug-max-roll", type=float, help="largest roll of that augmentation [deg] (default 7)")
+    t.add_argument("--aug-row-end", type=float,
+                   help="probability that the rows end in view: bare ground above a random image "
+                        "row, label cleared there (default 0)")
     t.add_argument("--resume", action="store_true", help="continue from OUT/checkpoint.pt")
     t.add_argument("--no-export", action="store_true", help="skip the ONNX export at the end")
     t.set_defaults(func=_cmd_train)
@@ -517,8 +570,10 @@ def build_parser() -> argparse.ArgumentParser:
     s.set_defaults(func=_cmd_simulate)
 
     se = sub.add_parser("sim-eval", help="closed-loop experiments in the rendered field simulator")
-    se.add_argument("experiment", choices=("servo", "exit"),
-                    help="servo: row following from random starts; exit: follow, exit, halt")
+    se.add_argument("experiment", choices=("servo", "exit", "field"),
+                    help="servo: row following from random starts; exit: follow, exit, halt; "
+                         "field: a field plan of --rows rows with headland turns (summary.json, "
+                         "field.png)")
     se.add_argument("--trials", type=int, default=20)
     se.add_argument("--seed", type=int, default=0)
     se.add_argument("--scenario", help="scenario YAML (default: straight 6 m sugar-beet rows)")
@@ -527,7 +582,13 @@ def build_parser() -> argparse.ArgumentParser:
     se.add_argument("--law", choices=("ibvs", "p"), default="ibvs")
     se.add_argument("--model", help="model folder or .onnx for --perception unet; default: shipped")
     se.add_argument("--threads", type=int, default=1, help="inference threads")
-    se.add_argument("--out", required=True, help="output folder (summary.json, servo.png/exit.png)")
+    se.add_argument("--out", required=True,
+                    help="output folder (summary.json, servo.png / exit.png / field.png)")
+    se.add_argument("--rows", type=int, default=6, help="field: rows of the field plan")
+    se.add_argument("--row-step", type=int, default=1,
+                    help="field: rows to the next row at the first turn, + left, - right")
+    se.add_argument("--no-alternate", action="store_true",
+                    help="field: every turn to the same side (default: serpentine)")
     se.add_argument("--quiet", action="store_true", help="no per-trial progress on stderr")
     se.add_argument("--frames", type=int, default=0,
                     help="keep the first N frames of trial 1 and write every 10th as an overlay "
