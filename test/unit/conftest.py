@@ -11,6 +11,17 @@ import pytest
 
 FIXTURES = Path(__file__).resolve().parents[1] / "fixtures"
 
+# Hypothesis checks values, not speed: its default 200 ms deadline per example failed
+# test_plaw's bounded-twist property on the shared 2-core machine under load (one example took
+# 1155 ms, "FlakyFailure ... DeadlineExceeded"). Tests that set their own deadline keep it.
+try:
+    from hypothesis import settings as _hyp_settings
+
+    _hyp_settings.register_profile("croprow", deadline=None)
+    _hyp_settings.load_profile("croprow")
+except ImportError:  # the py38 runtime check runs without hypothesis
+    pass
+
 
 @pytest.fixture(scope="session")
 def crdld_dir() -> Path:
