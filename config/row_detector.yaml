@@ -50,6 +50,17 @@ anchor_peaks: 1
 # scan. Live-tunable (dynamic_reconfigure). [px, >= 0]
 refine_px: 4.0
 
+# a pixel counts as row for the anchor's validity and the end-of-row scan when the mask reaches
+# this (a network's faded probabilities beyond a row's end are no row); 0 = the raw mask values
+# (the first release). [-, [0, 1]]
+mask_level: 0.5
+
+# rows too tilted for the anchor scan (a large heading to the row, |top - bottom| > 0.2 W): when
+# the scan finds no row, only a weak one (line contrast < 0.5) or one cut by the triangle's edge,
+# search straight lines over the whole image and take the full-height one (seen on >= 60 % of the
+# rows and of the top band's) whose bottom lies nearest W/2; False = the paper's scan. [bool]
+wide_search: true
+
 # complementary filter weight a of the previous EOR. Live-tunable (dynamic_reconfigure).
 # [-, [0, 1)]
 eor_alpha: 0.8

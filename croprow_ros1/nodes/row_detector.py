@@ -63,6 +63,8 @@ class RowDetectorParams:
     eor_method: str = derived(ScanParams, 'eor_method')
     anchor_peaks: int = derived(ScanParams, 'anchor_peaks')
     refine_px: float = derived(ScanParams, 'refine_px', default=UNET_REFINE_PX)
+    mask_level: float = derived(ScanParams, 'mask_level')
+    wide_search: bool = derived(ScanParams, 'wide_search', default=True)
     eor_alpha: float = derived(EorParams, 'alpha')
     eor_band_start: float = derived(EorParams, 'band_start')
     eor_band_end: float = derived(EorParams, 'band_end')

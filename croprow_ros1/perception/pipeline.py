@@ -36,7 +36,9 @@ class PerceptionConfig:
     backend: str = param("onnx", "inference backend: 'onnx' (ONNX Runtime, CPU) or 'torch' "
                                  "(needs torch and model.pt)", choices=BACKENDS)
     threads: int = param(2, "inference threads", "threads", lo=1, hi=64)
-    scan: ScanParams = field(default_factory=lambda: ScanParams(refine_px=UNET_REFINE_PX))
+    # the nodes' scan: the measured refit, and the wide search for rows seen at a large heading
+    scan: ScanParams = field(default_factory=lambda: ScanParams(refine_px=UNET_REFINE_PX,
+                                                                wide_search=True))
     track: TrackParams | None = field(default_factory=TrackParams)  # None: every frame on its own
 
     def __post_init__(self):

@@ -68,6 +68,16 @@ class ScanParams:
     peak_min_distance: int = param(12, "anchor peaks closer than this are one peak", "px", lo=1)
     peak_score_ratio: float = param(0.6, "a peak's line must score at least this share of the "
                                          "best line", "-", lo=0.0, hi=1.0, lo_open=True)
+    mask_level: float = param(
+        0.5, "a pixel counts as row for the anchor's validity and the end-of-row scan when the "
+             "mask reaches this (a network's faded probabilities beyond a row's end are no row); "
+             "0 = the raw mask values (the first release)", "-", lo=0.0, hi=1.0)
+    wide_search: bool = param(
+        False, "rows too tilted for the anchor scan (a large heading to the row, |top - bottom| "
+               "> 0.2 W): when the scan finds no row, only a weak one (line contrast < 0.5) or "
+               "one cut by the triangle's edge, search straight lines over the whole image and "
+               "take the full-height one (seen on >= 60 % of the rows and of the top band's) "
+               "whose bottom lies nearest W/2; False = the paper's scan", "")
     full_support: float = param(
         0.5, "confidence = line contrast x min(1, support / full_support); support: the share of "
              "the image rows below the anchor band where the mask shows the row (>= 0.5 within "
@@ -177,12 +187,28 @@ def _candidate_range(ax: float) -> tuple[int, int]:
     return lo, max(lo, min(hi, H - 1))
 
 
+#: An end-of-row band whose rows all hold fewer row pixels than this holds no row [mask px].
+EOR_MIN_ROW_PX = 2.0
+
+
+def row_pixels(mask: np.ndarray, level: float) -> np.ndarray:
+    """The mask as row pixels: 1 where it reaches ``level`` (0: the mask's own values)."""
+    return (mask >= level).astype(np.float32) if level > 0 else mask
+
+
 def eor_scan(mask: np.ndarray, shifts: int, params: ScanParams) -> float:
-    """End-of-row image row in the band [(n-1)h, nh] above the shifted anchor ROI."""
+    """End-of-row image row in the band [(n-1)h, nh] above the shifted anchor ROI.
+
+    The row sums count row pixels (``mask_level``). A band without any row pixel means the
+    row ends below it (the anchor band under it failed too, or held only the row's last part):
+    the band's bottom row is reported, not its top (which would read as an end far ahead).
+    """
     h = params.band_height
     y0, y1 = (shifts - 1) * h, min(shifts * h, SCAN_SIZE)
-    sums = mask[y0:y1].sum(axis=1)
-    if params.eor_method == "edge" and sums.max() > 0:
+    sums = row_pixels(mask[y0:y1], params.mask_level).sum(axis=1)
+    if sums.max() < EOR_MIN_ROW_PX:
+        return float(y1)
+    if params.eor_method == "edge":
         return float(y0 + int(np.argmax(sums >= 0.5 * sums.max())))
     return float(y0 + int(np.argmax(sums)))
 
@@ -208,17 +234,25 @@ def _refine(mask: np.ndarray, ax: float, bx: float, half_width: float) -> tuple[
     return ax, bx
 
 
-def row_support(mask: np.ndarray, top: float, bottom: float, y0: int = 0) -> float:
-    """Share of the image rows y0..H-1 where the mask reaches SUPPORT_LEVEL within
+def row_support(mask: np.ndarray, top: float, bottom: float, y0: int = 0,
+                y1: int = SCAN_SIZE) -> float:
+    """Share of the image rows y0..y1-1 where the mask reaches SUPPORT_LEVEL within
     SUPPORT_HALF_WIDTH px of the line (top, 0) -> (bottom, H-1)."""
-    ys = _ROW_IDX[y0:]
+    ys = _ROW_IDX[y0:y1]
     if ys.size == 0:
         return 0.0
-    xs = np.rint(top + (bottom - top) * _ROWS[y0:] / (SCAN_SIZE - 1)).astype(np.int64)
+    xs = np.rint(top + (bottom - top) * _ROWS[y0:y1] / (SCAN_SIZE - 1)).astype(np.int64)
     cols = xs[:, None] + np.arange(-SUPPORT_HALF_WIDTH, SUPPORT_HALF_WIDTH + 1)[None, :]
     inside = (cols >= 0) & (cols < SCAN_SIZE)
     vals = mask[ys[:, None], np.clip(cols, 0, SCAN_SIZE - 1)] * inside
     return float((vals.max(axis=1) >= SUPPORT_LEVEL).mean())
+
+
+def _at_range_edge(anchor: float, bottom: float) -> bool:
+    """The best bottom point lies on an edge of the triangle ROI that is not the image's side:
+    the row probably runs on beyond it (too tilted for the triangle)."""
+    lo, hi = _candidate_range(anchor)
+    return (bottom - lo <= 1.0 and lo > 0) or (hi - bottom <= 1.0 and hi < SCAN_SIZE - 1)
 
 
 def _line_scan(m: np.ndarray, anchor: float) -> tuple[float, float, float, float]:
@@ -232,6 +266,55 @@ def _line_scan(m: np.ndarray, anchor: float) -> tuple[float, float, float, float
     return anchor, float(lo + _plateau_argmax(sums)), line_score, confidence
 
 
+#: Wide search (``ScanParams.wide_search``): it runs when the scan's line contrast is below
+#: this; grid of line tops (x at y = 0, beyond the image sides too) and bottoms (y = H - 1) and
+#: the image rows summed [px]; a wide row must be seen on this share of the image rows and of
+#: the rows of the top anchor band (a full-height row: rows whose end is in view are no
+#: acquisition).
+WIDE_TRIGGER_CONTRAST = 0.5
+WIDE_STEP = 8
+_WIDE_TOPS = np.arange(-SCAN_SIZE // 2, SCAN_SIZE + SCAN_SIZE // 2, WIDE_STEP, dtype=np.float32)
+_WIDE_BOTTOMS = np.arange(0, SCAN_SIZE, WIDE_STEP, dtype=np.float32)
+_WIDE_ROWS = np.arange(0, SCAN_SIZE, WIDE_STEP, dtype=np.int32)
+WIDE_MIN_SUPPORT = 0.6
+
+
+def _grid_sums(m: np.ndarray, tops: np.ndarray, bottoms: np.ndarray, rows: np.ndarray) -> np.ndarray:
+    """Line sums (tops x bottoms) over ``rows``, scaled to the full height."""
+    t = (rows / (SCAN_SIZE - 1)).astype(np.float32)
+    xs = tops[:, None, None] * (1 - t)[None, None, :] + bottoms[None, :, None] * t[None, None, :]
+    xi = np.rint(xs).astype(np.int64)
+    inside = (xi >= 0) & (xi < SCAN_SIZE)
+    np.clip(xi, 0, SCAN_SIZE - 1, out=xi)
+    return (m[rows[None, None, :], xi] * inside).sum(axis=2) * (SCAN_SIZE / len(rows))
+
+
+def wide_scan(m: np.ndarray, p: ScanParams) -> tuple[float, float, float, float] | None:
+    """The central full-height row among all straight lines: (top, bottom, line sum, contrast
+    confidence), or None. Lines are the local maxima of the line sums over a grid of tops and
+    bottoms that reach ``peak_score_ratio`` of the best; the one whose bottom lies nearest W/2
+    (the ground truth's central row) is refined on a 1 px grid and must be seen on
+    WIDE_MIN_SUPPORT of the image rows and of the top band's rows."""
+    sums = _grid_sums(m, _WIDE_TOPS, _WIDE_BOTTOMS, _WIDE_ROWS)
+    best = float(sums.max())
+    if best <= 0:
+        return None
+    peak = (sums >= cv2.dilate(sums, np.ones((5, 5), np.uint8))) & (sums >= p.peak_score_ratio * best)
+    ti, bi = np.nonzero(peak)
+    k = int(np.argmin(np.abs(_WIDE_BOTTOMS[bi] - SCAN_SIZE / 2)))
+    fine = np.arange(-WIDE_STEP, WIDE_STEP + 1, 1, dtype=np.float32)
+    tops, bottoms = _WIDE_TOPS[ti[k]] + fine, _WIDE_BOTTOMS[bi[k]] + fine
+    local = _grid_sums(m, tops, bottoms, _ROW_IDX[::2])
+    i, j = np.unravel_index(int(np.argmax(local)), local.shape)
+    top, bottom, score = float(tops[i]), float(bottoms[j]), float(local[i, j])
+    h = p.band_height
+    if (row_support(m, top, bottom) < WIDE_MIN_SUPPORT
+            or row_support(m, top, bottom, 0, h) < WIDE_MIN_SUPPORT):
+        return None
+    contrast = score - float(np.median(sums[ti[k]]))
+    return top, bottom, score, float(np.clip(contrast / FULL_CONFIDENCE_CONTRAST, 0.0, 1.0))
+
+
 def triangle_scan(mask: np.ndarray, params: ScanParams | None = None) -> RowDetection:
     """Find the central crop row in a mask: anchor scan, line scan and (if shifted) EOR scan."""
     p = params or ScanParams()
@@ -242,7 +325,9 @@ def triangle_scan(mask: np.ndarray, params: ScanParams | None = None) -> RowDete
     shifts, anchors, anchor_score = 0, [], 0.0
     for n in range(p.max_shifts + 1):
         col = m[n * h:(n + 1) * h, x0:x1].sum(axis=0)
-        anchor_score = float(col.max())
+        # validity by the row pixels (mask_level), position by the mask values (the paper's)
+        anchor_score = float(row_pixels(m[n * h:(n + 1) * h, x0:x1], p.mask_level)
+                             .sum(axis=0).max()) if p.mask_level > 0 else float(col.max())
         shifts = n
         if anchor_score >= p.anchor_threshold and anchor_score > 0:
             if p.anchor_peaks == 1:
@@ -253,19 +338,31 @@ def triangle_scan(mask: np.ndarray, params: ScanParams | None = None) -> RowDete
             break
     if not anchors:
         shifts = SHIFTS_ALL_FAILED
-        if p.fallback_anchor is None:
-            det = RowDetection.invalid(shifts=shifts, anchor_score=anchor_score)
-            det.eor_raw = eor_scan(m, shifts, p)
-            return det
-        anchors = [float(p.fallback_anchor)]
+        if p.fallback_anchor is not None:
+            anchors = [float(p.fallback_anchor)]
 
-    lines = [_line_scan(m, a) for a in anchors]  # (top, bottom, line score, confidence)
-    best_score = max(ln[2] for ln in lines)
-    strong = [ln for ln in lines if ln[2] >= p.peak_score_ratio * best_score]
-    top, bottom, line_score, confidence = min(strong, key=lambda ln: abs(ln[1] - SCAN_SIZE / 2))
-    if shifts == SHIFTS_ALL_FAILED:
-        confidence *= FALLBACK_CONFIDENCE_FACTOR
+    top = bottom = math.nan
+    line_score = confidence = 0.0
+    if anchors:
+        lines = [_line_scan(m, a) for a in anchors]  # (top, bottom, line score, confidence)
+        best_score = max(ln[2] for ln in lines)
+        strong = [ln for ln in lines if ln[2] >= p.peak_score_ratio * best_score]
+        top, bottom, line_score, confidence = min(strong, key=lambda ln: abs(ln[1] - SCAN_SIZE / 2))
+        if shifts == SHIFTS_ALL_FAILED:
+            confidence *= FALLBACK_CONFIDENCE_FACTOR
     eor_raw = eor_scan(m, shifts, p) if shifts >= 1 else math.nan
+    if p.wide_search and (shifts == SHIFTS_ALL_FAILED or confidence < WIDE_TRIGGER_CONTRAST
+                          or _at_range_edge(top, bottom)):
+        wide = wide_scan(m, p)
+        # a full-height row the anchor scan missed (a weak line or one cut by the triangle)
+        if wide is not None and (wide[3] > confidence or
+                                 (_at_range_edge(top, bottom) and wide[2] > line_score)):
+            top, bottom, line_score, confidence = wide
+            shifts, eor_raw = 0, math.nan
+    if not math.isfinite(top):
+        det = RowDetection.invalid(shifts=shifts, anchor_score=anchor_score)
+        det.eor_raw = eor_raw
+        return det
 
     if p.refine_px > 0:
         refined = _refine(m, top, bottom, p.refine_px)

@@ -247,10 +247,11 @@ def test_fallback_anchor_halves_the_confidence():
     m = np.zeros((512, 512), np.float32)
     m[:, 254:259] = 1.0                                   # a vertical row at x = 256, 5 px wide
     m[:, 254:259] *= np.linspace(0.2, 0.25, 512)[:, None]  # faint: confidence below 1
-    # contrast-only confidence (full_support=0); the paper's scoring keeps the fallback row valid
-    found = triangle_scan(m, ScanParams(anchor_threshold=10.0, full_support=0))
+    # contrast-only confidence (full_support=0); the paper's scoring keeps the fallback row valid;
+    # mask_level 0: the faint mask's own values are the row pixels
+    found = triangle_scan(m, ScanParams(anchor_threshold=10.0, full_support=0, mask_level=0))
     guessed = triangle_scan(m, ScanParams(anchor_threshold=1e6, fallback_anchor=256.0, full_support=0,
-                                          fallback_valid=True))
+                                          fallback_valid=True, mask_level=0))
     assert found.shifts == 0 and guessed.shifts == SHIFTS_ALL_FAILED
     assert 0.2 < found.confidence < 1.0
     assert guessed.confidence == pytest.approx(0.5 * found.confidence)
@@ -262,7 +263,7 @@ def test_confidence_is_the_line_contrast_over_a_quarter_height():
     for level in (0.1, 0.2, 0.4):
         m = np.zeros((512, 512), np.float32)
         m[:, 256] = level                                 # 1 px row: candidates off it see ~0
-        det = triangle_scan(m, ScanParams(anchor_threshold=5.0, full_support=0))
+        det = triangle_scan(m, ScanParams(anchor_threshold=5.0, full_support=0, mask_level=0))
         assert det.line_score == pytest.approx(512 * level, rel=1e-5)
         assert det.confidence == pytest.approx(min(1.0, (512 * level - 0) / 128), abs=0.03)
 
