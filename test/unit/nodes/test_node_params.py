@@ -55,7 +55,12 @@ def test_node_defaults_are_the_library_defaults(node):
     cls, _ = NODES[node]
     params = cls()
     for name, (src, lib_name, scale) in sourced(cls).items():
-        if name == 'refine_px':  # the detector's scan default is the U-Net refit (measured)
+        if name in ('refine_px', 'wide_search'):
+            # the detector's scan defaults are the runtime's (PerceptionConfig): the U-Net refit
+            # (measured) and the wide search for rows seen at a large heading
+            from croprow_ros1.perception.pipeline import PerceptionConfig
+
+            assert getattr(params, name) == getattr(PerceptionConfig().scan, name), name
             continue
         assert getattr(params, name) == pytest.approx(default_of(src, lib_name) * scale
                                                       if scale != 1.0 else
