@@ -132,6 +132,8 @@ class RowDetector:
         with self._lock:
             self.params, self._scan_params = params, scan
             self.perception.config.scan = scan
+            if self.perception.tracker is not None:
+                self.perception.tracker.scan = scan
             self.perception.eor.params = eor
 
     def process(self, msg, want_overlay: bool = True, frame=None):

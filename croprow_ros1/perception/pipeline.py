@@ -56,7 +56,7 @@ class RowPerception:
 
             self.segmenter = load_segmenter(cfg.model, cfg.backend, cfg.threads)
         self.eor = EndOfRowFilter(eor)
-        self.tracker = RowTracker(cfg.track) if cfg.track is not None else None
+        self.tracker = RowTracker(cfg.track, cfg.scan) if cfg.track is not None else None
 
     def detect_image(self, bgr: np.ndarray) -> tuple[np.ndarray, RowDetection]:
         """One frame, no sequence state: (mask, detection)."""

@@ -255,6 +255,24 @@ def _at_range_edge(anchor: float, bottom: float) -> bool:
     return (bottom - lo <= 1.0 and lo > 0) or (hi - bottom <= 1.0 and hi < SCAN_SIZE - 1)
 
 
+def line_confidence(m: np.ndarray, top: float, bottom: float, shifts: int,
+                    params: ScanParams) -> float:
+    """The scan's reported confidence of a given line (top at y = 0, bottom at y = H - 1) in a
+    prepared mask: its line contrast against the triangle ROI's candidates from the same top,
+    times the support term (for a row found otherwise, e.g. by the row tracker near its track)."""
+    lo, hi = _candidate_range(top)
+    cand = np.arange(lo, hi + 1, dtype=np.int32)
+    anchor = int(np.clip(round(top), 0, SCAN_SIZE - 1))
+    sums = _line_sums(m, anchor, cand)
+    own = float(_line_sums(m, anchor, np.array([int(np.clip(round(bottom), 0, SCAN_SIZE - 1))],
+                                                np.int32))[0])
+    conf = float(np.clip((own - float(np.median(sums))) / FULL_CONFIDENCE_CONTRAST, 0.0, 1.0))
+    if params.full_support > 0 and conf > 0:
+        y0 = min(shifts, params.max_shifts) * params.band_height
+        conf *= min(1.0, row_support(m, top, bottom, y0) / params.full_support)
+    return conf
+
+
 def _line_scan(m: np.ndarray, anchor: float) -> tuple[float, float, float, float]:
     """Best bottom point P_r for an anchor: (A.x, P_r.x, line sum, confidence in [0, 1])."""
     lo, hi = _candidate_range(anchor)
@@ -324,10 +342,13 @@ def triangle_scan(mask: np.ndarray, params: ScanParams | None = None) -> RowDete
 
     shifts, anchors, anchor_score = 0, [], 0.0
     for n in range(p.max_shifts + 1):
-        col = m[n * h:(n + 1) * h, x0:x1].sum(axis=0)
-        # validity by the row pixels (mask_level), position by the mask values (the paper's)
-        anchor_score = float(row_pixels(m[n * h:(n + 1) * h, x0:x1], p.mask_level)
-                             .sum(axis=0).max()) if p.mask_level > 0 else float(col.max())
+        band = m[n * h:(n + 1) * h, x0:x1]
+        if p.mask_level > 0:  # the row pixels' count per column, as the paper's 0/1 mask
+            col = (band >= p.mask_level).sum(axis=0).astype(np.float32)
+            anchor_score = float(col.max())
+        else:
+            col = band.sum(axis=0)
+            anchor_score = float(col.max())
         shifts = n
         if anchor_score >= p.anchor_threshold and anchor_score > 0:
             if p.anchor_peaks == 1:

@@ -33,7 +33,7 @@ import numpy as np
 from .. import SCAN_SIZE
 from ..params import check, param
 from .detection import RowDetection
-from .scan import SHIFTS_ALL_FAILED, _refine
+from .scan import SHIFTS_ALL_FAILED, ScanParams, _refine, line_confidence
 
 
 @dataclass(frozen=True)
@@ -89,8 +89,9 @@ def search_line(mask: np.ndarray, top_x: float, bottom_x: float, half_width: flo
 class RowTracker:
     """Gated filter on the followed row's line; ``update(mask, det)`` returns the tracked row."""
 
-    def __init__(self, params: TrackParams | None = None):
+    def __init__(self, params: TrackParams | None = None, scan: ScanParams | None = None):
         self.params = params or TrackParams()
+        self.scan = scan or ScanParams()  # the confidence of a row re-found near the track
         self.reset()
 
     def reset(self) -> None:
@@ -156,7 +157,8 @@ class RowTracker:
                     fit = _refine(mask, top, bottom, p.refine_px)
                     if fit is not None and self._within(fit[0], fit[1], p.search_px + p.refine_px):
                         top, bottom = fit
-                meas = (top, bottom, det.confidence * min(1.0, score / det.line_score))
+                # its own confidence, not the frame row's (often a weak line elsewhere)
+                meas = (top, bottom, line_confidence(mask, top, bottom, det.shifts, self.scan))
         if meas is None:
             self.misses += 1
             self.elsewhere = self.elsewhere + 1 if det.valid else 0

@@ -274,11 +274,12 @@ def test_multi_peak_anchor_keeps_the_strong_line_nearest_the_centre():
     m = np.zeros((512, 512), np.float32)
     m[:, 300:304] = 1.0          # strongest, off centre
     m[:, 250:253] = 0.9          # weaker, but central
-    paper = triangle_scan(m, ScanParams(anchor_threshold=10.0))
-    multi = triangle_scan(m, ScanParams(anchor_threshold=10.0, anchor_peaks=2))
+    # mask_level 0: the column sums of the mask values (both lines are row pixels at 0.5)
+    paper = triangle_scan(m, ScanParams(anchor_threshold=10.0, mask_level=0))
+    multi = triangle_scan(m, ScanParams(anchor_threshold=10.0, anchor_peaks=2, mask_level=0))
     assert paper.anchor_x == pytest.approx(301.5) and paper.bottom_x == pytest.approx(301.5)
     assert multi.anchor_x == pytest.approx(251.0) and multi.bottom_x == pytest.approx(251.0)
     # a much weaker central line (line sum < peak_score_ratio of the best) is not chosen
     m[:, 250:253] = 0.3
-    weak = triangle_scan(m, ScanParams(anchor_threshold=10.0, anchor_peaks=2))
+    weak = triangle_scan(m, ScanParams(anchor_threshold=10.0, anchor_peaks=2, mask_level=0))
     assert weak.anchor_x == pytest.approx(301.5)

@@ -90,3 +90,17 @@ def test_empty_end_of_row_band_reads_its_bottom():
     assert det.shifts == SHIFTS_ALL_FAILED and det.eor_raw == 306.0
     empty = triangle_scan(np.zeros((512, 512), np.float32), ScanParams())
     assert empty.eor_raw == 306.0 and not empty.valid
+
+
+def test_anchor_by_row_pixels_near_the_row_end(unet):
+    """Near the row's end (seed 3, 4.12 m) the anchor band's strongest column of probabilities is
+    a neighbour row's faded edge at the band's border, whose triangle holds one candidate: no
+    row, and the robot stopped. Counted as row pixels (mask_level), the central row wins."""
+    sc = load_scenario(None)
+    fld = Field(sc.field, seed=3)
+    ren = Renderer(fld, Camera(sc.camera), seed=3)
+    pose = fld.start_pose(0.008, math.radians(-0.93), 4.12)
+    mask, gt = unet.segmenter(ren.render(pose)), ren.true_row(pose)
+    det = triangle_scan(mask, unet.config.scan)
+    assert det.valid and det.shifts == 2
+    assert abs(det.bottom_x - gt.bottom_x) < 8 and abs(det.theta_deg - gt.theta_deg) < 1.5

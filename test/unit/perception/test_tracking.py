@@ -116,3 +116,17 @@ def test_params_and_stats_validation():
     assert s == {"frames": 5, "frames_with_row": 4, "pairs": 2, "jumps": 1,
                  "median_step_px": 101.0, "p95_step_px": pytest.approx(190.1)}
     assert isinstance(RowDetection().tracked, bool)
+
+
+def test_row_refound_near_the_track_reports_its_own_confidence():
+    """The frame's scan took a weak line elsewhere (a faded far field near the row's end); the
+    tracked row, found again near the track, is reported with its own line's confidence, not
+    the weak line's (which stopped the robot on a good row)."""
+    tracker = RowTracker()
+    m = two_rows(1.0, 0.0)
+    first = tracker.update(m, triangle_scan(m, ScanParams(refine_px=4)))
+    assert first.valid and first.confidence > 0.9
+    weak = RowDetection.from_points(120.0, 0.0, 60.0, 511.0, confidence=0.02, line_score=40.0)
+    out = tracker.update(m, weak)
+    assert out.valid and out.tracked and abs(out.bottom_x - 186) < 4
+    assert out.confidence > 0.9
