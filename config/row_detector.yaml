@@ -50,9 +50,10 @@ anchor_peaks: 1
 # scan. Live-tunable (dynamic_reconfigure). [px, >= 0]
 refine_px: 4.0
 
-# a pixel counts as row for the anchor's validity and the end-of-row scan when the mask reaches
-# this (a network's faded probabilities beyond a row's end are no row); 0 = the raw mask values
-# (the first release). [-, [0, 1]]
+# a pixel counts as row for the anchor (validity; position by the row pixels' values, a flank
+# rising to the anchor columns' border is none) and the end-of-row scan when the mask reaches this
+# (a network's faded probabilities beyond a row's end are no row); 0 = the raw mask values (the
+# first release). [-, [0, 1]]
 mask_level: 0.5
 
 # rows too tilted for the anchor scan (a large heading to the row, |top - bottom| > 0.2 W): when

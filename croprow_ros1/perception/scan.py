@@ -69,9 +69,10 @@ class ScanParams:
     peak_score_ratio: float = param(0.6, "a peak's line must score at least this share of the "
                                          "best line", "-", lo=0.0, hi=1.0, lo_open=True)
     mask_level: float = param(
-        0.5, "a pixel counts as row for the anchor's validity and the end-of-row scan when the "
-             "mask reaches this (a network's faded probabilities beyond a row's end are no row); "
-             "0 = the raw mask values (the first release)", "-", lo=0.0, hi=1.0)
+        0.5, "a pixel counts as row for the anchor (validity; position by the row pixels' "
+             "values, a flank rising to the anchor columns' border is none) and the end-of-row "
+             "scan when the mask reaches this (a network's faded probabilities beyond a row's "
+             "end are no row); 0 = the raw mask values (the first release)", "-", lo=0.0, hi=1.0)
     wide_search: bool = param(
         False, "rows too tilted for the anchor scan (a large heading to the row, |top - bottom| "
                "> 0.2 W): when the scan finds no row, only a weak one (line contrast < 0.5) or "
@@ -333,6 +334,39 @@ def wide_scan(m: np.ndarray, p: ScanParams) -> tuple[float, float, float, float]
     return top, bottom, score, float(np.clip(contrast / FULL_CONFIDENCE_CONTRAST, 0.0, 1.0))
 
 
+def _border_slopes(col: np.ndarray) -> tuple[int, int]:
+    """[lo, hi) of a column profile without the runs that rise towards its two ends: a profile
+    that is largest at the band's border is the flank of a row centred outside the anchor
+    columns (a neighbour), not an anchor."""
+    n = col.size
+    lo, hi = 0, n - 1
+    while lo < n - 1 and col[lo] >= col[lo + 1]:
+        lo += 1
+    while hi > lo and col[hi] >= col[hi - 1]:
+        hi -= 1
+    return lo, hi + 1
+
+
+def _anchor_columns(band: np.ndarray, level: float) -> tuple[np.ndarray, float]:
+    """Column profile of an anchor band (its argmax is A) and the anchor score (its validity).
+
+    With ``level`` > 0 the score is the row pixels' largest count per column (the paper's 0/1
+    mask) and the profile sums the mask values of the row pixels only, both without the flanks
+    that rise towards the band's borders (``_border_slopes``, zeroed): a neighbour's faded
+    probabilities below ``level`` or its flank at the border cannot win A, while the values keep
+    A at the row's centre (counts of a thick row tie over its width). 0: the paper's column sums
+    of the mask values."""
+    if level <= 0:
+        col = band.sum(axis=0)
+        return col, float(col.max())
+    row = band >= level
+    col = (band * row).sum(axis=0)
+    lo, hi = _border_slopes(col)
+    col[:lo] = 0.0
+    col[hi:] = 0.0
+    return col, float(row[:, lo:hi].sum(axis=0).max()) if hi > lo else 0.0
+
+
 def triangle_scan(mask: np.ndarray, params: ScanParams | None = None) -> RowDetection:
     """Find the central crop row in a mask: anchor scan, line scan and (if shifted) EOR scan."""
     p = params or ScanParams()
@@ -342,13 +376,7 @@ def triangle_scan(mask: np.ndarray, params: ScanParams | None = None) -> RowDete
 
     shifts, anchors, anchor_score = 0, [], 0.0
     for n in range(p.max_shifts + 1):
-        band = m[n * h:(n + 1) * h, x0:x1]
-        if p.mask_level > 0:  # the row pixels' count per column, as the paper's 0/1 mask
-            col = (band >= p.mask_level).sum(axis=0).astype(np.float32)
-            anchor_score = float(col.max())
-        else:
-            col = band.sum(axis=0)
-            anchor_score = float(col.max())
+        col, anchor_score = _anchor_columns(m[n * h:(n + 1) * h, x0:x1], p.mask_level)
         shifts = n
         if anchor_score >= p.anchor_threshold and anchor_score > 0:
             if p.anchor_peaks == 1:

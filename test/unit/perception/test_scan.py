@@ -283,3 +283,27 @@ def test_multi_peak_anchor_keeps_the_strong_line_nearest_the_centre():
     m[:, 250:253] = 0.3
     weak = triangle_scan(m, ScanParams(anchor_threshold=10.0, anchor_peaks=2, mask_level=0))
     assert weak.anchor_x == pytest.approx(301.5)
+
+
+def test_anchor_is_no_neighbours_flank_at_the_band_border():
+    """A neighbour row centred just left of the anchor columns (x0 = 0.2 W = 102) reaches into
+    them with its blurred flank, stronger there than the central row's peak: the flank rises
+    towards the border, so it is no anchor, and the central row is found (with mask_level). The
+    paper's column sums (mask_level 0) take the border column, whose triangle holds a single
+    candidate: no row at all."""
+    m = np.zeros((512, 512), np.float32)
+    m[:, 86:110] = 1.0             # the neighbour: its centre (98) lies outside the anchor columns
+    m[:, 254:258] = 0.8            # the central row, weaker
+    m = cv2.GaussianBlur(m, (0, 0), 2.0)
+    assert m[:, 102].sum() > m[:, 256].sum()  # the flank at the border beats the central peak
+    det = triangle_scan(m, ScanParams(anchor_threshold=10.0))
+    assert det.valid and det.anchor_x == pytest.approx(255.5, abs=1.0)
+    assert det.bottom_x == pytest.approx(255.5, abs=1.5)
+    paper = triangle_scan(m, ScanParams(anchor_threshold=10.0, mask_level=0))
+    assert not paper.valid and paper.shifts == 0
+    # a profile that only rises towards a border holds no anchor at all
+    flank = np.zeros((512, 512), np.float32)
+    flank[:, 86:110] = 1.0
+    flank = cv2.GaussianBlur(flank, (0, 0), 2.0)
+    assert triangle_scan(flank, ScanParams(anchor_threshold=10.0, fallback_anchor=None)).shifts == \
+        SHIFTS_ALL_FAILED
