@@ -403,9 +403,15 @@ def triangle_scan(mask: np.ndarray, params: ScanParams | None = None) -> RowDete
     if p.wide_search and (shifts == SHIFTS_ALL_FAILED or confidence < WIDE_TRIGGER_CONTRAST
                           or _at_range_edge(top, bottom)):
         wide = wide_scan(m, p)
+        cut = _at_range_edge(top, bottom)
+        # the scan's own row, found and not cut by the triangle: a line of the image too, so
+        # the wide search's row replaces it only when that one's bottom is nearer W/2 (the
+        # central row's definition): a weak central row is no reason to take a strong neighbour
+        own = (math.isfinite(top) and shifts != SHIFTS_ALL_FAILED and not cut
+               and confidence >= p.min_confidence)
         # a full-height row the anchor scan missed (a weak line or one cut by the triangle)
-        if wide is not None and (wide[3] > confidence or
-                                 (_at_range_edge(top, bottom) and wide[2] > line_score)):
+        if wide is not None and (wide[3] > confidence or (cut and wide[2] > line_score)) and not (
+                own and abs(bottom - SCAN_SIZE / 2) <= abs(wide[1] - SCAN_SIZE / 2)):
             top, bottom, line_score, confidence = wide
             shifts, eor_raw = 0, math.nan
     if not math.isfinite(top):

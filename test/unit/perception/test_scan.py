@@ -307,3 +307,27 @@ def test_anchor_is_no_neighbours_flank_at_the_band_border():
     flank = cv2.GaussianBlur(flank, (0, 0), 2.0)
     assert triangle_scan(flank, ScanParams(anchor_threshold=10.0, fallback_anchor=None)).shifts == \
         SHIFTS_ALL_FAILED
+
+
+def test_wide_search_keeps_a_weak_central_row_over_a_strong_neighbour():
+    """A weak central row (patchy: line contrast < 0.5, so the wide search runs) between two
+    strong full-height neighbours whose bottoms lie far off W/2 (CRDLD v1 val 232.jpg): the scan's
+    own row is the central one (its bottom is nearer W/2), so it stays; the wide search replaced
+    it by the neighbour at confidence 1 (a wrong row scored as good)."""
+    m = np.zeros((512, 512), np.float32)
+    for y, n in [(0, 50), (150, 10), (300, 10), (450, 10)]:  # the central row 290 -> 300
+        cv2.line(m, (round(290 + 10 * y / 511), y), (round(290 + 10 * (y + n) / 511), y + n),
+                 1.0, 5)
+    cv2.line(m, (250, 0), (70, 511), 1.0, 5)
+    cv2.line(m, (330, 0), (510, 511), 1.0, 5)
+    contrast = triangle_scan(m, ScanParams(full_support=0))
+    assert contrast.valid and 0.02 < contrast.confidence < 0.5
+    det = triangle_scan(m, ScanParams(refine_px=4.0, wide_search=True))
+    assert det.valid and det.bottom_x == pytest.approx(300.0, abs=2.0)
+    assert det.anchor_x == pytest.approx(290.0, abs=2.0) and det.confidence < 0.5
+    # without the central row the wide search's row is the nearest to W/2 that there is
+    m2 = np.zeros((512, 512), np.float32)
+    cv2.line(m2, (250, 0), (70, 511), 1.0, 5)
+    cv2.line(m2, (330, 0), (510, 511), 1.0, 5)
+    wide = triangle_scan(m2, ScanParams(refine_px=4.0, wide_search=True))
+    assert wide.valid and wide.bottom_x == pytest.approx(70.0, abs=3.0)
