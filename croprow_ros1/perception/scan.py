@@ -404,10 +404,12 @@ def triangle_scan(mask: np.ndarray, params: ScanParams | None = None) -> RowDete
                           or _at_range_edge(top, bottom)):
         wide = wide_scan(m, p)
         cut = _at_range_edge(top, bottom)
-        # the scan's own row, found and not cut by the triangle: a line of the image too, so
-        # the wide search's row replaces it only when that one's bottom is nearer W/2 (the
-        # central row's definition): a weak central row is no reason to take a strong neighbour
-        own = (math.isfinite(top) and shifts != SHIFTS_ALL_FAILED and not cut
+        # the scan's own full-height row (band 0), found and not cut by the triangle: a
+        # full-height line as the wide search's, so that one replaces it only when its bottom
+        # is nearer W/2 (the central row's definition): a weak central row is no reason to take
+        # a strong neighbour. A row from a shifted band (its top out of the anchor columns, as a
+        # row seen at a large heading, or the row's end in view) is no such line.
+        own = (math.isfinite(top) and shifts == 0 and not cut
                and confidence >= p.min_confidence)
         # a full-height row the anchor scan missed (a weak line or one cut by the triangle)
         if wide is not None and (wide[3] > confidence or (cut and wide[2] > line_score)) and not (

@@ -104,3 +104,21 @@ def test_anchor_by_row_pixels_near_the_row_end(unet):
     det = triangle_scan(mask, unet.config.scan)
     assert det.valid and det.shifts == 2
     assert abs(det.bottom_x - gt.bottom_x) < 8 and abs(det.theta_deg - gt.theta_deg) < 1.5
+
+
+def test_row_at_a_large_heading_beats_a_shifted_band_row(unet):
+    """Exit experiment seed 105, start +5.5 cm / +19.7 deg (never acquired when the scan's own row
+    from a shifted band kept its place): the tilted central row leaves the top band's anchor
+    columns, band 2 holds a weak piece of another line (bottom nearer W/2 than the true row's);
+    that is no full-height row, so the wide search's row (the true central one) is taken."""
+    sc = load_scenario(None)
+    fld = Field(sc.field, seed=105)
+    ren = Renderer(fld, Camera(sc.camera), seed=105)
+    pose = fld.start_pose(0.0553, math.radians(19.66), 0.0)
+    mask, gt = unet.segmenter(ren.render(pose)), ren.true_row(pose)
+    scan = unet.config.scan
+    paper = triangle_scan(mask, dataclasses.replace(scan, wide_search=False))
+    assert paper.valid and paper.shifts >= 1 and abs(paper.bottom_x - 256) < abs(gt.bottom_x - 256)
+    det = triangle_scan(mask, scan)
+    assert det.valid and det.shifts == 0 and det.confidence > 0.5
+    assert abs(det.theta_deg - gt.theta_deg) < 2.0 and abs(det.bottom_x - gt.bottom_x) < 12.0
