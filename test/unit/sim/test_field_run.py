@@ -86,4 +86,14 @@ def test_field_experiment_writes_summary_and_map(tmp_path):
     assert data["trials"] == 1 and data["rows_completed_mean"] == 2.0
     assert data["switch_success_rate"] == 1.0 and data["wrong_row_switches"] == 0
     assert (tmp_path / "field.png").stat().st_size > 10000
+    # where it ended: halted on the second row (start row 1, one to the left), past the end it
+    # drove towards (the second row runs back to s = 0), on the row line
+    end = data["trial_ends"][0]
+    assert end["state"] == "HALTED" and end["rows_completed"] == 2 and end["row"] == 2
+    assert -SHORT.field.headland < end["s_m"] < 0.0 and abs(end["lateral_cm"]) < 5.0
+    # both exits (one per direction of travel) started the same distance before their row's
+    # end (1.59 m measured), about where the turn planner puts it (TurnParams.row_end_ahead)
+    ex = data["exit_start_before_end_m"]
+    assert 0.0 < ex["min"] <= ex["mean"] <= ex["max"] < ex["min"] + 0.1
+    assert abs(ex["mean"] - data["row_end_ahead_m"]) < 0.3
     assert "switch success 1.000" in summary_line(s)
