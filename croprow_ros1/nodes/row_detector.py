@@ -63,6 +63,8 @@ class RowDetectorParams:
     eor_method: str = derived(ScanParams, 'eor_method')
     anchor_peaks: int = derived(ScanParams, 'anchor_peaks')
     refine_px: float = derived(ScanParams, 'refine_px', default=UNET_REFINE_PX)
+    mask_level: float = derived(ScanParams, 'mask_level')
+    wide_search: bool = derived(ScanParams, 'wide_search', default=True)
     eor_alpha: float = derived(EorParams, 'alpha')
     eor_band_start: float = derived(EorParams, 'band_start')
     eor_band_end: float = derived(EorParams, 'band_end')
@@ -130,6 +132,8 @@ class RowDetector:
         with self._lock:
             self.params, self._scan_params = params, scan
             self.perception.config.scan = scan
+            if self.perception.tracker is not None:
+                self.perception.tracker.scan = scan
             self.perception.eor.params = eor
 
     def process(self, msg, want_overlay: bool = True, frame=None):

@@ -247,10 +247,11 @@ def test_fallback_anchor_halves_the_confidence():
     m = np.zeros((512, 512), np.float32)
     m[:, 254:259] = 1.0                                   # a vertical row at x = 256, 5 px wide
     m[:, 254:259] *= np.linspace(0.2, 0.25, 512)[:, None]  # faint: confidence below 1
-    # contrast-only confidence (full_support=0); the paper's scoring keeps the fallback row valid
-    found = triangle_scan(m, ScanParams(anchor_threshold=10.0, full_support=0))
+    # contrast-only confidence (full_support=0); the paper's scoring keeps the fallback row valid;
+    # mask_level 0: the faint mask's own values are the row pixels
+    found = triangle_scan(m, ScanParams(anchor_threshold=10.0, full_support=0, mask_level=0))
     guessed = triangle_scan(m, ScanParams(anchor_threshold=1e6, fallback_anchor=256.0, full_support=0,
-                                          fallback_valid=True))
+                                          fallback_valid=True, mask_level=0))
     assert found.shifts == 0 and guessed.shifts == SHIFTS_ALL_FAILED
     assert 0.2 < found.confidence < 1.0
     assert guessed.confidence == pytest.approx(0.5 * found.confidence)
@@ -262,7 +263,7 @@ def test_confidence_is_the_line_contrast_over_a_quarter_height():
     for level in (0.1, 0.2, 0.4):
         m = np.zeros((512, 512), np.float32)
         m[:, 256] = level                                 # 1 px row: candidates off it see ~0
-        det = triangle_scan(m, ScanParams(anchor_threshold=5.0, full_support=0))
+        det = triangle_scan(m, ScanParams(anchor_threshold=5.0, full_support=0, mask_level=0))
         assert det.line_score == pytest.approx(512 * level, rel=1e-5)
         assert det.confidence == pytest.approx(min(1.0, (512 * level - 0) / 128), abs=0.03)
 
@@ -273,11 +274,60 @@ def test_multi_peak_anchor_keeps_the_strong_line_nearest_the_centre():
     m = np.zeros((512, 512), np.float32)
     m[:, 300:304] = 1.0          # strongest, off centre
     m[:, 250:253] = 0.9          # weaker, but central
-    paper = triangle_scan(m, ScanParams(anchor_threshold=10.0))
-    multi = triangle_scan(m, ScanParams(anchor_threshold=10.0, anchor_peaks=2))
+    # mask_level 0: the column sums of the mask values (both lines are row pixels at 0.5)
+    paper = triangle_scan(m, ScanParams(anchor_threshold=10.0, mask_level=0))
+    multi = triangle_scan(m, ScanParams(anchor_threshold=10.0, anchor_peaks=2, mask_level=0))
     assert paper.anchor_x == pytest.approx(301.5) and paper.bottom_x == pytest.approx(301.5)
     assert multi.anchor_x == pytest.approx(251.0) and multi.bottom_x == pytest.approx(251.0)
     # a much weaker central line (line sum < peak_score_ratio of the best) is not chosen
     m[:, 250:253] = 0.3
-    weak = triangle_scan(m, ScanParams(anchor_threshold=10.0, anchor_peaks=2))
+    weak = triangle_scan(m, ScanParams(anchor_threshold=10.0, anchor_peaks=2, mask_level=0))
     assert weak.anchor_x == pytest.approx(301.5)
+
+
+def test_anchor_is_no_neighbours_flank_at_the_band_border():
+    """A neighbour row centred just left of the anchor columns (x0 = 0.2 W = 102) reaches into
+    them with its blurred flank, stronger there than the central row's peak: the flank rises
+    towards the border, so it is no anchor, and the central row is found (with mask_level). The
+    paper's column sums (mask_level 0) take the border column, whose triangle holds a single
+    candidate: no row at all."""
+    m = np.zeros((512, 512), np.float32)
+    m[:, 86:110] = 1.0             # the neighbour: its centre (98) lies outside the anchor columns
+    m[:, 254:258] = 0.8            # the central row, weaker
+    m = cv2.GaussianBlur(m, (0, 0), 2.0)
+    assert m[:, 102].sum() > m[:, 256].sum()  # the flank at the border beats the central peak
+    det = triangle_scan(m, ScanParams(anchor_threshold=10.0))
+    assert det.valid and det.anchor_x == pytest.approx(255.5, abs=1.0)
+    assert det.bottom_x == pytest.approx(255.5, abs=1.5)
+    paper = triangle_scan(m, ScanParams(anchor_threshold=10.0, mask_level=0))
+    assert not paper.valid and paper.shifts == 0
+    # a profile that only rises towards a border holds no anchor at all
+    flank = np.zeros((512, 512), np.float32)
+    flank[:, 86:110] = 1.0
+    flank = cv2.GaussianBlur(flank, (0, 0), 2.0)
+    assert triangle_scan(flank, ScanParams(anchor_threshold=10.0, fallback_anchor=None)).shifts == \
+        SHIFTS_ALL_FAILED
+
+
+def test_wide_search_keeps_a_weak_central_row_over_a_strong_neighbour():
+    """A weak central row (patchy: line contrast < 0.5, so the wide search runs) between two
+    strong full-height neighbours whose bottoms lie far off W/2 (CRDLD v1 val 232.jpg): the scan's
+    own row is the central one (its bottom is nearer W/2), so it stays; the wide search replaced
+    it by the neighbour at confidence 1 (a wrong row scored as good)."""
+    m = np.zeros((512, 512), np.float32)
+    for y, n in [(0, 50), (150, 10), (300, 10), (450, 10)]:  # the central row 290 -> 300
+        cv2.line(m, (round(290 + 10 * y / 511), y), (round(290 + 10 * (y + n) / 511), y + n),
+                 1.0, 5)
+    cv2.line(m, (250, 0), (70, 511), 1.0, 5)
+    cv2.line(m, (330, 0), (510, 511), 1.0, 5)
+    contrast = triangle_scan(m, ScanParams(full_support=0))
+    assert contrast.valid and 0.02 < contrast.confidence < 0.5
+    det = triangle_scan(m, ScanParams(refine_px=4.0, wide_search=True))
+    assert det.valid and det.bottom_x == pytest.approx(300.0, abs=2.0)
+    assert det.anchor_x == pytest.approx(290.0, abs=2.0) and det.confidence < 0.5
+    # without the central row the wide search's row is the nearest to W/2 that there is
+    m2 = np.zeros((512, 512), np.float32)
+    cv2.line(m2, (250, 0), (70, 511), 1.0, 5)
+    cv2.line(m2, (330, 0), (510, 511), 1.0, 5)
+    wide = triangle_scan(m2, ScanParams(refine_px=4.0, wide_search=True))
+    assert wide.valid and wide.bottom_x == pytest.approx(70.0, abs=3.0)
