@@ -23,6 +23,23 @@ except ImportError:  # the py38 runtime check runs without hypothesis
     pass
 
 
+@pytest.fixture
+def need_visp():
+    """``need_visp(law)``: for the IBVS law, the ViSP module (croprow_visp_servo, built by
+    catkin) or a skip, a failure under CROPROW_REQUIRE_VISP=1; other laws need nothing."""
+    def need(law: str = "ibvs"):
+        if law != "ibvs":
+            return None
+        try:
+            import croprow_visp_servo
+        except ImportError as exc:
+            if os.environ.get("CROPROW_REQUIRE_VISP") == "1":
+                pytest.fail(f"croprow_visp_servo not importable: {exc}")
+            pytest.skip("croprow_visp_servo not built")
+        return croprow_visp_servo
+    return need
+
+
 @pytest.fixture(scope="session")
 def crdld_dir() -> Path:
     return FIXTURES / "crdld"

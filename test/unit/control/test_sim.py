@@ -7,7 +7,6 @@ Claims (also printed by ``python -m croprow_ros1.control.sim``): from 25 starts 
 """
 
 import math
-import os
 
 import numpy as np
 import pytest
@@ -18,20 +17,18 @@ SETTLE_BOUND_S = 8.0
 OVERSHOOT_BOUND_M = 0.01
 
 
-def _controller(law):
-    if law == "ibvs":
-        try:
-            import croprow_visp_servo  # noqa: F401
-        except ImportError as exc:
-            if os.environ.get("CROPROW_REQUIRE_VISP") == "1":
-                pytest.fail(f"croprow_visp_servo not importable: {exc}")
-            pytest.skip("croprow_visp_servo not built")
-    return sim.make_controller(law)
+@pytest.fixture
+def controller(need_visp):
+    """``controller(law)``: the closed-loop controller of ``law`` (IBVS needs the ViSP module)."""
+    def make(law):
+        need_visp(law)
+        return sim.make_controller(law)
+    return make
 
 
 @pytest.mark.parametrize("law", ["plaw", "ibvs"])
-def test_converges_from_every_start_without_oscillation(law):
-    ctrl = _controller(law)
+def test_converges_from_every_start_without_oscillation(law, controller):
+    ctrl = controller(law)
     cfg = sim.SimConfig(duration=15.0)
     for d0, psi0 in sim.grid_initial_conditions():
         tr = sim.run(ctrl, d0, psi0, cfg)
@@ -45,8 +42,8 @@ def test_converges_from_every_start_without_oscillation(law):
 
 
 @pytest.mark.parametrize("law", ["plaw", "ibvs"])
-def test_random_starts_with_noise(law):
-    ctrl = _controller(law)
+def test_random_starts_with_noise(law, controller):
+    ctrl = controller(law)
     rng = np.random.default_rng(7)
     for i in range(6):
         d0, psi0 = rng.uniform(-0.2, 0.2), math.radians(rng.uniform(-20, 20))
@@ -66,8 +63,8 @@ def test_unstable_gain_sign_would_be_caught():
 
 
 @pytest.mark.parametrize("law", ["plaw", "ibvs"])
-def test_row_end_exit_and_halt(law):
-    ctrl = _controller(law)
+def test_row_end_exit_and_halt(law, controller):
+    ctrl = controller(law)
     cfg = sim.SimConfig(row_length=6.0, duration=40.0)
     # the paper's manoeuvre (omega_EOR = the last follow command) on noise-free detections
     sm = RowStateMachine(StateMachineParams(rate_hz=cfg.rate_hz, eor_omega_window=0.0), controller=ctrl)
@@ -96,9 +93,9 @@ def test_row_end_exit_and_halt(law):
 
 
 @pytest.mark.parametrize("law", ["plaw", "ibvs"])
-def test_averaged_exit_command_beats_the_last_command_under_noise(law):
+def test_averaged_exit_command_beats_the_last_command_under_noise(law, controller):
     """The default omega_EOR (mean over 1 s) leaves the row straighter than the paper's last command."""
-    ctrl = _controller(law)
+    ctrl = controller(law)
     finals = {}
     for window in (0.0, 1.0):
         errs = []

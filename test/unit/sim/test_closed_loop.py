@@ -4,7 +4,6 @@ its summary and figures."""
 
 import json
 import math
-import os
 
 import pytest
 
@@ -17,20 +16,9 @@ SHORT = scenario_from_dict({"field": {"rows": 3, "row_length": 4.0, "headland": 
                             "start": {"lateral": [0.1, 0.1], "heading_deg": [8.0, 8.0]}})
 
 
-def _need_visp(law):
-    if law != "ibvs":
-        return
-    try:
-        import croprow_visp_servo  # noqa: F401
-    except ImportError as exc:
-        if os.environ.get("CROPROW_REQUIRE_VISP") == "1":
-            pytest.fail(f"croprow_visp_servo not importable: {exc}")
-        pytest.skip("croprow_visp_servo not built")
-
-
 @pytest.mark.parametrize("law", ["ibvs", "p"])
-def test_servo_converges_onto_the_row(law):
-    _need_visp(law)
+def test_servo_converges_onto_the_row(law, need_visp):
+    need_visp(law)
     tr = run_trial(SHORT, 0, make_perception("oracle"), "oracle", law, "servo")
     assert tr.frames[0].lateral == pytest.approx(0.1, abs=0.01)
     last = tr.frames[-1]
@@ -41,8 +29,8 @@ def test_servo_converges_onto_the_row(law):
     assert sum(not f.valid for f in tr.frames if f.has_truth) <= 2
 
 
-def test_exit_holds_heading_and_halts():
-    _need_visp("ibvs")
+def test_exit_holds_heading_and_halts(need_visp):
+    need_visp("ibvs")
     sc = scenario_from_dict({"field": {"rows": 3, "row_length": 4.0, "headland": 3.0},
                              "start": {"lateral": [0.0, 0.0], "heading_deg": [5.0, 5.0]}})
     # T_e = 6 s: 3 m at 0.5 m/s, the Husky is then clear of the row

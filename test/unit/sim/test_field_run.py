@@ -3,7 +3,6 @@ intended rows, re-acquisition, no wheel on a crop row, the footprint inside the 
 
 import json
 import math
-import os
 
 import pytest
 
@@ -22,20 +21,9 @@ from croprow_ros1.sim.scenario import scenario_from_dict
 SHORT = scenario_from_dict({"field": {"rows": 3, "row_length": 3.0, "headland": 3.0}})
 
 
-def _need_visp(law):
-    if law != "ibvs":
-        return
-    try:
-        import croprow_visp_servo  # noqa: F401
-    except ImportError as exc:
-        if os.environ.get("CROPROW_REQUIRE_VISP") == "1":
-            pytest.fail(f"croprow_visp_servo not importable: {exc}")
-        pytest.skip("croprow_visp_servo not built")
-
-
 @pytest.mark.parametrize("law,row_step", [("ibvs", 1), ("p", -1)])
-def test_three_rows_serpentine_onto_the_intended_rows(law, row_step):
-    _need_visp(law)
+def test_three_rows_serpentine_onto_the_intended_rows(law, row_step, need_visp):
+    need_visp(law)
     tr = run_field_trial(SHORT, 0, make_perception("oracle"), "oracle", law, rows=3,
                          row_step=row_step)
     assert tr.final_state == "HALTED" and "field done" in tr.final_reason
