@@ -3,8 +3,12 @@
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
-from .params import ExitParams, RobotLimits
+import numpy as np
+
+from .ground import pixel_to_ground
+from .params import CameraIntrinsics, CameraMounting, ExitParams, RobotLimits
 from .twist import ZERO, Twist, safe_twist
 
 
@@ -75,5 +79,125 @@ class HeadingHoldExit:
             return ZERO
         p = self.params
         omega = p.heading_gain * wrap(self.yaw_ref - yaw)
+        omega = max(-p.hold_max_omega, min(p.hold_max_omega, omega))
+        return safe_twist(self.v, omega, self.limits)
+
+
+class RowLine(NamedTuple):
+    """A row line in the odometry frame: a point (x, y) [m] on it and its direction [rad]."""
+
+    x: float
+    y: float
+    heading: float
+
+    def offset(self, x: float, y: float, yaw: float) -> tuple[float, float, float]:
+        """(along [m], cross-track error left of the line [m], heading error [rad]) of a pose."""
+        ux, uy = math.cos(self.heading), math.sin(self.heading)
+        ax, ay = x - self.x, y - self.y
+        return ax * ux + ay * uy, -ax * uy + ay * ux, wrap(yaw - self.heading)
+
+
+def row_segment_on_ground(det, mount: CameraMounting, cam: CameraIntrinsics,
+                          length: float) -> tuple[tuple[float, float], tuple[float, float]] | None:
+    """The detected row's ground segment in base_link [m]: from its bottom point P_r up the line
+    A -> P_r for ``length`` metres on the ground, ending at the row's measured end (``eor_raw``,
+    when finite) and at A. The part nearest the camera is the most accurate one: a pixel there
+    covers the fewest millimetres, and a row whose end is in view bends and errs at its far end.
+    None when nothing usable lies on the ground."""
+    try:
+        ax, ay, bx, by = (float(det.anchor_x), float(det.anchor_y), float(det.bottom_x),
+                          float(det.bottom_y))
+        eor = float(getattr(det, "eor_raw", math.nan))
+    except (AttributeError, TypeError, ValueError):
+        return None
+    if not all(math.isfinite(v) for v in (ax, ay, bx, by)) or not by > ay:
+        return None
+    near = pixel_to_ground(bx, by, mount, cam)
+    if near is None:
+        return None
+    top = ay if not math.isfinite(eor) else min(by, max(ay, eor))
+
+    def at(y: float) -> tuple[float, float] | None:
+        return pixel_to_ground(ax + (bx - ax) * (y - ay) / (by - ay), y, mount, cam)
+
+    def dist(p) -> float:
+        return math.inf if p is None else math.hypot(p[0] - near[0], p[1] - near[1])
+
+    far = at(top)
+    if dist(far) > length:
+        lo, hi = top, by  # bisect the image row at ``length`` (the distance falls with y)
+        for _ in range(30):
+            mid = 0.5 * (lo + hi)
+            if dist(at(mid)) > length:
+                lo = mid
+            else:
+                hi = mid
+        far = at(hi)
+    if far is None or dist(far) < 0.05:
+        return None
+    return near, far
+
+
+def fit_row_line(segments, samples: int = 5) -> RowLine | None:
+    """The least-squares line (total least squares) through ``samples`` evenly spaced points of
+    each ground segment ((x0, y0), (x1, y1)) in the odometry frame, directed like the segments'
+    mean direction (near -> far: the travel direction); None for fewer than 3 segments."""
+    pts, ux, uy = [], 0.0, 0.0
+    for (x0, y0), (x1, y1) in segments:
+        n = math.hypot(x1 - x0, y1 - y0)
+        if not (math.isfinite(n) and n > 0):
+            continue
+        ux += (x1 - x0) / n
+        uy += (y1 - y0) / n
+        pts.extend((x0 + k * (x1 - x0), y0 + k * (y1 - y0)) for k in np.linspace(0, 1, samples))
+    if len(pts) < 3 * samples:
+        return None
+    p = np.asarray(pts, float)
+    c = p.mean(axis=0)
+    _, _, vt = np.linalg.svd(p - c, full_matrices=False)
+    d = vt[0]
+    if d[0] * ux + d[1] * uy < 0:
+        d = -d
+    return RowLine(float(c[0]), float(c[1]), float(math.atan2(d[1], d[0])))
+
+
+class RowLineExit:
+    """Exit along the row line estimated at its start (mode ``line``, the default).
+
+    ``line`` is the row in the odometry frame, fitted at the exit's start to the ground segments
+    of the last good rows (their image lines through the camera geometry, placed by the odometry
+    pose of their frames): it holds the row's own direction and position, not the robot's
+    heading of the last follow second, so an offset or heading error left at the exit's start
+    is corrected instead of carried through the headland. During the exit v is unchanged and
+    omega = heading_gain * (desired - heading error), desired = -atan(lateral_gain * cross-track
+    error) bounded by ``line_max_correction_deg``, |omega| <= ``hold_max_omega``. Without a fresh
+    odometry pose the command is zero (stale information stops the robot).
+    """
+
+    def __init__(self, v: float, line: RowLine, params: ExitParams | None = None,
+                 limits: RobotLimits | None = None):
+        self.params = params or ExitParams()
+        self.limits = limits or RobotLimits()
+        self.v = safe_twist(v, 0.0, self.limits).v
+        self.line = line
+        self.omega_eor = 0.0
+
+    def done(self, t: float) -> bool:
+        return not t < self.params.duration
+
+    def command(self, t: float, pose=None) -> Twist:
+        if self.done(t) or pose is None:
+            return ZERO
+        try:
+            x, y, yaw = (float(v) for v in pose)
+        except (TypeError, ValueError):
+            return ZERO
+        if not all(math.isfinite(v) for v in (x, y, yaw, *self.line)):
+            return ZERO
+        p = self.params
+        _, e, herr = self.line.offset(x, y, yaw)
+        bound = math.radians(p.line_max_correction_deg)
+        desired = max(-bound, min(bound, -math.atan(p.line_lateral_gain * e)))
+        omega = p.heading_gain * wrap(desired - herr)
         omega = max(-p.hold_max_omega, min(p.hold_max_omega, omega))
         return safe_twist(self.v, omega, self.limits)

@@ -26,8 +26,9 @@ FOLLOW_SPEED = 0.5
 #: arrives and by the simulator and the test bags; the real intrinsics come from camera_info.
 D435I_WIDTH, D435I_HEIGHT = 640, 480
 D435I_FOCAL_PX = 610.0
-#: exit manoeuvres: hold the row heading on odometry (default) or the paper's decaying omega
-EXIT_MODES = ("hold", "decay")
+#: exit manoeuvres: track the row line estimated at the exit's start on odometry (default), hold
+#: the robot's heading on odometry, or the paper's decaying omega
+EXIT_MODES = ("line", "hold", "decay")
 
 
 def d435i_k(width: int = D435I_WIDTH, height: int | None = None) -> list[float]:
@@ -228,13 +229,38 @@ class ExitParams:
                          lo=0.0, hi=10.0, tunable=True)
     duration: float = param(20.0, "exit manoeuvre duration T_e until HALTED", "s",
                             lo=0.0, hi=600.0, lo_open=True, tunable=True)
-    mode: str = param("hold", "exit mode: hold = hold the row heading on wheel odometry (needs "
-                      "odom; without fresh odom the paper's exit runs), decay = the paper's "
-                      "omega_EOR * exp(-decay * t)", "-", choices=EXIT_MODES)
-    heading_gain: float = param(2.0, "hold exit: omega = gain * (held heading - odom yaw)", "1/s",
+    mode: str = param("line", "exit mode: line = track the row line estimated at the exit's "
+                      "start (the last good rows on the ground, placed by odometry) on wheel "
+                      "odometry, hold = hold the robot's mean odometry yaw of the last follow "
+                      "window (line falls back to it without a usable line estimate), decay = "
+                      "the paper's omega_EOR * exp(-decay * t); without fresh odom the paper's "
+                      "exit runs", "-", choices=EXIT_MODES)
+    heading_gain: float = param(2.0, "line/hold exit: omega = gain * (desired heading - odom "
+                                     "yaw)", "1/s",
                                 lo=0.0, hi=20.0, lo_open=True, tunable=True)
-    hold_max_omega: float = param(0.5, "hold exit: |omega| limit", "rad/s", lo=0.0,
+    hold_max_omega: float = param(0.5, "line/hold exit: |omega| limit", "rad/s", lo=0.0,
                                   hi=HUSKY_MAX_OMEGA, lo_open=True)
+    line_distance: float = param(3.0, "line exit: the row line is fitted to the good rows seen "
+                                      "within this distance (odometry) before the exit's start "
+                                      "(the last metres before a row's end are the least "
+                                      "accurate: the end in view)", "m", lo=0.2, hi=50.0,
+                                 tunable=True)
+    line_segment: float = param(0.5, "line exit: each row's ground segment runs this far beyond "
+                                     "its bottom point P_r (the nearest, most accurate part; "
+                                     "never beyond the row's measured end)", "m", lo=0.05,
+                                hi=10.0, tunable=True)
+    line_lateral_gain: float = param(1.5, "line exit: desired heading error = -atan(gain * "
+                                          "cross-track error)", "1/m", lo=0.0, hi=20.0,
+                                     tunable=True)
+    line_max_correction_deg: float = param(5.0, "line exit: bound of the desired heading error "
+                                                "that corrects the cross-track error", "deg",
+                                           lo=0.0, hi=45.0, tunable=True)
+    line_max_offset: float = param(0.15, "line exit: a fitted line farther than this from the "
+                                         "robot at the exit's start is doubtful: hold instead",
+                                   "m", lo=0.0, hi=2.0, lo_open=True)
+    line_max_heading_deg: float = param(10.0, "line exit: a fitted line more than this off the "
+                                              "robot's yaw at the exit's start is doubtful: hold "
+                                              "instead", "deg", lo=0.0, hi=90.0, lo_open=True)
     distance: float = param(3.0, "exit manoeuvre distance until HALTED (wheel odometry while "
                                  "fresh, else v*t; 3 m: base_link starts ~1.9 m before the row's "
                                  "end, the Husky (0.99 m long) clears it by ~0.6 m)", "m",

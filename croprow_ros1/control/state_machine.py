@@ -72,9 +72,17 @@ from typing import NamedTuple
 import numpy as np
 
 from ..perception.detection import RowDetection
-from .exit import ExitManoeuvre, HeadingHoldExit, circular_mean
+from .exit import (
+    ExitManoeuvre,
+    HeadingHoldExit,
+    RowLine,
+    RowLineExit,
+    circular_mean,
+    fit_row_line,
+    row_segment_on_ground,
+)
 from .headland_turn import LineHold, TurnPlan, TurnTracker, plan_turn
-from .params import StateMachineParams
+from .params import CameraIntrinsics, CameraMounting, StateMachineParams
 from .twist import ZERO, Twist, safe_twist
 
 #: ``shifts`` of a row from the scan's fallback anchor (every anchor band failed); never good.
@@ -126,12 +134,17 @@ def _num(x) -> float:
 
 class RowStateMachine:
     """Row-end state machine; ``controller`` (RowDetection -> Twist) computes the follow twist
-    from each good row, otherwise feed follow twists with ``on_follow``."""
+    from each good row, otherwise feed follow twists with ``on_follow``. ``mounting`` and
+    ``camera`` (scan-space intrinsics; defaults: the nominal D435i on the default mast, as the
+    IBVS law's) put the rows on the ground for the line exit (``exit.mode`` "line")."""
 
     def __init__(self, params: StateMachineParams | None = None,
-                 controller: Callable[[RowDetection], Twist] | None = None):
+                 controller: Callable[[RowDetection], Twist] | None = None,
+                 mounting: CameraMounting | None = None, camera: CameraIntrinsics | None = None):
         self.params = params or StateMachineParams()
         self.controller = controller
+        self.mounting = mounting or CameraMounting()
+        self.camera = camera or CameraIntrinsics.d435i_640x480()
         self.transitions: deque[Transition] = deque(maxlen=200)
         self._now = -math.inf
         self.reset()
@@ -172,6 +185,9 @@ class RowStateMachine:
         self._yaw_hist: deque[tuple[float, float]] = deque(maxlen=2000)  # FOLLOWING odom yaw
         self._exit_start_odom: tuple[float, float] | None = None  # odom (x, y) at the exit start
         self._row_heading: float | None = None  # the row's heading in odom (exit start)
+        # FOLLOWING this row: (odom position, ground segment of a good row in odom), line exit
+        self._line_hist: deque[tuple[tuple[float, float], tuple]] = deque(maxlen=3000)
+        self.exit_line: RowLine | None = None  # the row line of the current (or last) line exit
         self.rows_done = 0                # rows of the field plan driven to their exit's end
         self.turns = 0                    # headland turns started
         self.plan: TurnPlan | None = None  # the current (or last) headland turn
@@ -211,6 +227,8 @@ class RowStateMachine:
             self._last_good_shifts = int(_num(getattr(det, "shifts", 0)))
             if self._last_good_shifts == 0:
                 self._last_full = max(self._last_full, min(stamp_f, self._now))
+            if self._state == RowState.FOLLOWING:
+                self._keep_row_segment(det)
             if self.controller is not None:
                 try:
                     v, omega = self.controller(det)
@@ -322,7 +340,9 @@ class RowStateMachine:
             scale = self.speed_scale
             return safe_twist(self._follow.v * scale, self._follow.omega * scale, limits)
         if self._state == RowState.EXITING and self._exit is not None:
-            if isinstance(self._exit, HeadingHoldExit):
+            if isinstance(self._exit, RowLineExit):
+                cmd = self._exit.command(self.exit_elapsed, self.odom_pose())
+            elif isinstance(self._exit, HeadingHoldExit):
                 cmd = self._exit.command(self.exit_elapsed, self.odom_yaw())
             else:
                 cmd = self._exit.command(self.exit_elapsed)
@@ -497,11 +517,22 @@ class RowStateMachine:
         recent = [yaw for t, yaw in self._yaw_hist if t >= self._now - w]
         self._row_heading = (circular_mean(recent) if pose is not None and len(recent) >= 3
                              else None)
+        line, why = self._fit_exit_line(pose)
+        self.exit_line = line
         hold = self._hold_heading(window)
-        if hold is not None:
+        if line is not None:
+            self._exit = RowLineExit(v, line, self.params.exit, self.params.limits)
+            along, e, herr = line.offset(*pose)
+            # the turn's row frame: the fitted row line, level with the robot
+            self._row_heading = line.heading
+            self._exit_start_odom = (line.x + along * math.cos(line.heading),
+                                     line.y + along * math.sin(line.heading))
+            reason = (f"end of row (tracking the row line on odometry: robot {100 * e:+.1f} cm, "
+                      f"{math.degrees(herr):+.2f} deg off it, {self._eor_streak} frames)")
+        elif hold is not None:
             self._exit = HeadingHoldExit(v, hold, self.params.exit, self.params.limits)
             reason = (f"end of row (holding heading {math.degrees(hold):+.2f} deg on odometry, "
-                      f"{self._eor_streak} frames)")
+                      f"{self._eor_streak} frames{why})")
         else:
             self._exit = ExitManoeuvre(v, omega, self.params.exit, self.params.limits)
             reason = f"end of row (omega_EOR={omega:+.3f} rad/s, {self._eor_streak} frames)"
@@ -512,10 +543,47 @@ class RowStateMachine:
         self._abort_streak = 0
         self._go(RowState.EXITING, reason)
 
+    def _keep_row_segment(self, det) -> None:
+        """A good row while FOLLOWING with a fresh odometry pose: its ground segment (base_link,
+        through the camera geometry) placed in the odometry frame, for the line exit."""
+        if self.params.exit.mode != "line":
+            return
+        pose = self.odom_pose()
+        if pose is None:
+            return
+        seg = row_segment_on_ground(det, self.mounting, self.camera, self.params.exit.line_segment)
+        if seg is None:
+            return
+        x, y, yaw = pose
+        c, s_ = math.cos(yaw), math.sin(yaw)
+        self._line_hist.append(((x, y), tuple((x + c * px - s_ * py, y + s_ * px + c * py)
+                                              for px, py in seg)))
+
+    def _fit_exit_line(self, pose) -> tuple[RowLine | None, str]:
+        """The row line for the line exit (None, and why not, when it is not used): fitted to
+        the ground segments of the good rows seen within ``exit.line_distance`` of the robot's
+        position; doubtful (None)
+        when it lies more than ``line_max_offset`` from the robot or ``line_max_heading_deg``
+        off its yaw."""
+        ep = self.params.exit
+        if ep.mode != "line" or pose is None:
+            return None, ""
+        segs = [seg for (x, y), seg in self._line_hist
+                if math.hypot(pose[0] - x, pose[1] - y) <= ep.line_distance]
+        self._line_hist.clear()  # the next row's exit fits the next row's segments
+        line = fit_row_line(segs)
+        if line is None:
+            return None, f"; no row line: {len(segs)} good rows on the ground"
+        _, e, herr = line.offset(*pose)
+        if abs(e) > ep.line_max_offset or abs(herr) > math.radians(ep.line_max_heading_deg):
+            return None, (f"; row line doubtful: {100 * e:+.1f} cm, {math.degrees(herr):+.1f} "
+                          "deg off the robot")
+        return line, ""
+
     def _hold_heading(self, window: float) -> float | None:
         """The row's heading in the odom frame for the hold exit: the mean odometry yaw over the
         last ``window`` (at least 0.5 s) of following; None without fresh odometry."""
-        if self.params.exit.mode != "hold" or self.odom_yaw() is None:
+        if self.params.exit.mode not in ("hold", "line") or self.odom_yaw() is None:
             return None
         w = max(0.5, window)
         recent = [yaw for t, yaw in self._yaw_hist if t >= self._now - w]

@@ -151,7 +151,7 @@ def run_field_trial(scenario: Scenario, seed: int, perception, kind: str = "unet
                                           turn=tp)
     if smp.turn.rows != rows:
         smp = replace(smp, turn=tp)
-    sm = RowStateMachine(smp, controller=ctrl)
+    sm = RowStateMachine(smp, controller=ctrl, mounting=cam.mounting, camera=cam.scan_intrinsics)
     perception.reset()
     dt = 1.0 / sc.camera.rate_hz
     L = sc.field.row_length

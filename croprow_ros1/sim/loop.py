@@ -123,7 +123,7 @@ def run_trial(scenario: Scenario, seed: int, perception, kind: str = "unet", law
     ctrl = make_controller(law, rc.v, cam, limits)
     rate = scenario.camera.rate_hz
     smp = sm_params or StateMachineParams(rate_hz=max(10.0, rate), limits=limits)
-    sm = RowStateMachine(smp, controller=ctrl)
+    sm = RowStateMachine(smp, controller=ctrl, mounting=cam.mounting, camera=cam.scan_intrinsics)
     perception.reset()
     dt = 1.0 / rate
     res = TrialResult(start=start)
