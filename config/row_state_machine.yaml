@@ -87,13 +87,24 @@ exit_duration: 20.0
 # (dynamic_reconfigure). [m, (0, 50]]
 exit_distance: 3.0
 
-# exit mode: hold = hold the row heading on wheel odometry (needs odom; without fresh odom the
-# paper's exit runs), decay = the paper's omega_EOR * exp(-decay * t). [-, hold, decay]
-exit_mode: hold
+# exit mode: line = track the row line estimated at the exit's start (the last good rows on the
+# ground, placed by odometry) on wheel odometry, hold = hold the robot's mean odometry yaw of the
+# last follow window (line falls back to it without a usable line estimate), decay = the paper's
+# omega_EOR * exp(-decay * t); without fresh odom the paper's exit runs. [-, line, hold, decay]
+exit_mode: line
 
-# hold exit: omega = gain * (held heading - odom yaw). Live-tunable (dynamic_reconfigure).
+# line/hold exit: omega = gain * (desired heading - odom yaw). Live-tunable (dynamic_reconfigure).
 # [1/s, (0, 20]]
 exit_heading_gain: 2.0
+
+# optical centre above the ground. [m, [0.1, 5]]
+camera_height: 1.0
+
+# camera pitch below the horizontal. [deg, (0, 90)]
+camera_tilt_deg: 35.0
+
+# camera ahead of base_link (the rotation centre). [m, [-2, 2]]
+camera_forward: 0.4
 
 # rows of the field plan: after the last row's exit HALTED, after the others a headland turn into
 # the next row (1 = one row, then HALTED). [rows, [1, 1000]]

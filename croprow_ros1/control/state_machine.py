@@ -576,8 +576,8 @@ class RowStateMachine:
             return None, f"; no row line: {len(segs)} good rows on the ground"
         _, e, herr = line.offset(*pose)
         if abs(e) > ep.line_max_offset or abs(herr) > math.radians(ep.line_max_heading_deg):
-            return None, (f"; row line doubtful: {100 * e:+.1f} cm, {math.degrees(herr):+.1f} "
-                          "deg off the robot")
+            return None, (f"; row line doubtful: robot {100 * e:+.1f} cm, "
+                          f"{math.degrees(herr):+.1f} deg off it")
         return line, ""
 
     def _hold_heading(self, window: float) -> float | None:

@@ -26,7 +26,7 @@ from std_srvs.srv import Empty, EmptyResponse
 
 from croprow_ros1.cfg import RowStateMachineConfig
 from croprow_ros1.control import ExitParams, RowStateMachine, StateMachineParams
-from croprow_ros1.control.params import TurnParams
+from croprow_ros1.control.params import CameraMounting, TurnParams
 from croprow_ros1.msg import CropRow, RowState
 from croprow_ros1.nodes import _live, _params
 from croprow_ros1.nodes._live import Health, InputStats, LiveParams
@@ -65,6 +65,9 @@ class RowStateMachineParams:
     exit_distance: float = derived(ExitParams, 'distance')
     exit_mode: str = derived(ExitParams, 'mode')
     exit_heading_gain: float = derived(ExitParams, 'heading_gain')
+    camera_height: float = derived(CameraMounting, 'height')
+    camera_tilt_deg: float = derived(CameraMounting, 'tilt', scale=180.0 / math.pi, unit='deg')
+    camera_forward: float = derived(CameraMounting, 'forward')
     field_rows: int = derived(TurnParams, 'rows')
     row_step: int = derived(TurnParams, 'row_step')
     alternate_turns: bool = derived(TurnParams, 'alternate')
@@ -104,6 +107,11 @@ class RowStateMachineParams:
         _params.validate(self)
         self.machine_params()
 
+    def mounting(self) -> CameraMounting:
+        """The camera mounting of the line exit (the rows on the ground; controller_node's
+        ``~camera_*`` values; the intrinsics are the nominal D435i's)."""
+        return _params.build(self, CameraMounting)
+
     def machine_params(self) -> StateMachineParams:
         return _params.build(self, StateMachineParams, exit=_params.build(self, ExitParams),
                              turn=_params.build(self, TurnParams))
@@ -129,7 +137,7 @@ class RowStateMachineDriver:
 
     def __init__(self, params: RowStateMachineParams):
         self.params = params
-        self.machine = RowStateMachine(params.machine_params())
+        self.machine = RowStateMachine(params.machine_params(), mounting=params.mounting())
         self._lock = threading.Lock()
         self._state = self.machine.state
         self._since = math.nan
@@ -177,6 +185,7 @@ class RowStateMachineDriver:
         with self._lock:
             self.params = params
             self.machine.params = machine_params
+            self.machine.mounting = params.mounting()
 
     def reset(self, now: float) -> None:
         with self._lock:

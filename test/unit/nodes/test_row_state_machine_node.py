@@ -217,11 +217,14 @@ def test_headland_turn_from_odometry_and_the_detector_reset_signal():
                                                     row_timeout=5.0, headland_depth=4.0))
     odom = Odometry()
     odom.pose.pose.orientation.w = 1.0
+    # the robot drives along odometry x on the row (the row under it, straight ahead: the line
+    # exit's row line is odometry's x axis)
+    on_row = detection_to_msg(RowDetection.from_points(256.0, 0.0, 256.0, 511.0, confidence=0.7))
     t = 0.0
     while t < 1.0:
         odom.pose.pose.position.x = 0.5 * t
         d.on_odom(odom, t)
-        d.on_row(stamped(GOOD, t - 0.02), t)
+        d.on_row(stamped(on_row, t - 0.02), t)
         d.on_follow(follow(omega=0.0), t)
         d.tick(t)
         t += 0.05

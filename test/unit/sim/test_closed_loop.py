@@ -42,7 +42,7 @@ def test_exit_holds_heading_and_halts(need_visp):
     last = tr.frames[-1]
     assert last.s > sc.field.row_length  # it left the row
     assert abs(math.degrees(last.heading)) < 1.0 and abs(last.lateral) < 0.03
-    assert any("holding heading" in t.reason for t in tr.transitions)
+    assert any("tracking the row line" in t.reason for t in tr.transitions)
     # the paper's open-loop exit stays available
     paper = StateMachineParams(rate_hz=15.0, exit=ExitParams(duration=6.0, mode="decay"))
     tp = run_trial(sc, 1, make_perception("oracle"), "oracle", "ibvs", "exit", sm_params=paper)
