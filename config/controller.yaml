@@ -6,7 +6,8 @@
 # ~max_omega are owned here: every follow twist, and so every command of row_state_machine
 # (which follows it or decays it in the exit manoeuvre), is within them.
 
-# steering law: 'ibvs' (ViSP visual servoing) or 'plaw' (the paper's P law). [ibvs, plaw]
+# steering law: 'ibvs' (ViSP visual servoing) or 'p' (the paper's P law; 'plaw', its older name,
+# is read as 'p'). [ibvs, p]
 law: ibvs
 
 # constant forward speed (<= max_v). Live-tunable (dynamic_reconfigure). [m/s, [0, 1]]

@@ -15,8 +15,10 @@ import math
 import sys
 from pathlib import Path
 
-CSV_HEADER = ["image", "valid", "anchor_x", "anchor_y", "bottom_x", "bottom_y", "theta_deg",
-              "offset_px", "shifts", "eor_y", "confidence", "tracked", "raw_valid", "raw_bottom_x",
+from .control import LAWS, law_name
+
+CSV_HEADER = ["image", "valid", "anchor_x", "anchor_y", "bottom_x", "bottom_y", "heading_error_deg",
+              "lateral_offset_px", "shifts", "eor_raw", "confidence", "tracked", "raw_valid", "raw_bottom_x",
               "eor_detected"]
 
 
@@ -156,7 +158,8 @@ def _cmd_detect(a) -> int:
             bottoms.append(det.bottom_x if det.valid else math.nan)
             raw_bottoms.append(det.raw_bottom_x if det.raw_valid else math.nan)
             w.writerow([path.name, int(det.valid), _fmt(det.anchor_x), _fmt(det.anchor_y), _fmt(det.bottom_x),
-                        _fmt(det.bottom_y), _fmt(det.theta_deg), _fmt(det.offset_px), det.shifts,
+                        _fmt(det.bottom_y), _fmt(det.heading_error_deg), _fmt(det.lateral_offset_px),
+                        det.shifts,
                         _fmt(det.eor_raw), f"{det.confidence:.3f}", int(det.tracked), int(det.raw_valid),
                         _fmt(det.raw_bottom_x), int(det.eor_detected)])
             f.flush()  # row by row: an interrupted run keeps what it computed
@@ -510,7 +513,8 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--seconds", type=float, default=20.0, help="--ros: measured time [s]")
     b.add_argument("--compressed", action="store_true",
                    help="--ros: JPEG sensor_msgs/CompressedImage frames instead of raw bgr8")
-    b.add_argument("--law", choices=("ibvs", "plaw"), default="ibvs", help="--ros: steering law")
+    b.add_argument("--law", type=law_name, choices=LAWS, default="ibvs",
+                   help="--ros: steering law ('plaw' is read as 'p')")
     b.add_argument("--in-process", action="store_true",
                    help="--ros: launch with segmentation_node:=false (the U-Net in row_detector)")
     b.set_defaults(func=_cmd_bench)
@@ -579,7 +583,8 @@ def build_parser() -> argparse.ArgumentParser:
     se.add_argument("--scenario", help="scenario YAML (default: straight 6 m sugar-beet rows)")
     se.add_argument("--perception", choices=("unet", "oracle"), default="unet",
                     help="unet: the shipped model (as the nodes); oracle: the true label mask")
-    se.add_argument("--law", choices=("ibvs", "p"), default="ibvs")
+    se.add_argument("--law", type=law_name, choices=LAWS, default="ibvs",
+                    help="steering law: ibvs (ViSP) or p (the paper's P law; 'plaw' is read as 'p')")
     se.add_argument("--model", help="model folder or .onnx for --perception unet; default: shipped")
     se.add_argument("--threads", type=int, default=1, help="inference threads")
     se.add_argument("--out", required=True,
@@ -613,7 +618,8 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--repeat", type=int, default=5,
                    help="hold each bag frame for this many camera frames (scene for repeat/rate s)")
     r.add_argument("--loops", type=int, default=1, help="play the bag this many times")
-    r.add_argument("--law", choices=("ibvs", "plaw"), default="ibvs")
+    r.add_argument("--law", type=law_name, choices=LAWS, default="ibvs",
+                   help="steering law ('plaw' is read as 'p')")
     r.add_argument("--rviz-screenshot", help="also run rviz under Xvfb and save a screenshot (PNG)")
     r.set_defaults(func=_cmd_replay)
 

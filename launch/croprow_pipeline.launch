@@ -20,7 +20,7 @@
        Husky: /odometry/filtered or /husky_velocity_controller/odom. Without it the state machine
        runs the paper's exit, bounded by v*t. -->
   <arg name="odom" default="/odom"/>
-  <!-- steering law: ibvs (ViSP visual servoing) or plaw (the paper's P law) -->
+  <!-- steering law: ibvs (ViSP visual servoing) or p (the paper's P law; plaw is read as p) -->
   <arg name="law" default="ibvs"/>
   <!-- segmentation model (.onnx for backend onnx, model.pt or a folder for torch) -->
   <arg name="model" default="$(find croprow_ros1)/models/unet16/model.onnx"/>

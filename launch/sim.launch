@@ -3,7 +3,7 @@
      wheel odometry, /clock) -> croprow_pipeline.launch (segmentation -> row_detector ->
      controller -> row_state_machine) -> cmd_vel -> simulator_node. Everything runs on the
      simulator's clock (/use_sim_time).
-       roslaunch croprow_ros1 sim.launch law:=plaw scenario:=/path/to/scenario.yaml rviz:=true -->
+       roslaunch croprow_ros1 sim.launch law:=p scenario:=/path/to/scenario.yaml rviz:=true -->
 <launch>
   <!-- scenario YAML ('' = straight 6 m sugar-beet rows, the paper's setting) -->
   <arg name="scenario" default=""/>
@@ -13,7 +13,7 @@
   <arg name="start_heading_deg" default="0.0"/>
   <!-- simulated seconds per wall second (lower it on a slow CPU) -->
   <arg name="real_time_factor" default="1.0"/>
-  <!-- steering law: ibvs (ViSP) or plaw (the paper's P law) -->
+  <!-- steering law: ibvs (ViSP) or p (the paper's P law) -->
   <arg name="law" default="ibvs"/>
   <arg name="model" default="$(find croprow_ros1)/models/unet16/model.onnx"/>
   <arg name="threads" default="2"/>

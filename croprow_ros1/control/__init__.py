@@ -20,6 +20,19 @@ from .plaw import PaperPController
 from .state_machine import RowState, RowStateMachine, Transition
 from .twist import ZERO, Twist, safe_twist
 
+#: steering laws: ViSP image-based visual servoing, the paper's proportional law.
+LAWS = ("ibvs", "p")
+#: older names still accepted: 'plaw' was the controller node's name of the P law.
+LAW_ALIASES = {"plaw": "p"}
+
+
+def law_name(law: str) -> str:
+    """The canonical name of a steering law ('ibvs' or 'p'; 'plaw' is accepted for 'p')."""
+    name = LAW_ALIASES.get(law, law)
+    if name not in LAWS:
+        raise ValueError(f"law must be one of {LAWS}, got {law!r}")
+    return name
+
 
 def IbvsController(params: IbvsParams | None = None):
     """The ViSP IBVS controller (imports the C++ module on first use)."""
@@ -30,6 +43,8 @@ def IbvsController(params: IbvsParams | None = None):
 __all__ = [
     "HUSKY_MAX_OMEGA",
     "HUSKY_MAX_V",
+    "LAWS",
+    "LAW_ALIASES",
     "ZERO",
     "CameraIntrinsics",
     "CameraMounting",
@@ -45,5 +60,6 @@ __all__ = [
     "StateMachineParams",
     "Transition",
     "Twist",
+    "law_name",
     "safe_twist",
 ]

@@ -162,8 +162,9 @@ class PLawParams:
     """The paper's proportional law (Sec. IV-D): omega = alpha * (w_theta*dtheta + w_offset*dP).
 
     dtheta is the row's angle to the vertical [rad] and dP = P_r.x - W/2 [px] (RowDetection's
-    theta_rad and offset_px, both positive when the row lies to the right). ``alpha`` is negative
-    because REP-103's omega turns left when positive: a row to the right needs omega < 0.
+    heading_error_rad and lateral_offset_px, both positive when the row lies to the right).
+    ``alpha`` is negative because REP-103's omega turns left when positive: a row to the right
+    needs omega < 0.
     """
 
     v: float = param(FOLLOW_SPEED, "constant forward speed (<= max_v)", "m/s",

@@ -10,8 +10,8 @@ from .twist import ZERO, Twist, safe_twist
 class PaperPController:
     """omega = alpha * (w_theta * dtheta + w_offset * dP) at the constant forward speed ``v``.
 
-    dtheta [rad] and dP [px] are the detection's ``theta_rad`` and ``offset_px``. An invalid or
-    non-finite detection gives a zero twist; omega is clamped to the robot's limits.
+    dtheta [rad] and dP [px] are the detection's ``heading_error_rad`` and ``lateral_offset_px``.
+    An invalid or non-finite detection gives a zero twist; omega is clamped to the robot's limits.
     """
 
     def __init__(self, params: PLawParams | None = None):
@@ -26,7 +26,7 @@ class PaperPController:
         if det is None or not det.valid:
             return ZERO
         try:
-            dtheta, dp = float(det.theta_rad), float(det.offset_px)
+            dtheta, dp = float(det.heading_error_rad), float(det.lateral_offset_px)
         except (TypeError, ValueError):
             return ZERO
         # a non-finite dtheta or dP makes omega non-finite, which safe_twist turns into ZERO

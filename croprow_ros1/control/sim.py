@@ -24,6 +24,7 @@ import numpy as np
 from .. import SCAN_SIZE
 from ..perception.detection import RowDetection
 from ..perception.eor import EndOfRowFilter
+from . import law_name
 from .geometry import camera_points, project, row_line_pixels
 from .params import CameraIntrinsics, CameraMounting, IbvsParams, PLawParams, StateMachineParams
 from .plaw import PaperPController
@@ -156,15 +157,16 @@ def zero_crossings(signal: np.ndarray, deadband: float) -> int:
 
 def make_controller(law: str, v: float = 0.5, camera: CameraIntrinsics | None = None,
                     mounting: CameraMounting | None = None):
-    """'plaw' (the paper's law) or 'ibvs' (ViSP) with default gains."""
-    if law == "plaw":
+    """'p' (the paper's law; 'plaw' accepted) or 'ibvs' (ViSP) with default gains."""
+    law = law_name(law)
+    if law == "p":
         return PaperPController(PLawParams(v=v))
     if law == "ibvs":
         from .ibvs import IbvsController  # lazy: the ViSP extension is needed only for this law
 
         return IbvsController(IbvsParams(v=v, camera=camera or CameraIntrinsics.d435i_640x480(),
                                          mounting=mounting or CameraMounting()))
-    raise ValueError(f"unknown law {law!r} (plaw, ibvs)")
+    raise AssertionError(law)  # law_name() admits only the two laws above
 
 
 def grid_initial_conditions() -> list[tuple[float, float]]:
@@ -218,7 +220,7 @@ def exit_trials(law: str, cfg: SimConfig, trials: int = 20, omega_window: float 
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--laws", default="plaw,ibvs")
+    ap.add_argument("--laws", default="p,ibvs")
     ap.add_argument("--rate", type=float, default=15.0, help="camera/control rate [Hz]")
     ap.add_argument("--delay", type=int, default=1, help="command latency [frames]")
     ap.add_argument("--noise", type=float, default=2.0, help="pixel noise for the exit runs [px]")

@@ -398,8 +398,8 @@ class RowStateMachine:
         of the image centre and whose angle is within ``tol_deg``: the target row (the turn
         ends on its line; a neighbour would appear about one spacing to the side)."""
         try:
-            off = abs(float(det.offset_px)) / (float(det.width) / 2.0)
-            ang = abs(math.degrees(float(det.theta_rad)))
+            off = abs(float(det.lateral_offset_px)) / (float(det.width) / 2.0)
+            ang = abs(math.degrees(float(det.heading_error_rad)))
         except (AttributeError, TypeError, ValueError, ZeroDivisionError):
             return False
         return math.isfinite(off) and math.isfinite(ang) and off <= tol_offset and ang <= tol_deg
@@ -417,7 +417,7 @@ class RowStateMachine:
         if not _flag(getattr(det, "valid", False)):
             return "invalid row"
         values = [_num(getattr(det, k, math.nan)) for k in
-                  ("anchor_x", "anchor_y", "bottom_x", "bottom_y", "theta_rad", "offset_px")]
+                  ("anchor_x", "anchor_y", "bottom_x", "bottom_y", "heading_error_rad", "lateral_offset_px")]
         if not all(math.isfinite(x) for x in values):
             return "non-finite row"
         if _num(getattr(det, "shifts", math.nan)) == FALLBACK_SHIFTS:

@@ -20,9 +20,9 @@ A label is one white line per crop row on black. The pipeline here:
    reported as x = a*y + b (y down).
 5. The central row is the one whose intersection with the bottom edge y = H - 1 lies nearest
    W/2, among the lines whose labelled pixels reach the lower half of the image (all lines
-   if none does: rotated crops). Truth: ``theta_deg`` = atan(a) in degrees (angle to the
+   if none does: rotated crops). Truth: ``heading_error_deg`` = atan(a) in degrees (angle to the
    vertical, positive when the bottom end is right of the top end, as
-   ``RowDetection.theta_deg``) and ``bottom_x``.
+   ``RowDetection.heading_error_deg``) and ``bottom_x``.
 """
 
 from __future__ import annotations
@@ -102,7 +102,7 @@ class GroundTruthLine:
         return self.cx + a * (y - self.cy) if math.isfinite(a) else math.nan
 
     @property
-    def theta_deg(self) -> float:
+    def heading_error_deg(self) -> float:
         return math.degrees(math.atan2(self.dx, self.dy))
 
     @property
@@ -122,7 +122,7 @@ class GroundTruthLine:
 class GroundTruthRow:
     """The central row of a label plus every row line found (for overlays)."""
 
-    theta_deg: float
+    heading_error_deg: float
     bottom_x: float
     top_x: float
     a: float
@@ -137,7 +137,7 @@ class GroundTruthRow:
         return self.lines[self.central_index]
 
     @property
-    def offset_px(self) -> float:
+    def lateral_offset_px(self) -> float:
         return self.bottom_x - self.width / 2.0
 
 
@@ -378,7 +378,7 @@ def central_row_from_label(label: np.ndarray, params: GTParams | None = None) ->
     dist = np.array([abs(ln.bottom_x - size / 2.0) for ln in lines])
     ci = int(np.argmin(np.where(reach, dist, np.inf)))
     c = lines[ci]
-    return GroundTruthRow(theta_deg=c.theta_deg, bottom_x=c.bottom_x, top_x=c.top_x, a=c.a,
+    return GroundTruthRow(heading_error_deg=c.heading_error_deg, bottom_x=c.bottom_x, top_x=c.top_x, a=c.a,
                           b=c.b, central_index=ci, lines=lines, width=size, height=size)
 
 
@@ -411,9 +411,9 @@ def draw_ground_truth(image: np.ndarray | None, gt: GroundTruthRow, det=None,
         cv2.circle(canvas, (round(ln.x1), round(ln.y1)), 4, (255, 0, 255), -1)
     if det is not None and getattr(det, "valid", False):
         seg(det.anchor_x, det.anchor_y, det.bottom_x, det.bottom_y, (0, 0, 255), 2)
-    cv2.putText(canvas, f"GT th={gt.theta_deg:+.1f} x={gt.bottom_x:.0f}", (6, 18),
+    cv2.putText(canvas, f"GT th={gt.heading_error_deg:+.1f} x={gt.bottom_x:.0f}", (6, 18),
                 cv2.FONT_HERSHEY_SIMPLEX, 0.5, (0, 255, 0), 1, cv2.LINE_AA)
     if det is not None and getattr(det, "valid", False):
-        cv2.putText(canvas, f"det th={det.theta_deg:+.1f} x={det.bottom_x:.0f}", (6, 36),
+        cv2.putText(canvas, f"det th={det.heading_error_deg:+.1f} x={det.bottom_x:.0f}", (6, 36),
                     cv2.FONT_HERSHEY_SIMPLEX, 0.5, (0, 0, 255), 1, cv2.LINE_AA)
     return canvas

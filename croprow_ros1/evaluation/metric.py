@@ -25,10 +25,10 @@ def row_errors(det, gt) -> tuple[float, float]:
     ground-truth central row; (nan, nan) for an invalid or non-finite detection."""
     if det is None or not getattr(det, "valid", False):
         return math.nan, math.nan
-    th, bx = float(det.theta_deg), float(det.bottom_x)
+    th, bx = float(det.heading_error_deg), float(det.bottom_x)
     if not (math.isfinite(th) and math.isfinite(bx)):
         return math.nan, math.nan
-    return abs(th - float(gt.theta_deg)), abs(bx - float(gt.bottom_x))
+    return abs(th - float(gt.heading_error_deg)), abs(bx - float(gt.bottom_x))
 
 
 def _arr(x) -> np.ndarray:

@@ -110,8 +110,8 @@ def _mean(xs) -> float:
     return float(np.mean(xs)) if xs else math.nan
 
 
-PER_IMAGE_FIELDS = ["image", "class", "crop", "gt_theta_deg", "gt_bottom_x", "det_valid",
-                    "det_theta_deg", "det_bottom_x", "dtheta", "dp", "failure", "error"]
+PER_IMAGE_FIELDS = ["image", "class", "crop", "gt_heading_error_deg", "gt_bottom_x", "det_valid",
+                    "det_heading_error_deg", "det_bottom_x", "dtheta", "dp", "failure", "error"]
 
 
 def _write_csv(path: Path, rows: list[dict]) -> None:
@@ -200,10 +200,10 @@ def score_image(img: Path, gt, detect_fn, cid: int | None, classes) -> dict:
         "image": img.name,
         "class": cid,
         "crop": classes[cid].crop if cid else None,
-        "gt_theta_deg": round(gt.theta_deg, 4),
+        "gt_heading_error_deg": round(gt.heading_error_deg, 4),
         "gt_bottom_x": round(gt.bottom_x, 3),
         "det_valid": int(valid),
-        "det_theta_deg": round(det.theta_deg, 4) if valid else None,
+        "det_heading_error_deg": round(det.heading_error_deg, 4) if valid else None,
         "det_bottom_x": round(det.bottom_x, 3) if valid else None,
         "dtheta": None if fail else round(dth, 4),
         "dp": None if fail else round(dp, 3),

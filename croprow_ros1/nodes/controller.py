@@ -21,6 +21,8 @@ from visualization_msgs.msg import MarkerArray
 
 from croprow_ros1.cfg import ControllerConfig
 from croprow_ros1.control import (
+    LAW_ALIASES,
+    LAWS,
     ZERO,
     CameraIntrinsics,
     CameraMounting,
@@ -39,8 +41,6 @@ from croprow_ros1.nodes.ros_image import msg_to_detection
 from croprow_ros1.params import derived, param
 from croprow_ros1.perception.eor import EorParams
 
-#: ~law values: ViSP image-based visual servoing, or the paper's proportional law.
-LAWS = ('ibvs', 'plaw')
 _POSE = pose_params()
 
 
@@ -48,8 +48,8 @@ _POSE = pose_params()
 class ControllerParams:
     """Private (~) parameters of controller_node (ranges, units: the library fields')."""
 
-    law: str = param('ibvs', "steering law: 'ibvs' (ViSP visual servoing) or 'plaw' (the "
-                             "paper's P law)", choices=LAWS)
+    law: str = param('ibvs', "steering law: 'ibvs' (ViSP visual servoing) or 'p' (the paper's P "
+                             "law; 'plaw', its older name, is read as 'p')", choices=LAWS)
     v: float = derived(PLawParams, 'v')
     max_v: float = derived(RobotLimits, 'max_v')
     max_omega: float = derived(RobotLimits, 'max_omega')
@@ -80,8 +80,10 @@ class ControllerParams:
     publish_markers: bool = _POSE['publish_markers']
 
     def __post_init__(self):
+        if self.law in LAW_ALIASES:
+            object.__setattr__(self, 'law', LAW_ALIASES[self.law])
         _params.validate(self)
-        self.law_params('plaw')  # both laws' cross-field checks, named by the node's fields
+        self.law_params('p')  # both laws' cross-field checks, named by the node's fields
         self.law_params('ibvs')
 
     def limits(self) -> RobotLimits:
@@ -91,7 +93,7 @@ class ControllerParams:
         """PLawParams or IbvsParams of ``law`` (default ~law); the IBVS camera is the nominal
         D435i until a camera_info arrives."""
         limits = self.limits()
-        if (law or self.law) == 'plaw':
+        if (law or self.law) == 'p':
             return _params.build(self, PLawParams, limits=limits)
         # one ~v for both laws: it is derived from PLawParams.v, and IBVS imposes the same speed
         return _params.build(self, IbvsParams, v=self.v, limits=limits,
@@ -116,7 +118,7 @@ class RowController:
     @staticmethod
     def _make(params: ControllerParams):
         law = params.law_params()
-        return PaperPController(law) if params.law == 'plaw' else IbvsController(law)
+        return PaperPController(law) if params.law == 'p' else IbvsController(law)
 
     def set_mounting(self, mount: CameraMounting) -> None:
         """The camera mounting from tf: the IBVS law is rebuilt around it (and stays so)."""

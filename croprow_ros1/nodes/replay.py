@@ -203,7 +203,7 @@ def _write(out: Path, sent, rec, t0: float, cv2, repeat: int = 1) -> dict:
                      'valid': int(valid),
                      'heading_error_deg': round(math.degrees(msg.heading_error_rad), 2)
                      if valid else '',
-                     'offset_px': round(msg.lateral_offset_px, 1) if valid else '',
+                     'lateral_offset_px': round(msg.lateral_offset_px, 1) if valid else '',
                      'eor_detected': int(bool(msg.eor_detected)) if msg is not None else '',
                      'v': round(v, 3) if math.isfinite(v) else '',
                      'omega': round(w, 4) if math.isfinite(w) else '',
@@ -249,7 +249,7 @@ def _write(out: Path, sent, rec, t0: float, cv2, repeat: int = 1) -> dict:
     fig, ax = plt.subplots(4, 1, figsize=(9, 8), sharex=True)
     ax[0].plot(tt, col('heading_error_deg'), 'o-', color='tab:green')
     ax[0].set_ylabel('heading error [deg]')
-    ax[1].plot(tt, col('offset_px'), 'o-', color='tab:blue')
+    ax[1].plot(tt, col('lateral_offset_px'), 'o-', color='tab:blue')
     ax[1].set_ylabel('offset [scan px]')
     ax[2].step(cmd_t, cmd_w, where='post', color='tab:red')
     ax[2].set_ylabel('cmd_vel omega [rad/s]')

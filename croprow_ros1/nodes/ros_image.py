@@ -181,10 +181,10 @@ def detection_to_msg(det, header=None):
     msg.anchor_y = _f(det.anchor_y)
     msg.bottom_x = _f(det.bottom_x)
     msg.bottom_y = _f(det.bottom_y)
-    msg.heading_error_rad = _f(det.theta_rad)
-    msg.heading_error_deg = _f(det.theta_deg)
-    msg.lateral_offset_px = _f(det.offset_px)
-    msg.lateral_offset_norm = _f(det.offset_norm)
+    msg.heading_error_rad = _f(det.heading_error_rad)
+    msg.heading_error_deg = _f(det.heading_error_deg)
+    msg.lateral_offset_px = _f(det.lateral_offset_px)
+    msg.lateral_offset_norm = _f(det.lateral_offset_norm)
     msg.shifts = max(0, min(255, int(det.shifts)))
     msg.eor_detected = bool(det.eor_detected)
     msg.eor_raw = _f(det.eor_raw)
@@ -205,8 +205,8 @@ def msg_to_detection(msg):
     """Inverse of :func:`detection_to_msg` (for tests and offline tools)."""
     return RowDetection(
         valid=bool(msg.valid), anchor_x=msg.anchor_x, anchor_y=msg.anchor_y,
-        bottom_x=msg.bottom_x, bottom_y=msg.bottom_y, theta_rad=msg.heading_error_rad,
-        offset_px=msg.lateral_offset_px, shifts=int(msg.shifts),
+        bottom_x=msg.bottom_x, bottom_y=msg.bottom_y, heading_error_rad=msg.heading_error_rad,
+        lateral_offset_px=msg.lateral_offset_px, shifts=int(msg.shifts),
         eor_detected=bool(msg.eor_detected), eor_raw=msg.eor_raw, eor_filtered=msg.eor_filtered,
         anchor_score=msg.anchor_score, line_score=msg.line_score, confidence=msg.confidence,
         tracked=bool(msg.tracked), raw_valid=bool(msg.raw_valid), raw_anchor_x=msg.raw_anchor_x,

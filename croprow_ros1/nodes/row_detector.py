@@ -265,7 +265,7 @@ class RowDetectorNode:
         det = self.last
         _live.fill_input(stat, self.params.input_topic, s, {
             'detector': self.params.detector, 'model': self.model,
-            'last row': (f'theta {det.theta_deg:+.1f} deg, dP {det.offset_px:+.0f} px, '
+            'last row': (f'theta {det.heading_error_deg:+.1f} deg, dP {det.lateral_offset_px:+.0f} px, '
                          f'confidence {det.confidence:.2f}' if det.valid else 'invalid'),
             'shifts': det.shifts, 'eor_filtered [px]': f'{det.eor_filtered:.1f}',
             'eor_detected': det.eor_detected, 'frames': self.inputs.total})

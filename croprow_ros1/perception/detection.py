@@ -14,7 +14,7 @@ class RowDetection:
 
     ``anchor`` is A on the top edge of the (possibly shifted) anchor ROI geometry, ``bottom`` is
     P_r on the bottom edge. ``theta`` is the angle of A->P_r to the vertical, positive when the
-    bottom end lies right of the top end; ``offset_px`` is P_r.x - W/2.
+    bottom end lies right of the top end; ``lateral_offset_px`` is P_r.x - W/2.
     """
 
     valid: bool = False
@@ -22,8 +22,8 @@ class RowDetection:
     anchor_y: float = 0.0
     bottom_x: float = math.nan
     bottom_y: float = float(SCAN_SIZE - 1)
-    theta_rad: float = math.nan
-    offset_px: float = math.nan
+    heading_error_rad: float = math.nan
+    lateral_offset_px: float = math.nan
     shifts: int = 0
     eor_detected: bool = False
     eor_raw: float = math.nan
@@ -41,15 +41,15 @@ class RowDetection:
     raw_bottom_x: float = math.nan
 
     @property
-    def theta_deg(self) -> float:
-        return math.degrees(self.theta_rad)
+    def heading_error_deg(self) -> float:
+        return math.degrees(self.heading_error_rad)
 
     @property
-    def offset_norm(self) -> float:
+    def lateral_offset_norm(self) -> float:
         """Lateral offset normalised by half the width, clipped to [-1, 1] (nan when invalid)."""
-        if not math.isfinite(self.offset_px):
+        if not math.isfinite(self.lateral_offset_px):
             return math.nan
-        return max(-1.0, min(1.0, self.offset_px / (self.width / 2.0)))
+        return max(-1.0, min(1.0, self.lateral_offset_px / (self.width / 2.0)))
 
     @classmethod
     def invalid(cls, shifts: int = 0, width: int = SCAN_SIZE, height: int = SCAN_SIZE,
@@ -63,11 +63,11 @@ class RowDetection:
         """Build a valid detection from the two end points of the row segment."""
         theta = math.atan2(bottom_x - anchor_x, max(bottom_y - anchor_y, 1e-9))
         return cls(valid=True, anchor_x=float(anchor_x), anchor_y=float(anchor_y),
-                   bottom_x=float(bottom_x), bottom_y=float(bottom_y), theta_rad=theta,
-                   offset_px=float(bottom_x) - width / 2.0, width=width, height=height, **kw)
+                   bottom_x=float(bottom_x), bottom_y=float(bottom_y), heading_error_rad=theta,
+                   lateral_offset_px=float(bottom_x) - width / 2.0, width=width, height=height, **kw)
 
     def as_dict(self) -> dict:
         d = asdict(self)
-        d["theta_deg"] = self.theta_deg
-        d["offset_norm"] = self.offset_norm
+        d["heading_error_deg"] = self.heading_error_deg
+        d["lateral_offset_norm"] = self.lateral_offset_norm
         return d

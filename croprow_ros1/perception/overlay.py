@@ -39,7 +39,7 @@ def draw_overlay(bgr: np.ndarray, mask: np.ndarray | None, det: RowDetection,
     for value, colour in ((det.eor_raw, (0, 128, 255)), (det.eor_filtered, (0, 255, 0))):
         if math.isfinite(value):
             cv2.line(img, (0, int(value)), (SCAN_SIZE - 1, int(value)), colour, 2)
-    text = (f"theta {det.theta_deg:+.1f} deg  dP {det.offset_px:+.0f} px  n {det.shifts}"
+    text = (f"theta {det.heading_error_deg:+.1f} deg  dP {det.lateral_offset_px:+.0f} px  n {det.shifts}"
             if det.valid else f"no row  n {det.shifts}")
     cv2.putText(img, text, (8, SCAN_SIZE - 10), cv2.FONT_HERSHEY_SIMPLEX, 0.55, (255, 255, 255), 2)
     return img

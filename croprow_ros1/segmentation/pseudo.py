@@ -46,7 +46,7 @@ def pseudo_label(prob: np.ndarray, prob_flipped_back: np.ndarray, p: PseudoLabel
     det_a, det_b = triangle_scan(prob, _SCAN), triangle_scan(prob_flipped_back, _SCAN)
     if not (det_a.valid and det_b.valid):
         return None, "no row"
-    if (abs(det_a.theta_deg - det_b.theta_deg) > p.max_flip_theta_deg
+    if (abs(det_a.heading_error_deg - det_b.heading_error_deg) > p.max_flip_theta_deg
             or abs(det_a.bottom_x - det_b.bottom_x) > p.max_flip_offset_px):
         return None, "flip disagreement"
     mean = 0.5 * (prob + prob_flipped_back)

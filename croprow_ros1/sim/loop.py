@@ -14,6 +14,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..control import LAWS
 from ..control.params import IbvsParams, PLawParams, RobotLimits, StateMachineParams
 from ..control.plaw import PaperPController
 from ..control.state_machine import RowState, RowStateMachine
@@ -27,7 +28,6 @@ from .scenario import Scenario
 PERCEPTIONS = ("unet", "oracle")
 #: a trial whose robot never left WAITING (no row acquired) for this long is over [s]
 ACQUIRE_TIMEOUT = 10.0
-LAWS = ("ibvs", "p")
 
 
 def make_perception(kind: str, threads: int = 1, model: str | None = None):
@@ -154,7 +154,7 @@ def run_trial(scenario: Scenario, seed: int, perception, kind: str = "unet", law
         row = int(np.argmin(np.abs(fld.offsets - lat)))
         lat -= float(fld.offsets[row])
         if det.valid and gt is not None:
-            dth = abs(det.theta_deg - gt.theta_deg)
+            dth = abs(det.heading_error_deg - gt.heading_error_deg)
             dp = abs(det.bottom_x - gt.bottom_x)
         else:
             dth = dp = math.nan

@@ -227,5 +227,5 @@ class Renderer:
         cand = reach or list(range(len(lines)))
         k = min(cand, key=lambda i: abs(lines[i].bottom_x - SCAN_SIZE / 2.0))
         ln = lines[k]
-        return GroundTruthRow(theta_deg=ln.theta_deg, bottom_x=ln.bottom_x, top_x=ln.top_x,
+        return GroundTruthRow(heading_error_deg=ln.heading_error_deg, bottom_x=ln.bottom_x, top_x=ln.top_x,
                               a=ln.a, b=ln.b, central_index=k, lines=lines)

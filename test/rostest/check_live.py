@@ -132,7 +132,7 @@ class LiveTuningTest(unittest.TestCase):
         self.assertEqual(det['detector'], 'exg')
         self.assertGreater(float(det['image valid share']), 0.5)
         _, ctl = self.status_of('controller')
-        self.assertEqual(ctl['law'], 'plaw')
+        self.assertEqual(ctl['law'], 'p')  # ~law 'plaw', the older name, is read as 'p'
         self.assertGreater(float(ctl['crop_row rate [Hz]']), 5.0)
         self.assertLess(float(ctl['crop_row rate [Hz]']), 15.0)
         self.assertEqual(float(ctl['crop_row valid share']), 1.0)

@@ -28,7 +28,7 @@ GOLDEN = HERE / 'golden_rows.yaml'
 
 
 def compute() -> dict:
-    """{'exg': {image: [theta_deg, bottom_x]}, 'pipeline': {...}} (null for an invalid row)."""
+    """{'exg': {image: [heading_error_deg, bottom_x]}, 'pipeline': {...}} (null for an invalid row)."""
     exg = RowDetector(RowDetectorParams(detector='exg', track=False))
     seg = Segmentation(SegmentationParams(threads=1))
     mask = RowDetector(RowDetectorParams(detector='mask', track=False))
@@ -38,7 +38,7 @@ def compute() -> dict:
         for key, det in (('exg', exg.process(msg, False)[0]),
                          ('pipeline', mask.process(numpy_to_image(seg.process(msg), 'mono8'),
                                                    False)[0])):
-            out[key][path.name] = ([round(det.theta_deg, 3), round(det.bottom_x, 2)]
+            out[key][path.name] = ([round(det.heading_error_deg, 3), round(det.bottom_x, 2)]
                                    if det.valid else None)
     return out
 

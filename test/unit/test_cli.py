@@ -24,8 +24,8 @@ def test_detect_on_label_masks(crdld_dir, tmp_path):
                  "--out", str(out), "--overlays", str(tmp_path / "ov")]) == 0
     header, rows = _rows(out)
     assert header == CSV_HEADER == ["image", "valid", "anchor_x", "anchor_y", "bottom_x", "bottom_y",
-                                    "theta_deg", "offset_px", "shifts", "eor_y", "confidence", "tracked",
-                                    "raw_valid", "raw_bottom_x", "eor_detected"]
+                                    "heading_error_deg", "lateral_offset_px", "shifts", "eor_raw",
+                                    "confidence", "tracked", "raw_valid", "raw_bottom_x", "eor_detected"]
     assert len(rows) == 8 and all(r[1] == "1" for r in rows)
     assert all(0.0 < float(r[10]) <= 1.0 for r in rows)
     for r in rows:
@@ -102,7 +102,7 @@ def test_evaluate_on_label_masks(crdld_dir, tmp_path, capsys):
     dp = [float(r["dp"]) for r in rows]
     for r in rows:  # the errors are the detection against the ground truth
         assert float(r["dtheta"]) == pytest.approx(
-            abs(float(r["det_theta_deg"]) - float(r["gt_theta_deg"])), abs=2e-4)
+            abs(float(r["det_heading_error_deg"]) - float(r["gt_heading_error_deg"])), abs=2e-4)
         assert float(r["dp"]) == pytest.approx(
             abs(float(r["det_bottom_x"]) - float(r["gt_bottom_x"])), abs=2e-3)
     # eps_fixed (bounds 90 deg, 512 px) and eps_paper (the set's own maxima), from the rows

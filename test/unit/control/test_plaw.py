@@ -18,7 +18,7 @@ def test_law_matches_the_formula():
     det = RowDetection.from_points(250.0, 0.0, 266.0, 511.0)  # bottom 10 px right of W/2
     cmd = ctrl.compute(det)
     assert cmd.v == 0.4
-    assert cmd.omega == pytest.approx(-2.0 * (0.7 * det.theta_rad + 0.01 * det.offset_px))
+    assert cmd.omega == pytest.approx(-2.0 * (0.7 * det.heading_error_rad + 0.01 * det.lateral_offset_px))
 
 
 def test_row_to_the_right_turns_right():
@@ -37,7 +37,7 @@ def test_omega_is_clamped_to_the_limits():
 def test_non_finite_rows_give_zero(bad):
     ctrl = PaperPController()
     det = RowDetection.from_points(256.0, 0.0, 256.0, 511.0)
-    det.offset_px = bad
+    det.lateral_offset_px = bad
     assert tuple(ctrl.compute(det)) == (0.0, 0.0)
     assert tuple(ctrl.compute(RowDetection.invalid())) == (0.0, 0.0)
     assert tuple(ctrl.compute(None)) == (0.0, 0.0)
@@ -46,7 +46,8 @@ def test_non_finite_rows_give_zero(bad):
 @given(theta=any_float, offset=any_float, valid=st.booleans())
 def test_any_input_gives_a_finite_bounded_twist(theta, offset, valid):
     p = PLawParams()
-    det = RowDetection(valid=valid, anchor_x=1.0, bottom_x=2.0, theta_rad=theta, offset_px=offset)
+    det = RowDetection(valid=valid, anchor_x=1.0, bottom_x=2.0, heading_error_rad=theta,
+                       lateral_offset_px=offset)
     v, omega = PaperPController(p).compute(det)
     assert math.isfinite(v) and math.isfinite(omega)
     assert abs(v) <= p.limits.max_v and abs(omega) <= p.limits.max_omega

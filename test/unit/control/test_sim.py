@@ -26,7 +26,7 @@ def controller(need_visp):
     return make
 
 
-@pytest.mark.parametrize("law", ["plaw", "ibvs"])
+@pytest.mark.parametrize("law", ["p", "ibvs"])
 def test_converges_from_every_start_without_oscillation(law, controller):
     ctrl = controller(law)
     cfg = sim.SimConfig(duration=15.0)
@@ -41,7 +41,7 @@ def test_converges_from_every_start_without_oscillation(law, controller):
         assert np.all(np.abs(tr.omega) <= 2.0) and np.all(np.isfinite(tr.omega))
 
 
-@pytest.mark.parametrize("law", ["plaw", "ibvs"])
+@pytest.mark.parametrize("law", ["p", "ibvs"])
 def test_random_starts_with_noise(law, controller):
     ctrl = controller(law)
     rng = np.random.default_rng(7)
@@ -62,7 +62,7 @@ def test_unstable_gain_sign_would_be_caught():
     assert sim.settling_time(tr) == math.inf
 
 
-@pytest.mark.parametrize("law", ["plaw", "ibvs"])
+@pytest.mark.parametrize("law", ["p", "ibvs"])
 def test_row_end_exit_and_halt(law, controller):
     ctrl = controller(law)
     cfg = sim.SimConfig(row_length=6.0, duration=40.0)
@@ -92,7 +92,7 @@ def test_row_end_exit_and_halt(law, controller):
     np.testing.assert_allclose(tr.omega[ex], expected, atol=1e-12)
 
 
-@pytest.mark.parametrize("law", ["plaw", "ibvs"])
+@pytest.mark.parametrize("law", ["p", "ibvs"])
 def test_averaged_exit_command_beats_the_last_command_under_noise(law, controller):
     """The default omega_EOR (mean over 1 s) leaves the row straighter than the paper's last command."""
     ctrl = controller(law)
@@ -109,3 +109,11 @@ def test_averaged_exit_command_beats_the_last_command_under_noise(law, controlle
         finals[window] = float(np.mean(errs))
     assert finals[1.0] < finals[0.0]
     assert finals[1.0] < 0.5
+
+
+def test_law_names_are_one_set_with_the_older_plaw_accepted():
+    from croprow_ros1.control import law_name
+
+    assert [law_name(x) for x in ("ibvs", "p", "plaw")] == ["ibvs", "p", "p"]
+    with pytest.raises(ValueError, match="law must be one of"):
+        law_name("pid")

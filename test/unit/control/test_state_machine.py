@@ -478,7 +478,7 @@ floats = st.floats(allow_nan=True, allow_infinity=True)
 detections = st.one_of(
     st.none(),
     st.builds(RowDetection, valid=st.booleans(), anchor_x=floats, anchor_y=floats,
-              bottom_x=floats, bottom_y=floats, theta_rad=floats, offset_px=floats,
+              bottom_x=floats, bottom_y=floats, heading_error_rad=floats, lateral_offset_px=floats,
               shifts=st.integers(0, 3), eor_detected=st.booleans(), eor_filtered=floats,
               confidence=floats))
 

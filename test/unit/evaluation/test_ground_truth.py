@@ -38,7 +38,7 @@ def test_synthetic_converging_rows_merge_at_top():
     gt = central_row_from_label(lab)
     assert len(gt.lines) == 5
     assert gt.bottom_x == pytest.approx(280, abs=1.5)
-    assert gt.theta_deg == pytest.approx(math.degrees(math.atan2(280 - 256, 511)), abs=0.3)
+    assert gt.heading_error_deg == pytest.approx(math.degrees(math.atan2(280 - 256, 511)), abs=0.3)
     assert sorted(round(ln.bottom_x) for ln in gt.lines) == pytest.approx(bottoms, abs=3)
 
 
@@ -47,7 +47,7 @@ def test_synthetic_sign_convention_and_3_channel_256_input():
     lab = _label([((300, 0), (200, 511))], size=512, width=8)
     small = cv2.resize(lab, (256, 256), interpolation=cv2.INTER_AREA)
     gt = central_row_from_label(np.dstack([small] * 3))
-    assert gt.theta_deg == pytest.approx(math.degrees(math.atan2(-100, 511)), abs=0.5)
+    assert gt.heading_error_deg == pytest.approx(math.degrees(math.atan2(-100, 511)), abs=0.5)
     assert gt.bottom_x == pytest.approx(200, abs=2)
     assert gt.top_x == pytest.approx(300, abs=2)
 
@@ -58,7 +58,7 @@ def test_synthetic_rotated_crop_parallel_rows():
     gt = central_row_from_label(lab)
     assert len(gt.lines) == 3
     assert gt.bottom_x == pytest.approx(400, abs=3)
-    assert gt.theta_deg == pytest.approx(math.degrees(math.atan2(400, 411)), abs=0.5)
+    assert gt.heading_error_deg == pytest.approx(math.degrees(math.atan2(400, 411)), abs=0.5)
 
 
 def test_synthetic_kinked_row_is_one_line():
@@ -100,7 +100,7 @@ def test_binarize_variants():
 def test_fixture_labels(stem):
     gt = central_row_from_label(load_label(FIX / "label" / f"{stem}.jpg"))
     theta, bx = EXPECTED[stem]
-    assert gt.theta_deg == pytest.approx(theta, abs=0.5)
+    assert gt.heading_error_deg == pytest.approx(theta, abs=0.5)
     assert gt.bottom_x == pytest.approx(bx, abs=3.0)
     assert len(gt.lines) >= 3
     # the chosen row is the one nearest the image centre at the bottom

@@ -13,7 +13,7 @@ nan = math.nan
 
 
 def test_row_errors_valid_and_invalid():
-    gt = SimpleNamespace(theta_deg=2.0, bottom_x=260.0)
+    gt = SimpleNamespace(heading_error_deg=2.0, bottom_x=260.0)
     det = RowDetection.from_points(250.0, 0.0, 250.0, 511.0)  # vertical, bottom x 250
     dth, dp = row_errors(det, gt)
     assert dth == pytest.approx(2.0)
@@ -28,7 +28,7 @@ def test_row_errors_valid_and_invalid():
 def test_row_errors_sign_convention():
     # bottom end right of top end: positive theta; errors are absolute
     det = RowDetection.from_points(200.0, 0.0, 711.0, 511.0)  # 45 deg
-    gt = SimpleNamespace(theta_deg=-45.0, bottom_x=711.0)
+    gt = SimpleNamespace(heading_error_deg=-45.0, bottom_x=711.0)
     dth, dp = row_errors(det, gt)
     assert dth == pytest.approx(90.0)
     assert dp == pytest.approx(0.0)
@@ -82,11 +82,11 @@ def test_summarize_no_failures_and_degenerate():
 
 
 def test_row_errors_never_score_a_row_not_marked_valid():
-    gt = SimpleNamespace(theta_deg=0.0, bottom_x=256.0)
+    gt = SimpleNamespace(heading_error_deg=0.0, bottom_x=256.0)
     det = RowDetection.from_points(256.0, 0.0, 256.0, 511.0)  # a perfect line ...
     det.valid = False                                          # ... that the detector refused
     assert all(math.isnan(v) for v in row_errors(det, gt))
-    no_flag = SimpleNamespace(theta_deg=0.0, bottom_x=256.0)   # a detection without a valid flag
+    no_flag = SimpleNamespace(heading_error_deg=0.0, bottom_x=256.0)   # a detection without a valid flag
     assert all(math.isnan(v) for v in row_errors(no_flag, gt))
 
 

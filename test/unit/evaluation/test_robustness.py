@@ -46,7 +46,7 @@ def test_geometric_shifts_move_the_ground_truth(crdld_dir):
     gt = central_row_from_label(lab)
     _, lab2 = apply_shift("camera_roll", 3, bgr, lab, np.random.default_rng(0))
     gt2 = central_row_from_label(lab2)
-    assert abs(gt2.theta_deg - gt.theta_deg) > 3.0
+    assert abs(gt2.heading_error_deg - gt.heading_error_deg) > 3.0
 
 
 def test_subsample():

@@ -5,6 +5,7 @@ import math
 import croprow_visp_servo  # noqa: F401  (required: CROPROW_REQUIRE_VISP; the IBVS law needs it)
 import pytest
 
+from croprow_ros1.control import PaperPController
 from croprow_ros1.control.params import d435i_k
 from croprow_ros1.nodes.controller import LAWS, ControllerParams, RowController, twist_to_msg
 from croprow_ros1.nodes.ros_image import detection_to_msg, msg_to_detection
@@ -22,8 +23,8 @@ def test_node_parameters_build_the_library_parameters():
                          ibvs_y_ref=400.0, camera_height=1.2, camera_tilt_deg=30.0,
                          camera_forward=0.1)
     limits = RobotLimits(max_v=0.6, max_omega=1.5)
-    assert p.law_params('plaw') == PLawParams(v=0.3, alpha=-2.0, w_theta=0.5, w_offset=0.01,
-                                               limits=limits)
+    assert p.law_params('p') == PLawParams(v=0.3, alpha=-2.0, w_theta=0.5, w_offset=0.01,
+                                           limits=limits)
     ibvs = p.law_params('ibvs')
     assert ibvs.mounting.tilt == pytest.approx(math.radians(30.0))
     mounting = CameraMounting(height=1.2, tilt=ibvs.mounting.tilt, forward=0.1)
@@ -31,8 +32,13 @@ def test_node_parameters_build_the_library_parameters():
                               mounting=mounting, limits=limits)
 
 
+def test_plaw_the_older_name_of_the_p_law_is_read_as_p():
+    assert ControllerParams.from_dict({'law': 'plaw'}).law == 'p'
+    assert isinstance(RowController(ControllerParams(law='plaw')).controller, PaperPController)
+
+
 @pytest.mark.parametrize('values, match', [
-    ({'law': 'p'}, '~law must be one of'),
+    ({'law': 'pid'}, '~law must be one of'),
     ({'v': 1.5}, '~v must be finite and in'),
     ({'v': 0.8, 'max_v': 0.5}, r'~v must be finite and in \[0, 0.5\]'),  # cross-field
     ({'v': 'fast'}, '~v must be a number'),
@@ -56,7 +62,7 @@ def test_bad_parameters_fail_fast(values, match):
 
 
 def test_p_law_steers_towards_the_row():
-    core = RowController(ControllerParams(law='plaw'))
+    core = RowController(ControllerParams(law='p'))
     twist = core.compute(ROW_RIGHT)
     assert twist.v == 0.5 and twist.omega < 0  # row to the right: turn right (REP-103)
     left = core.compute(RowDetection.from_points(232.0, 0.0, 182.0, 511.0, confidence=0.6))
@@ -64,17 +70,17 @@ def test_p_law_steers_towards_the_row():
 
 
 def test_p_law_ignores_camera_info():
-    core = RowController(ControllerParams(law='plaw'))
+    core = RowController(ControllerParams(law='p'))
     assert core.compute(ROW_RIGHT) is not None  # no camera_info needed
     assert core.set_camera_info(D435I_K, 640, 480) and core.camera.fx == pytest.approx(488.0)
 
 
 def test_invalid_rows_publish_nothing_or_zero():
     det = RowDetection.invalid()
-    assert RowController(ControllerParams(law='plaw')).compute(det) is None
-    zero = RowController(ControllerParams(law='plaw', publish_on_invalid=True)).compute(det)
+    assert RowController(ControllerParams(law='p')).compute(det) is None
+    zero = RowController(ControllerParams(law='p', publish_on_invalid=True)).compute(det)
     assert tuple(zero) == (0.0, 0.0)
-    assert RowController(ControllerParams(law='plaw')).compute(None) is None
+    assert RowController(ControllerParams(law='p')).compute(None) is None
 
 
 def test_nan_fields_never_reach_the_twist():
@@ -133,10 +139,10 @@ def test_implausible_camera_info_does_not_flip_the_steering():
 
 
 def test_omega_is_clamped_to_the_limits():
-    core = RowController(ControllerParams(law='plaw', p_alpha=-100.0, max_omega=0.5))
+    core = RowController(ControllerParams(law='p', p_alpha=-100.0, max_omega=0.5))
     assert core.compute(ROW_RIGHT).omega == pytest.approx(-0.5)
 
 
 def test_twist_to_msg():
-    msg = twist_to_msg(RowController(ControllerParams(law='plaw')).compute(ROW_RIGHT))
+    msg = twist_to_msg(RowController(ControllerParams(law='p')).compute(ROW_RIGHT))
     assert msg.linear.x == 0.5 and msg.angular.z < 0 and msg.linear.y == 0 and msg.angular.x == 0

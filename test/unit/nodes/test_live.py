@@ -54,9 +54,9 @@ def test_summary_values_are_formatted_and_missing_ones_marked():
 
 
 def test_apply_changes_accepts_valid_and_rejects_invalid_values():
-    p = ControllerParams(law='plaw')
+    p = ControllerParams(law='p')
     new, err = _live.apply_changes(p, {'v': 0.3, 'groups': {}, 'p_alpha': -2.0})
-    assert err is None and (new.v, new.p_alpha) == (0.3, -2.0) and new.law == 'plaw'
+    assert err is None and (new.v, new.p_alpha) == (0.3, -2.0) and new.law == 'p'
     same, err = _live.apply_changes(new, {'v': 0.9, 'max_v': 0.5})
     assert same is new and isinstance(err, ParamError) and err.name == '~v'
     unchanged, err = _live.apply_changes(new, {'v': 0.3})
@@ -74,9 +74,9 @@ def test_every_tunable_default_is_inside_its_reconfigure_bounds(node):
 
 
 def test_controller_set_params_changes_the_law_live():
-    core = RowController(ControllerParams(law='plaw'))
+    core = RowController(ControllerParams(law='p'))
     before = core.compute(ROW_RIGHT)
-    core.set_params(ControllerParams(law='plaw', v=0.3, p_alpha=-3.2))
+    core.set_params(ControllerParams(law='p', v=0.3, p_alpha=-3.2))
     after = core.compute(ROW_RIGHT)
     assert after.v == pytest.approx(0.3) and after.omega == pytest.approx(2 * before.omega)
 

@@ -61,12 +61,13 @@ def images(draw):
 def _check_row(det):
     assert isinstance(det, RowDetection)
     if det.valid:
-        for name in ('anchor_x', 'anchor_y', 'bottom_x', 'bottom_y', 'theta_rad', 'offset_px'):
+        for name in ('anchor_x', 'anchor_y', 'bottom_x', 'bottom_y', 'heading_error_rad',
+                     'lateral_offset_px'):
             v = getattr(det, name)
             assert math.isfinite(v), (name, det)
         # a refitted line may cut the top edge a little outside the image, never far
         assert -512.0 <= det.anchor_x <= 1024.0 and -512.0 <= det.bottom_x <= 1024.0
-        assert abs(det.theta_rad) <= math.pi / 2
+        assert abs(det.heading_error_rad) <= math.pi / 2
         assert det.shifts in (0, 1, 2, 3)
     assert math.isfinite(det.confidence) and 0.0 <= det.confidence <= 1.0
 
@@ -91,7 +92,7 @@ def test_row_detector_core_on_fuzzed_images(detectors, msg, mode, overlay):
 floats = st.floats(allow_nan=True, allow_infinity=True)
 rows = st.builds(
     RowDetection, valid=st.booleans(), anchor_x=floats, anchor_y=floats, bottom_x=floats,
-    bottom_y=floats, theta_rad=floats, offset_px=floats, shifts=st.integers(0, 3),
+    bottom_y=floats, heading_error_rad=floats, lateral_offset_px=floats, shifts=st.integers(0, 3),
     eor_detected=st.booleans(), eor_filtered=floats, confidence=floats)
 
 
@@ -114,11 +115,11 @@ any_row = st.one_of(plausible, plausible, plausible, rows)
 @pytest.fixture(scope='module')
 def controllers():
     return {law: RowController(ControllerParams(law=law, wait_for_camera_info=False))
-            for law in ('plaw', 'ibvs')}
+            for law in ('p', 'ibvs')}
 
 
 @FUZZ
-@given(det=st.one_of(st.none(), any_row), law=st.sampled_from(['plaw', 'ibvs']),
+@given(det=st.one_of(st.none(), any_row), law=st.sampled_from(['p', 'ibvs']),
        k=st.one_of(st.none(), st.lists(floats, min_size=9, max_size=9)),
        size=st.tuples(st.integers(-2, 5000), st.integers(-2, 5000)))
 def test_controller_core_on_fuzzed_rows_and_camera_infos(controllers, det, law, k, size):

@@ -185,8 +185,8 @@ def test_detection_to_msg_maps_every_field():
     assert m.valid and m.shifts == 1 and m.eor_detected
     assert (m.width, m.height) == (512, 512)
     assert m.anchor_x == pytest.approx(250.0) and m.bottom_y == pytest.approx(511.0)
-    assert m.heading_error_rad == pytest.approx(det.theta_rad, rel=1e-6)
-    assert m.heading_error_deg == pytest.approx(det.theta_deg, rel=1e-6)
+    assert m.heading_error_rad == pytest.approx(det.heading_error_rad, rel=1e-6)
+    assert m.heading_error_deg == pytest.approx(det.heading_error_deg, rel=1e-6)
     assert m.lateral_offset_px == pytest.approx(44.0)
     assert m.lateral_offset_norm == pytest.approx(44.0 / 256.0, rel=1e-6)
     assert (m.eor_raw, m.eor_filtered) == (pytest.approx(120.0), pytest.approx(118.5))
@@ -280,7 +280,7 @@ def test_detection_to_msg_flags_bounds_and_infinities():
     _crop_row_msgs()
     det = RowDetection.from_points(250.0, 0.0, 300.0, 511.0, confidence=0.9)
     det.tracked, det.raw_valid, det.raw_anchor_x, det.raw_bottom_x = True, True, 251.0, 301.0
-    det.offset_px = math.inf                 # non-finite fields go out as nan, never inf
+    det.lateral_offset_px = math.inf                 # non-finite fields go out as nan, never inf
     m = detection_to_msg(det)
     assert math.isnan(m.lateral_offset_px) and m.tracked and m.raw_valid
     back = msg_to_detection(m)

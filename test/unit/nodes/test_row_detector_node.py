@@ -59,7 +59,7 @@ def test_exg_on_fixture_image():
     bgr = cv2.imread(str(FIXTURES / 'image' / '0.jpg'))
     det, overlay = RowDetector(RowDetectorParams()).process(numpy_to_image(bgr, 'bgr8'))
     assert det.valid and (det.width, det.height) == (512, 512)
-    assert math.isfinite(det.theta_rad) and math.isfinite(det.offset_px)
+    assert math.isfinite(det.heading_error_rad) and math.isfinite(det.lateral_offset_px)
     assert overlay.shape == bgr.shape and overlay.dtype == np.uint8
     assert not np.array_equal(overlay, bgr)  # something was drawn
 
@@ -70,14 +70,15 @@ def test_exg_accepts_rgb8():
     a, _ = core.process(numpy_to_image(bgr, 'bgr8'), want_overlay=False)
     b, _ = RowDetector(RowDetectorParams()).process(
         numpy_to_image(np.ascontiguousarray(bgr[:, :, ::-1]), 'rgb8'), want_overlay=False)
-    assert a.theta_rad == pytest.approx(b.theta_rad) and a.offset_px == pytest.approx(b.offset_px)
+    assert a.heading_error_rad == pytest.approx(b.heading_error_rad)
+    assert a.lateral_offset_px == pytest.approx(b.lateral_offset_px)
 
 
 def test_mask_detector_on_label():
     label = cv2.imread(str(FIXTURES / 'label' / '0.jpg'), cv2.IMREAD_GRAYSCALE)
     det, overlay = RowDetector(RowDetectorParams(detector='mask')).process(
         numpy_to_image(label, 'mono8'))
-    assert det.valid and abs(det.theta_deg) < 20
+    assert det.valid and abs(det.heading_error_deg) < 20
     assert overlay.shape == (512, 512, 3) and overlay.any()
 
 
@@ -106,8 +107,8 @@ def test_unet_detector_is_the_library_perception_on_the_shipped_model():
         det, overlay = core.process(numpy_to_image(bgr, 'bgr8'))
         _, ref = library.process(bgr)  # the same stateful path: EOR filter and row tracking
         assert det.valid and ref.valid, path.name
-        assert (det.theta_rad, det.bottom_x, det.anchor_x) == pytest.approx(
-            (ref.theta_rad, ref.bottom_x, ref.anchor_x), abs=1e-9), path.name
+        assert (det.heading_error_rad, det.bottom_x, det.anchor_x) == pytest.approx(
+            (ref.heading_error_rad, ref.bottom_x, ref.anchor_x), abs=1e-9), path.name
         assert overlay.shape == (512, 512, 3) and overlay.dtype == np.uint8
         assert det.eor_detected is False and det.shifts == 0  # mid-row frames
 

@@ -41,7 +41,7 @@ def test_true_row_msg():
 
     from croprow_ros1.evaluation.ground_truth import GroundTruthRow
 
-    gt = GroundTruthRow(theta_deg=0.0, bottom_x=256.0, top_x=256.0, a=0.0, b=256.0,
+    gt = GroundTruthRow(heading_error_deg=0.0, bottom_x=256.0, top_x=256.0, a=0.0, b=256.0,
                         central_index=0)
     msg = true_row_msg(gt, Header())
     assert msg.valid and msg.bottom_x == pytest.approx(256.0)

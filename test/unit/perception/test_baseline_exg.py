@@ -46,7 +46,7 @@ def test_synthetic_green_rows():
     det = detect_exg(img)
     assert det.valid
     assert det.bottom_x == pytest.approx(256, abs=6)
-    assert abs(det.theta_deg) < 3.0
+    assert abs(det.heading_error_deg) < 3.0
     centres = plant_centres(exg_mask(img))
     assert len(centres) >= 3 * 15
 

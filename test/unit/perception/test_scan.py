@@ -25,8 +25,8 @@ def test_scan_recovers_central_row(bottom_c, tilt, spacing, vp_y):
     det = triangle_scan(m)
     true_theta = math.degrees(math.atan2(tilt, H - 1))
     assert det.valid and det.shifts == 0
-    assert abs(det.theta_deg - true_theta) <= 1.0
-    assert abs(det.offset_px - (bottom_c - H / 2)) <= 2.0
+    assert abs(det.heading_error_deg - true_theta) <= 1.0
+    assert abs(det.lateral_offset_px - (bottom_c - H / 2)) <= 2.0
     assert det.bottom_y == H - 1 and det.anchor_y == 0
     assert 0.0 < det.confidence <= 1.0
 
@@ -71,9 +71,9 @@ def test_refine_is_closer_on_tilted_rows():
     plain = triangle_scan(m)
     refined = triangle_scan(m, ScanParams(refine_px=6))
     # the paper's scan is off by the anchor's column quantisation (0.34 deg here) ...
-    assert abs(plain.theta_deg - truth) > 0.2
+    assert abs(plain.heading_error_deg - truth) > 0.2
     # ... the refit to the mask pixels recovers the drawn row (top x 270, bottom x 300)
-    assert abs(refined.theta_deg - truth) < 0.05
+    assert abs(refined.heading_error_deg - truth) < 0.05
     assert abs(refined.anchor_x - 270) < 0.2 and abs(refined.bottom_x - 300) < 0.2
 
 
@@ -81,14 +81,14 @@ def test_probability_and_binary_masks_agree():
     m = draw_rows(240, 236, 180, -200)
     blurred = cv2.GaussianBlur(m.astype(np.float32), (0, 0), 2.0)
     a, b = triangle_scan(m), triangle_scan(blurred / blurred.max())
-    assert abs(a.bottom_x - b.bottom_x) <= 2 and abs(a.theta_deg - b.theta_deg) <= 0.5
+    assert abs(a.bottom_x - b.bottom_x) <= 2 and abs(a.heading_error_deg - b.heading_error_deg) <= 0.5
 
 
 def test_resizes_any_mask_size():
     m = draw_rows(256, 256, 190, -250)
     small = cv2.resize(m * 255, (256, 256), interpolation=cv2.INTER_NEAREST)
     det = triangle_scan(small)
-    assert det.valid and abs(det.offset_px) <= 3 and (det.width, det.height) == (512, 512)
+    assert det.valid and abs(det.lateral_offset_px) <= 3 and (det.width, det.height) == (512, 512)
 
 
 @pytest.mark.parametrize("mask", [np.zeros((512, 512)), np.ones((512, 512)),
@@ -97,7 +97,7 @@ def test_resizes_any_mask_size():
 def test_degenerate_masks_give_invalid_rows(mask):
     det = triangle_scan(mask)
     assert not det.valid
-    assert math.isnan(det.theta_rad) and math.isnan(det.offset_px)
+    assert math.isnan(det.heading_error_rad) and math.isnan(det.lateral_offset_px)
 
 
 def test_nan_and_inf_pixels_are_ignored():
@@ -105,7 +105,7 @@ def test_nan_and_inf_pixels_are_ignored():
     m[100:110, :] = np.nan
     m[300:302, :50] = -np.inf
     det = triangle_scan(m)
-    assert det.valid and abs(det.offset_px) <= 2
+    assert det.valid and abs(det.lateral_offset_px) <= 2
     assert np.isfinite(prepare_mask(m)).all()
 
 

@@ -45,11 +45,11 @@ def test_row_seen_at_a_large_heading_is_found(world, unet, lateral, heading_deg)
     for m in (mask, label):
         det = triangle_scan(m, scan)
         assert det.valid and det.shifts == 0 and det.confidence > 0.5
-        assert abs(det.theta_deg - gt.theta_deg) < 2.0
+        assert abs(det.heading_error_deg - gt.heading_error_deg) < 2.0
         assert abs(det.bottom_x - gt.bottom_x) < 12.0
         paper = triangle_scan(m, dataclasses.replace(scan, wide_search=False))
         assert not (paper.valid and abs(paper.bottom_x - gt.bottom_x) < 12.0
-                    and abs(paper.theta_deg - gt.theta_deg) < 2.0)
+                    and abs(paper.heading_error_deg - gt.heading_error_deg) < 2.0)
 
 
 @pytest.mark.parametrize("along", [4.6, 4.8, 5.2])
@@ -103,7 +103,7 @@ def test_anchor_by_row_pixels_near_the_row_end(unet):
     mask, gt = unet.segmenter(ren.render(pose)), ren.true_row(pose)
     det = triangle_scan(mask, unet.config.scan)
     assert det.valid and det.shifts == 2
-    assert abs(det.bottom_x - gt.bottom_x) < 8 and abs(det.theta_deg - gt.theta_deg) < 1.5
+    assert abs(det.bottom_x - gt.bottom_x) < 8 and abs(det.heading_error_deg - gt.heading_error_deg) < 1.5
 
 
 def test_row_at_a_large_heading_beats_a_shifted_band_row(unet):
@@ -121,4 +121,4 @@ def test_row_at_a_large_heading_beats_a_shifted_band_row(unet):
     assert paper.valid and paper.shifts >= 1 and abs(paper.bottom_x - 256) < abs(gt.bottom_x - 256)
     det = triangle_scan(mask, scan)
     assert det.valid and det.shifts == 0 and det.confidence > 0.5
-    assert abs(det.theta_deg - gt.theta_deg) < 2.0 and abs(det.bottom_x - gt.bottom_x) < 12.0
+    assert abs(det.heading_error_deg - gt.heading_error_deg) < 2.0 and abs(det.bottom_x - gt.bottom_x) < 12.0

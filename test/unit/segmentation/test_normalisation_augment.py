@@ -83,7 +83,7 @@ def test_camera_homography_identity_and_label_row_moves(crdld_dir):
     gt = central_row_from_label(lab)
     rolled = warp_camera(lab.astype(np.float32), camera_homography(512, roll_deg=6.0)) > 0.5
     gt_r = central_row_from_label(rolled.astype(np.uint8))
-    assert abs(gt_r.theta_deg - gt.theta_deg) > 2.0  # the row turned with the camera
+    assert abs(gt_r.heading_error_deg - gt.heading_error_deg) > 2.0  # the row turned with the camera
 
 
 def test_row_end_clears_the_label_and_the_crop_above_the_cut(crdld_dir):

@@ -36,7 +36,7 @@ def test_image_shape_and_plants_visible(default):
 def test_truth_on_the_row_is_the_image_centre_line(default):
     gt = default.true_row((0.5, 0.0, 0.0))
     assert gt is not None
-    assert abs(gt.theta_deg) < 0.2
+    assert abs(gt.heading_error_deg) < 0.2
     assert abs(gt.bottom_x - 255.5) < 1.0
 
 
@@ -45,7 +45,7 @@ def test_truth_follows_offset_and_heading(default):
     # robot turned left: the row appears on the right, its far end further right
     right = default.true_row((0.5, -0.1, 0.0))
     turned = default.true_row((0.5, 0.0, math.radians(5)))
-    assert right.bottom_x < 255.5 - 20 and right.theta_deg < -1.0
+    assert right.bottom_x < 255.5 - 20 and right.heading_error_deg < -1.0
     assert turned.bottom_x > 255.5 + 20 and turned.top_x > turned.bottom_x
 
 
@@ -53,7 +53,7 @@ def test_truth_matches_the_label_through_the_crdld_code(default):
     for pose in [(0.5, 0.0, 0.0), (1.0, 0.06, math.radians(6)), (0.2, -0.1, math.radians(-9))]:
         mine = default.true_row(pose)
         lab = central_row_from_label(default.label(pose))
-        assert abs(mine.theta_deg - lab.theta_deg) < 1.0
+        assert abs(mine.heading_error_deg - lab.heading_error_deg) < 1.0
         assert abs(mine.bottom_x - lab.bottom_x) < 3.0
 
 
@@ -96,4 +96,4 @@ def test_curved_row_frame_round_trip():
     # a curved row seen from a straight-heading robot: the truth turns with the row
     r = Renderer(f, Camera(Scenario().camera))
     gt = r.true_row(f.start_pose(0.0, 0.0, 1.0))
-    assert gt.theta_deg > 1.0 and gt.top_x < gt.bottom_x  # bends left: the far end lies left
+    assert gt.heading_error_deg > 1.0 and gt.top_x < gt.bottom_x  # bends left: the far end lies left
