@@ -88,7 +88,7 @@ assert sum(int(r['valid']) for r in a) >= 6, 'fewer than 6 of 8 rows under 3.8'
 for x, y in zip(a, b):
     assert x['valid'] == y['valid'], (x, y)
     if x['valid'] == '1':
-        assert abs(float(x['theta_deg']) - float(y['theta_deg'])) < 1.0, (x, y)
+        assert abs(float(x['heading_error_deg']) - float(y['heading_error_deg'])) < 1.0, (x, y)
         assert abs(float(x['bottom_x']) - float(y['bottom_x'])) < 4.0, (x, y)
 print('croprow detect: Python 3.8 and 3.11 agree on', len(a), 'images')
 PY
