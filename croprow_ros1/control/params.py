@@ -241,11 +241,11 @@ class ExitParams:
                                 lo=0.0, hi=20.0, lo_open=True, tunable=True)
     hold_max_omega: float = param(0.5, "line/hold exit: |omega| limit", "rad/s", lo=0.0,
                                   hi=HUSKY_MAX_OMEGA, lo_open=True)
-    line_distance: float = param(3.0, "line exit: the row line is fitted to the good rows seen "
-                                      "within this distance (odometry) before the exit's start "
-                                      "(the last metres before a row's end are the least "
-                                      "accurate: the end in view)", "m", lo=0.2, hi=50.0,
-                                 tunable=True)
+    line_distance: float = param(5.0, "line exit: the row line is fitted to the good rows seen "
+                                      "within this distance (odometry) before the exit's start: "
+                                      "as much of the row as odometry drift allows (the last "
+                                      "metres before a row's end, its end in view, are the "
+                                      "least accurate)", "m", lo=0.2, hi=50.0, tunable=True)
     line_segment: float = param(0.5, "line exit: each row's ground segment runs this far beyond "
                                      "its bottom point P_r (the nearest, most accurate part; "
                                      "never beyond the row's measured end)", "m", lo=0.05,

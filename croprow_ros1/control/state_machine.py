@@ -56,8 +56,12 @@ is the fraction of good rows among the CropRows that arrived in the last ``good_
 - any       -> WAITING    on ``reset()`` (for the next row) or when the clock jumps back
 
 Outputs: zero twist in WAITING, HALTED and SAFE_STOP; in FOLLOWING the latest follow twist scaled
-by the share (1 at ``full_share``, 0 at ``stop_share``: same path, slower); omega_EOR
-exp(-lambda t) at the follow speed in EXITING. Every output is finite and clamped to the limits.
+by the share (1 at ``full_share``, 0 at ``stop_share``: same path, slower); in EXITING at the
+follow speed the row line fitted at the exit's start tracked on odometry (``exit.mode`` line:
+the good rows of the last ``exit.line_distance`` put on the ground with the camera geometry and
+placed by odometry; a doubtful line falls back to the hold), the heading held on odometry (hold)
+or omega_EOR exp(-lambda t) (decay, and whenever no fresh odometry is there). Every output is
+finite and clamped to the limits.
 Call ``command(now)`` at ``rate_hz``.
 """
 

@@ -41,6 +41,33 @@ def _settle(curve: np.ndarray) -> int:
     return 0 if bad.size == 0 else int(bad[-1] + 1)
 
 
+def write_frames_csv(results, scenario: Scenario, path: Path) -> None:
+    """One line per frame of every trial: where the robot is (distance to the row's end, true
+    lateral offset and heading), the state, the detection's errors against the true central row
+    and its eps (the run's bounds and the fixed ones; empty where the frame has no true row)."""
+    import csv
+
+    from ..evaluation.metric import P_MAX_FIXED, THETA_MAX_FIXED
+
+    tmax, pmax = run_bounds(results)
+    L = scenario.field.row_length
+    with open(path, "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(["trial", "frame", "t", "s_m", "to_end_m", "state", "valid", "has_truth",
+                    "dtheta_deg", "dp_px", "eps", "eps_fixed", "lateral_cm", "heading_deg",
+                    "row"])
+        for i, tr in enumerate(results):
+            for k, f in enumerate(tr.frames):
+                th, dp = np.array([f.dtheta]), np.array([f.dp])
+                e = float(frame_eps(th, dp, tmax, pmax)[0]) if f.has_truth else math.nan
+                ef = (float(frame_eps(th, dp, THETA_MAX_FIXED, P_MAX_FIXED)[0]) if f.has_truth
+                      else math.nan)
+                w.writerow([i, k, f"{f.t:.3f}", f"{f.s:.3f}", f"{L - f.s:.3f}", f.state,
+                            int(f.valid), int(f.has_truth), f"{f.dtheta:.3f}", f"{f.dp:.2f}",
+                            f"{e:.4f}", f"{ef:.4f}", f"{100 * f.lateral:.2f}",
+                            f"{math.degrees(f.heading):.3f}", f.row])
+
+
 def save_frames(result, out: Path, every: int = 10) -> int:
     """Overlay PNGs (camera frame, mask, detected row, true row, state) of one trial."""
     import cv2
@@ -108,6 +135,7 @@ def servo(scenario: Scenario, trials: int, seed: int, perception: str = "unet",
         out.mkdir(parents=True, exist_ok=True)
         (out / "summary.json").write_text(json.dumps(summary, indent=1))
         _plot_servo(curves, results, summary, out / "servo.png")
+        write_frames_csv(results, scenario, out / "frames.csv")
         if frames:
             save_frames(results[0], out / "frames")
     return summary
@@ -157,6 +185,7 @@ def exit_experiment(scenario: Scenario, trials: int, seed: int, perception: str 
         out.mkdir(parents=True, exist_ok=True)
         (out / "summary.json").write_text(json.dumps(summary, indent=1))
         _plot_exit(done, summary, scenario, out / "exit.png")
+        write_frames_csv(results, scenario, out / "frames.csv")
         if frames:
             save_frames(results[0], out / "frames")
     return summary

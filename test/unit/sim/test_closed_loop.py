@@ -60,6 +60,15 @@ def test_sim_eval_outputs(tmp_path):
     assert s["mean_final_eps_fixed"] > 0.95  # the oracle's errors are small in absolute terms
     assert (tmp_path / "servo" / "servo.png").stat().st_size > 10000
     assert summary_line(s).startswith("servo oracle+p 1 trials")
+    # per-frame record: one line per frame, the eps of the frames with a true row in [0, 1]
+    import csv
+
+    rows = list(csv.DictReader((tmp_path / "servo" / "frames.csv").open()))
+    assert len(rows) == s["frames"]
+    eps = [float(r["eps"]) for r in rows if r["has_truth"] == "1"]
+    assert eps and all(0.0 <= x <= 1.0 for x in eps)
+    assert float(rows[-1]["to_end_m"]) == pytest.approx(SHORT.field.row_length
+                                                        - float(rows[-1]["s_m"]), abs=2e-3)
     e = exit_experiment(SHORT, 1, 0, "oracle", "p", out=tmp_path / "exit")
     assert {"trials", "halted", "max_heading_deg", "mean_heading_deg", "max_displacement_cm",
             "mean_displacement_cm"} <= set(e)
