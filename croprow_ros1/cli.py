@@ -15,7 +15,15 @@ import math
 import sys
 from pathlib import Path
 
-from .control import LAWS, law_name
+#: the steering laws of croprow_ros1.control.LAWS (not imported here: numpy at startup)
+LAWS = ("ibvs", "p")
+
+
+def law_name(text: str) -> str:
+    """argparse type of --law: croprow_ros1.control.law_name ('plaw' is read as 'p')."""
+    from .control import law_name as canonical
+
+    return canonical(text)
 
 CSV_HEADER = ["image", "valid", "anchor_x", "anchor_y", "bottom_x", "bottom_y", "heading_error_deg",
               "lateral_offset_px", "shifts", "eor_raw", "confidence", "tracked", "raw_valid", "raw_bottom_x",

@@ -29,8 +29,20 @@ import tempfile
 import threading
 import time
 from pathlib import Path
+from xmlrpc.client import ServerProxy
 
+import cv2
 import numpy as np
+import rosgraph
+import rospy
+from geometry_msgs.msg import Twist
+from rosbags.rosbag1 import Reader, Writer
+from rosbags.typesys import Stores, get_typestore
+from sensor_msgs.msg import CameraInfo, CompressedImage, Image
+
+from croprow_ros1.msg import CropRow
+from croprow_ros1.nodes.ros_image import any_to_bgr8
+from croprow_ros1.paths import SOURCE_ROOT
 
 NODES = ('segmentation', 'row_detector', 'controller', 'row_state_machine')
 IMAGE_TOPIC = '/camera/color/image_raw'
@@ -49,10 +61,6 @@ def parse_size(text: str) -> tuple[int, int]:
 
 def field_frames(size: tuple[int, int] | None = None) -> list[np.ndarray]:
     """BGR field frames of the checkout's test/fixtures (CRDLD v1 val + v2 maize), resized."""
-    import cv2
-
-    from croprow_ros1.paths import SOURCE_ROOT
-
     frames = []
     for sub in ('crdld/image', 'maize'):
         for p in sorted((SOURCE_ROOT / 'test' / 'fixtures' / sub).glob('*.jpg')):
@@ -79,10 +87,6 @@ def write_bag(path: str | Path, frames: list[np.ndarray], rate: float = 15.0,
               start_ns: int = 1_700_000_000 * 10**9) -> int:
     """A ROS 1 bag (rosbags library) of ``frames`` at ``rate`` Hz with a CameraInfo per frame;
     compressed: sensor_msgs/CompressedImage JPEG on ``topic``/compressed. Returns the count."""
-    import cv2
-    from rosbags.rosbag1 import Writer
-    from rosbags.typesys import Stores, get_typestore
-
     ts = get_typestore(Stores.ROS1_NOETIC)
     T = ts.types
     Header, Time = T['std_msgs/msg/Header'], T['builtin_interfaces/msg/Time']
@@ -125,9 +129,6 @@ def write_bag(path: str | Path, frames: list[np.ndarray], rate: float = 15.0,
 def read_bag(path: str | Path):
     """(image messages as rospy sensor_msgs objects, camera_info or None, image topic) of a bag:
     the first sensor_msgs/Image or CompressedImage connection and the first CameraInfo."""
-    from rosbags.rosbag1 import Reader
-    from sensor_msgs.msg import CameraInfo, CompressedImage, Image
-
     classes = {'sensor_msgs/msg/Image': Image, 'sensor_msgs/msg/CompressedImage': CompressedImage}
     images, info, topic = [], None, None
     with Reader(path) as reader:
@@ -231,10 +232,6 @@ def run(bag: str | None = None, rate: float = 15.0, size: str = '640x480', secon
     is_comp = hasattr(images[0], 'format')
     topic = IMAGE_TOPIC + ('/compressed' if is_comp else '')
     if info is None:
-        from sensor_msgs.msg import CameraInfo
-
-        from croprow_ros1.nodes.ros_image import any_to_bgr8
-
         hh, ww = any_to_bgr8(images[0]).shape[:2]
         info = CameraInfo(width=ww, height=hh, K=camera_k(ww, hh))
     extra = ('segmentation_node:=false',) if in_process else ()
@@ -275,8 +272,6 @@ def stop(launch) -> None:
 def wait_for_pipeline(launch, topic: str, timeout: float = 60.0, in_process: bool = False):
     """Block until the master is up and the nodes subscribe (four, or three with the U-Net
     in row_detector); returns rosgraph.Master."""
-    import rosgraph
-
     deadline = time.monotonic() + timeout
     while not rosgraph.is_master_online():
         if launch.poll() is not None or time.monotonic() > deadline:
@@ -298,12 +293,6 @@ def wait_for_pipeline(launch, topic: str, timeout: float = 60.0, in_process: boo
 
 def _measure(launch, images, info, topic, rate, seconds, warmup, law, threads, bag, log,
              is_comp, in_process=False) -> dict:
-    import rospy
-    from geometry_msgs.msg import Twist
-    from sensor_msgs.msg import CameraInfo, CompressedImage, Image
-
-    from croprow_ros1.msg import CropRow
-
     master = wait_for_pipeline(launch, topic, in_process=in_process)
     nodes = NODES[1:] if in_process else NODES
     rospy.init_node('croprow_bench', anonymous=True, disable_signals=True)
@@ -338,8 +327,6 @@ def _measure(launch, images, info, topic, rate, seconds, warmup, law, threads, b
     pids = {}
     for name in nodes:
         uri = master.lookupNode('/' + name)
-        from xmlrpc.client import ServerProxy
-
         pids[name] = int(ServerProxy(uri).getPid('/croprow_bench')[2])
     time.sleep(1.0)  # connections
 
@@ -409,8 +396,6 @@ def _measure(launch, images, info, topic, rate, seconds, warmup, law, threads, b
     res['rss_mb']['total'] = round(sum(res['rss_mb'][n] for n in nodes), 1)
     res['cpu_percent']['total'] = round(sum(res['cpu_percent'][n] for n in nodes), 1)
     if images and hasattr(images[0], 'format'):
-        from croprow_ros1.nodes.ros_image import any_to_bgr8
-
         hh, ww = any_to_bgr8(images[0]).shape[:2]
         res['config']['size'] = f'{ww}x{hh}'
     rospy.signal_shutdown('bench done')

@@ -26,18 +26,21 @@ import threading
 import time
 from pathlib import Path
 
+import cv2
 import numpy as np
+import rospy
+from geometry_msgs.msg import Twist
+from sensor_msgs.msg import CameraInfo, CompressedImage, Image
 
+from croprow_ros1.msg import CropRow, RowState
 from croprow_ros1.nodes import bench_ros
+from croprow_ros1.nodes.ros_image import any_to_bgr8, image_to_numpy
+from croprow_ros1.paths import SOURCE_ROOT
 
 STATES = ('WAITING', 'FOLLOWING', 'EXITING', 'HALTED', 'SAFE_STOP')
 
 
 def v2_frames() -> list[np.ndarray]:
-    import cv2
-
-    from croprow_ros1.paths import SOURCE_ROOT
-
     files = sorted((SOURCE_ROOT / 'test' / 'fixtures' / 'crdld_v2').glob('*.jpg'),
                    key=lambda p: int(p.stem) if p.stem.isdigit() else 0)
     frames = [f for f in (cv2.imread(str(p), cv2.IMREAD_COLOR) for p in files) if f is not None]
@@ -49,14 +52,6 @@ def v2_frames() -> list[np.ndarray]:
 def run(out: str | Path, bag: str | None = None, rate: float = 10.0, loops: int = 1,
         repeat: int = 5,
         law: str = 'ibvs', rviz_png: str | None = None, log=print) -> dict:
-    import cv2
-    import rospy
-    from geometry_msgs.msg import Twist
-    from sensor_msgs.msg import CameraInfo, CompressedImage, Image
-
-    from croprow_ros1.msg import CropRow, RowState
-    from croprow_ros1.nodes.ros_image import image_to_numpy
-
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix='croprow_replay_'))
@@ -68,7 +63,6 @@ def run(out: str | Path, bag: str | None = None, rate: float = 10.0, loops: int 
     is_comp = hasattr(images[0], 'format')
     topic = bench_ros.IMAGE_TOPIC + ('/compressed' if is_comp else '')
     if info is None:
-        from croprow_ros1.nodes.ros_image import any_to_bgr8
 
         hh, ww = any_to_bgr8(images[0]).shape[:2]
         info = CameraInfo(width=ww, height=hh, K=bench_ros.camera_k(ww, hh))
@@ -136,7 +130,7 @@ def run(out: str | Path, bag: str | None = None, rate: float = 10.0, loops: int 
             xvfb.terminate()
             xvfb.wait(timeout=10)
         shutil.rmtree(tmp, ignore_errors=True)
-    return _write(out, sent, rec, t0, cv2, repeat)
+    return _write(out, sent, rec, t0, repeat)
 
 
 def read_xwd(data: bytes) -> np.ndarray:
@@ -156,7 +150,6 @@ def read_xwd(data: bytes) -> np.ndarray:
 
 
 def _screenshot(display: str, png: str, log) -> None:
-    import cv2
 
     xwd = subprocess.run(['xwd', '-root', '-silent', '-display', display], capture_output=True,
                          check=False)
@@ -184,8 +177,8 @@ def _cmd_after(cmds, t):
     return math.nan, math.nan
 
 
-def _write(out: Path, sent, rec, t0: float, cv2, repeat: int = 1) -> dict:
-    import matplotlib
+def _write(out: Path, sent, rec, t0: float, repeat: int = 1) -> dict:
+    import matplotlib  # lazy: plotting only here, and matplotlib.use('Agg') must run first
 
     matplotlib.use('Agg')
     import matplotlib.pyplot as plt

@@ -143,3 +143,10 @@ def test_detect_sequence_tracks_and_reports_flips(crdld_dir, tmp_path, capsys):
                  "--out", str(out), "--sequence", "--no-track"]) == 0
     header, rows = _rows(out)
     assert all(r[header.index("tracked")] == "0" for r in rows)
+
+
+def test_cli_law_choices_are_the_control_laws():
+    from croprow_ros1 import cli, control
+
+    assert cli.LAWS == control.LAWS
+    assert cli.law_name("plaw") == "p"
