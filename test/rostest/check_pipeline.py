@@ -13,35 +13,28 @@ image's golden row within these tolerances.
 """
 
 import math
-import os
 import sys
 import threading
 import unittest
 
 import rospy
 import rostest
+from bag_row_checks import BagRowChecks
 from croprow_ros1.msg import CropRow, RowState
 from geometry_msgs.msg import Twist
-from golden_check import golden_mismatches
 from sensor_msgs.msg import CompressedImage, Image
 from wall_wait import wait_until
 
 
-class PipelineBagTest(unittest.TestCase):
+class PipelineBagTest(BagRowChecks, unittest.TestCase):
     @classmethod
     def setUpClass(cls):
         rospy.init_node('check_pipeline')
         get = rospy.get_param
-        image_dir = cls.image_dir = get('~image_dir')
-        cls.golden, cls.golden_key = get('~golden'), get('~golden_key')
-        cls.tol_deg, cls.tol_px = float(get('~golden_tol_deg')), float(get('~golden_tol_px'))
-        cls.expected = len([f for f in os.listdir(image_dir)
-                            if f.lower().endswith(('.jpg', '.jpeg', '.png'))])
-        cls.min_valid_share = float(get('~min_valid_share', 0.75))
+        cls.read_bag_params(min_valid_share=0.75)
         cls.max_v, cls.max_omega = float(get('~max_v', 1.0)), float(get('~max_omega', 2.0))
         timeout = float(get('~timeout', 45.0))
         cls.lock = threading.Lock()
-        cls.image_stamps, cls.rows = [], []
         cls.events = []  # ('cmd', Twist) / ('state', RowState) in arrival order
         image_cls = CompressedImage if get('~compressed', False) else Image
         rospy.Subscriber(get('~image_topic', '/camera/color/image_raw'), image_cls, cls._on_image,
@@ -55,17 +48,6 @@ class PipelineBagTest(unittest.TestCase):
         wait_until(cls.lock, lambda: len(cls.image_stamps) >= cls.expected
                    and len(cls.rows) >= cls.expected and cls._stopped_after_rows() is not None,
                    timeout)
-
-    @classmethod
-    def _on_image(cls, msg):
-        with cls.lock:
-            cls.image_stamps.append(msg.header.stamp.to_nsec())
-
-    @classmethod
-    def _on_row(cls, msg):
-        with cls.lock:
-            cls.rows.append(msg)
-            cls.events.append(('row', msg))
 
     @classmethod
     def _on_cmd(cls, msg):
@@ -91,30 +73,6 @@ class PipelineBagTest(unittest.TestCase):
 
     def states(self):
         return [m for kind, m in self.events if kind == 'state']
-
-    def test_one_crop_row_per_image_with_its_stamp(self):
-        self.assertEqual(len(self.image_stamps), self.expected,
-                         'the bag did not deliver every fixture image')
-        self.assertEqual(len(self.rows), self.expected)
-        self.assertEqual(sorted(r.header.stamp.to_nsec() for r in self.rows),
-                         sorted(self.image_stamps))
-        for r in self.rows:
-            self.assertEqual((r.width, r.height), (512, 512))
-
-    def test_rows_are_the_golden_rows(self):
-        if not self.golden:
-            self.skipTest('no golden rows given (another model: golden:="")')
-        with self.lock:
-            bad = golden_mismatches(self.rows, self.image_stamps, self.image_dir, self.golden,
-                                    self.golden_key, self.tol_deg, self.tol_px)
-        self.assertFalse(bad, 'rows off their golden values:\n' + '\n'.join(bad))
-
-    def test_valid_share(self):
-        self.assertTrue(self.rows)
-        share = sum(r.valid for r in self.rows) / float(len(self.rows))
-        print(f'check_pipeline: {len(self.rows)} rows, valid share {share:.2f}', flush=True)
-        self.assertGreaterEqual(share, self.min_valid_share,
-                                f'only {share:.2f} of the detections are valid')
 
     def test_cmd_vel_finite_and_within_husky_limits(self):
         cmds = [m for kind, m in self.events if kind == 'cmd']
