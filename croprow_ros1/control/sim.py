@@ -26,6 +26,7 @@ from ..perception.detection import RowDetection
 from ..perception.eor import EndOfRowFilter
 from . import law_name
 from .geometry import camera_points, project, row_line_pixels
+from .kinematics import arc_step
 from .params import CameraIntrinsics, CameraMounting, IbvsParams, PLawParams, StateMachineParams
 from .plaw import PaperPController
 from .state_machine import RowState, RowStateMachine
@@ -88,15 +89,6 @@ def synth_detection(pose, cfg: SimConfig, rng: np.random.Generator | None = None
     return det
 
 
-def _integrate(pose, v: float, omega: float, dt: float):
-    x, y, yaw = pose
-    if abs(omega) < 1e-9:
-        return x + v * dt * math.cos(yaw), y + v * dt * math.sin(yaw), yaw
-    r = v / omega
-    yaw2 = yaw + omega * dt
-    return x + r * (math.sin(yaw2) - math.sin(yaw)), y - r * (math.cos(yaw2) - math.cos(yaw)), yaw2
-
-
 def run(controller: Callable[[RowDetection], Twist], d0: float, psi0: float,
         cfg: SimConfig | None = None, state_machine: RowStateMachine | None = None) -> Trace:
     """Closed loop from lateral offset ``d0`` [m] and heading ``psi0`` [rad].
@@ -126,7 +118,7 @@ def run(controller: Callable[[RowDetection], Twist], d0: float, psi0: float,
             rows[key].append(val)
         if state == RowState.HALTED.value and applied.v == 0.0 and applied.omega == 0.0:
             break
-        pose = _integrate(pose, applied.v, applied.omega, dt)
+        pose = arc_step(pose, applied.v, applied.omega, dt)
     return Trace(*(np.asarray(rows[k]) for k in ("t", "x", "y", "yaw", "v", "omega")),
                  rows["state"])
 

@@ -8,6 +8,7 @@ from collections import deque
 
 import numpy as np
 
+from ..control.kinematics import arc_step
 from .scenario import RobotConfig
 
 
@@ -51,7 +52,7 @@ class Robot:
                 v += self.rng.normal(0, cfg.v_noise)
             if cfg.omega_noise > 0 and (v != 0.0 or w != 0.0):
                 w += self.rng.normal(0, cfg.omega_noise)
-            self.pose = _arc(self.pose, v, w, h)
+            self.pose = arc_step(self.pose, v, w, h)
             self.distance += abs(v) * h
             # wheel odometry: what the encoders report (scale errors, bias, noise)
             vo = v * (1.0 + cfg.odom_v_scale)
@@ -59,19 +60,10 @@ class Robot:
             if v != 0.0 or w != 0.0:
                 wo += cfg.odom_omega_bias + (self.rng.normal(0, cfg.odom_noise)
                                              if cfg.odom_noise > 0 else 0.0)
-            self.odom = _arc(self.odom, vo, wo, h)
+            self.odom = arc_step(self.odom, vo, wo, h)
             self.t += h
 
     @property
     def stopped(self) -> bool:
         return abs(self.v) < 1e-6 and abs(self.omega) < 1e-6
 
-
-def _arc(pose, v: float, w: float, dt: float):
-    x, y, yaw = pose
-    if abs(w) < 1e-9:
-        return x + v * dt * math.cos(yaw), y + v * dt * math.sin(yaw), yaw
-    r = v / w
-    yaw2 = yaw + w * dt
-    return (x + r * (math.sin(yaw2) - math.sin(yaw)), y - r * (math.cos(yaw2) - math.cos(yaw)),
-            math.atan2(math.sin(yaw2), math.cos(yaw2)))
