@@ -59,10 +59,21 @@ class GTParams:
     band_half_width: float = 4.5
     #: segments shorter than this (px along the line) left over from splitting are dropped
     min_length: float = 30.0
+    #: at most this many lines are peeled off one merged component (a CRDLD label holds up to
+    #: about 12 rows; the bound only stops a degenerate blob from looping)
+    max_split_lines: int = 32
+    #: a peeled band is cut where its pixels leave a gap wider than this many band half widths
+    #: along the line: the pieces beyond belong to other rows crossing the band
+    run_gap_factor: float = 2.5
     #: Hough resolution for splitting (degrees)
     angle_step_deg: float = 0.5
     #: end-point gap (px) under which two pieces of one component may be one polyline row
     chain_gap: float = 48.0
+    #: ... if their directions differ by less than this (a kinked row bends by up to ~30 deg;
+    #: two rows converging towards the horizon meet at larger angles)
+    chain_max_angle_deg: float = 40.0
+    #: ... and the two lines lie within this share of chain_gap of each other at the joint
+    chain_max_lateral_share: float = 1.0 / 3.0
     #: collinear merge: max angle difference (deg) and max distance (px) between the lines
     collinear_deg: float = 3.0
     collinear_dist: float = 4.0
@@ -228,7 +239,7 @@ def _split_component(pts: np.ndarray, p: GTParams, size: int) -> list[np.ndarray
     remaining = pts
     pieces: list[np.ndarray] = []
     min_pix = max(p.min_area, int(p.min_length * p.band_half_width))
-    for _ in range(32):
+    for _ in range(p.max_split_lines):
         if len(remaining) < min_pix:
             break
         c, d, count = _best_band(remaining, p, size)
@@ -251,7 +262,7 @@ def _split_component(pts: np.ndarray, p: GTParams, size: int) -> list[np.ndarray
         t = (seg - seg.mean(axis=0)) @ d
         order = np.argsort(t)
         gaps = np.diff(t[order])
-        cuts = np.flatnonzero(gaps > 2.5 * p.band_half_width)
+        cuts = np.flatnonzero(gaps > p.run_gap_factor * p.band_half_width)
         bounds = np.concatenate([[0], cuts + 1, [len(seg)]])
         runs = [order[bounds[i]:bounds[i + 1]] for i in range(len(bounds) - 1)]
         main = max(runs, key=len)
@@ -271,14 +282,16 @@ def _end_points(line: GroundTruthLine) -> np.ndarray:
     return np.array([[line.x0, line.y0], [line.x1, line.y1]])
 
 
-def _chained(l1: GroundTruthLine, l2: GroundTruthLine, gap: float) -> bool:
-    """Two pieces of one polyline row: similar direction (< 40 deg apart), extents along that
-    direction mostly disjoint (rows merging at an apex overlap instead) with a gap under
-    ``gap``, and the two lines within ``gap / 3`` of each other where they meet."""
+def _chained(l1: GroundTruthLine, l2: GroundTruthLine, p: GTParams) -> bool:
+    """Two pieces of one polyline row: similar direction (< chain_max_angle_deg apart), extents
+    along that direction mostly disjoint (rows merging at an apex overlap instead) with a gap
+    under chain_gap, and the two lines within chain_max_lateral_share * chain_gap of each other
+    where they meet."""
+    gap = p.chain_gap
     d1, d2 = np.array([l1.dx, l1.dy]), np.array([l2.dx, l2.dy])
     if float(d1 @ d2) < 0:
         d2 = -d2
-    if float(d1 @ d2) < math.cos(math.radians(40.0)):
+    if float(d1 @ d2) < math.cos(math.radians(p.chain_max_angle_deg)):
         return False
     d = (d1 + d2) / np.linalg.norm(d1 + d2)
     e1, e2 = _end_points(l1) @ d, _end_points(l2) @ d
@@ -298,7 +311,7 @@ def _chained(l1: GroundTruthLine, l2: GroundTruthLine, gap: float) -> bool:
         k = (t - float(c @ d)) / float(u @ d)
         return float((c + k * u) @ nrm)
 
-    return abs(lateral(l1) - lateral(l2)) <= gap / 3.0
+    return abs(lateral(l1) - lateral(l2)) <= p.chain_max_lateral_share * gap
 
 
 def _collinear(l1: GroundTruthLine, l2: GroundTruthLine, p: GTParams) -> bool:
@@ -332,7 +345,7 @@ def extract_lines(mask: np.ndarray, params: GTParams | None = None) -> list[Grou
             continue
         pieces = _split_component(pts, p, size)
         # re-join polyline rows: pieces of one component chained end to end
-        pieces = _join_pairs(pieces, size, lambda l1, l2: _chained(l1, l2, p.chain_gap))
+        pieces = _join_pairs(pieces, size, lambda l1, l2: _chained(l1, l2, p))
         groups.extend((k, q) for q in pieces)
     # join collinear pieces of one row (a row drawn broken, or split into components)
     pixel_sets = _join_pairs([q for _, q in groups], size, lambda l1, l2: _collinear(l1, l2, p))
