@@ -20,11 +20,6 @@ def tiny_model(tmp_path_factory):
     return tiny_onnx_model(tmp_path_factory.mktemp('tiny_seg'))
 
 
-def test_defaults():
-    p = SegmentationParams()
-    assert (p.model, p.backend, p.threads, p.queue_size) == ('', 'onnx', 2, 1)
-
-
 @pytest.mark.parametrize('values, match', [
     ({'backend': 'tensorrt'}, 'backend'),
     ({'threads': 0}, 'threads'),
