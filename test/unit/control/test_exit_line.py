@@ -10,8 +10,8 @@ import pytest
 from croprow_ros1.control import ExitParams, RowState, RowStateMachine, StateMachineParams, Twist
 from croprow_ros1.control.exit import RowLine, RowLineExit, fit_row_line, row_segment_on_ground
 from croprow_ros1.control.geometry import row_line_pixels
+from croprow_ros1.control.kinematics import arc_step
 from croprow_ros1.control.params import CameraIntrinsics, CameraMounting
-from croprow_ros1.control.sim import _integrate
 from croprow_ros1.perception.detection import RowDetection
 
 MOUNT = CameraMounting()
@@ -105,7 +105,7 @@ def drive(mode, d0=0.0, psi0_deg=1.0, odom_frame=(0.4, -2.0, 0.7), exit_at=4.5):
             det.eor_detected, det.eor_filtered = True, 250.0
             sm.on_row(det, t)
         cmd = sm.command(t)
-        pose = _integrate(pose, cmd.v, cmd.omega, dt)
+        pose = arc_step(pose, cmd.v, cmd.omega, dt)
         t += dt
     return sm, pose
 
