@@ -250,6 +250,15 @@ class ExitParams:
                                      "its bottom point P_r (the nearest, most accurate part; "
                                      "never beyond the row's measured end)", "m", lo=0.05,
                                 hi=10.0, tunable=True)
+    line_heading_weight: float = param(0.5, "line exit: the row line's heading is this share "
+                                            "of the fitted line's and the rest of the hold's "
+                                            "(the robot's mean yaw over the last follow "
+                                            "second): two estimates with different errors (the "
+                                            "fit: the perception of the last metres and the "
+                                            "odometry's drift over them; the hold: the robot's "
+                                            "heading error); through the fitted line's point "
+                                            "level with the robot", "-", lo=0.0, hi=1.0,
+                                       tunable=True)
     line_lateral_gain: float = param(1.5, "line exit: desired heading error = -atan(gain * "
                                           "cross-track error)", "1/m", lo=0.0, hi=20.0,
                                      tunable=True)

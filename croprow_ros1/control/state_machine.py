@@ -522,8 +522,15 @@ class RowStateMachine:
         self._row_heading = (circular_mean(recent) if pose is not None and len(recent) >= 3
                              else None)
         line, why = self._fit_exit_line(pose)
-        self.exit_line = line
         hold = self._hold_heading(window)
+        if line is not None and hold is not None:
+            w = self.params.exit.line_heading_weight
+            psi = math.atan2(w * math.sin(line.heading) + (1 - w) * math.sin(hold),
+                             w * math.cos(line.heading) + (1 - w) * math.cos(hold))
+            along = line.offset(*pose)[0]
+            line = RowLine(line.x + along * math.cos(line.heading),
+                           line.y + along * math.sin(line.heading), psi)
+        self.exit_line = line
         if line is not None:
             self._exit = RowLineExit(v, line, self.params.exit, self.params.limits)
             along, e, herr = line.offset(*pose)

@@ -80,11 +80,12 @@ def test_line_exit_law():
     assert ex.command(ExitParams().duration, (0.0, 0.0, 0.0)) == Twist(0.0, 0.0)
 
 
-def drive(mode, d0=0.0, psi0_deg=1.0, odom_frame=(0.4, -2.0, 0.7), exit_at=4.5):
+def drive(mode, d0=0.0, psi0_deg=1.0, odom_frame=(0.4, -2.0, 0.7), exit_at=4.5, weight=1.0):
     """Follow the row Y = 0 with a fixed twist (heading error psi0 kept: a controller that left
     an error), the end of row at x = ``exit_at``, then the exit on odometry (a rotated and
     shifted odometry frame). Returns (machine, true final pose)."""
-    p = StateMachineParams(rate_hz=20.0, exit_confirm_frames=1, exit=ExitParams(mode=mode))
+    p = StateMachineParams(rate_hz=20.0, exit_confirm_frames=1,
+                           exit=ExitParams(mode=mode, line_heading_weight=weight))
     sm = RowStateMachine(p, controller=lambda det: Twist(0.5, 0.0), mounting=MOUNT, camera=CAM)
     ox, oy, oyaw = odom_frame
     c, s = math.cos(oyaw), math.sin(oyaw)
@@ -121,6 +122,12 @@ def test_line_exit_corrects_what_the_hold_exit_carries():
     hold, (_, yh, yawh) = drive("hold")
     assert hold.state == RowState.HALTED
     assert abs(yh) > 0.08 and math.degrees(yawh) == pytest.approx(1.0, abs=0.1)
+    # the default line heading is half the fit's, half the hold's (the robot's yaw, 1 deg off
+    # here): through the fitted line's point level with the robot, so the offset is corrected
+    # and half the heading error is left
+    half, (_, y2, yaw2) = drive("line", weight=0.5)
+    assert half.exit_line.heading == pytest.approx(0.7 + math.radians(0.5), abs=math.radians(0.05))
+    assert math.degrees(yaw2) == pytest.approx(0.5, abs=0.1) and abs(y2) < abs(yh) / 2
 
 
 def test_doubtful_line_falls_back_to_the_hold():
