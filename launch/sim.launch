@@ -3,7 +3,10 @@
      wheel odometry, /clock) -> croprow_pipeline.launch (segmentation -> row_detector ->
      controller -> row_state_machine) -> cmd_vel -> simulator_node. Everything runs on the
      simulator's clock (/use_sim_time).
-       roslaunch croprow_ros1 sim.launch law:=p scenario:=/path/to/scenario.yaml rviz:=true -->
+       roslaunch croprow_ros1 sim.launch law:=p scenario:=/path/to/scenario.yaml rviz:=true
+     A whole field (the default scenario has 7 rows; start on the outer right one, 3 rows right
+     of the central row, and serpentine left over 6 rows):
+       roslaunch croprow_ros1 sim.launch field_rows:=6 start_lateral:=-1.5 -->
 <launch>
   <!-- scenario YAML ('' = straight 6 m sugar-beet rows, the paper's setting) -->
   <arg name="scenario" default=""/>
@@ -18,6 +21,13 @@
   <arg name="model" default="$(find croprow_ros1)/models/unet16/model.onnx"/>
   <arg name="threads" default="2"/>
   <arg name="state_machine_config" default="$(find croprow_ros1)/config/row_state_machine.yaml"/>
+  <!-- field plan of row_state_machine (its ~field_rows, ~row_step, ~row_spacing,
+       ~headland_depth): rows to drive (1: one row, then HALTED), rows to the next row at the
+       first turn (+ left), and the scenario's row spacing [m] and usable headland depth [m] -->
+  <arg name="field_rows" default="1"/>
+  <arg name="row_step" default="1"/>
+  <arg name="row_spacing" default="0.5"/>
+  <arg name="headland_depth" default="3.0"/>
   <arg name="rviz" default="false"/>
   <arg name="output" default="screen"/>
   <arg name="required" default="false"/>
@@ -50,6 +60,12 @@
     <arg name="output" value="$(arg output)"/>
     <arg name="required" value="$(arg required)"/>
   </include>
+  <group ns="row_state_machine">
+    <param name="field_rows" value="$(arg field_rows)"/>
+    <param name="row_step" value="$(arg row_step)"/>
+    <param name="row_spacing" value="$(arg row_spacing)"/>
+    <param name="headland_depth" value="$(arg headland_depth)"/>
+  </group>
 
   <node if="$(arg rviz)" pkg="rviz" type="rviz" name="rviz"
         args="-d $(find croprow_ros1)/rviz/croprow.rviz"/>
