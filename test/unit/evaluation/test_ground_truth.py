@@ -107,3 +107,74 @@ def test_fixture_labels(stem):
     assert min(abs(ln.bottom_x - 256) for ln in gt.lines) == pytest.approx(abs(gt.bottom_x - 256))
     ov = draw_ground_truth(cv2.imread(str(FIX / "image" / f"{stem}.jpg")), gt)
     assert ov.shape == (512, 512, 3)
+
+
+# ---- the overlay: what is drawn where, in which colour ------------------------------------------
+GREEN, YELLOW, MAGENTA, RED = (0, 255, 0), (0, 220, 255), (255, 0, 255), (0, 0, 255)
+
+
+def _three_rows():
+    """Three straight rows (bottoms 136, 256, 376; tops 196, 256, 316), their GT and lines."""
+    lab = _label([((196, 0), (136, 511)), ((256, 0), (256, 511)), ((316, 0), (376, 511))])
+    gt = central_row_from_label(lab)
+    assert len(gt.lines) == 3 and gt.bottom_x == pytest.approx(256, abs=1.0)
+    return gt
+
+
+def _is(px, colour):
+    return tuple(int(c) for c in px) == colour
+
+
+def test_overlay_draws_the_central_row_thick_green_and_the_others_thin_yellow():
+    gt = _three_rows()
+    ov = draw_ground_truth(None, gt)
+    assert ov.shape == (512, 512, 3) and ov.dtype == np.uint8
+    c = gt.central
+    y = 300
+    x = round(c.x_at(y)) if hasattr(c, "x_at") else 256
+    assert all(_is(ov[y, x + d], GREEN) for d in (-1, 0, 1))      # 3 px thick
+    assert not ov[y, x + 4].any()                                   # black beyond it
+    for i, ln in enumerate(gt.lines):
+        if i == gt.central_index:
+            continue
+        xl = round(ln.top_x + (ln.bottom_x - ln.top_x) * y / 511)
+        win = ov[y, xl - 4:xl + 5].astype(int)
+        lit = np.flatnonzero(win.sum(axis=1) > 0)
+        assert 1 <= lit.size <= 3 and lit.max() - lit.min() <= 2    # 1 px, anti-aliased
+        peak = win[lit[np.argmax(win[lit].sum(axis=1))]]
+        assert peak[0] == 0 and peak[2] > peak[1] > 0.7 * peak[2]   # yellow: (0, 220, 255) dimmed
+    # the labelled segments' end points: filled magenta discs of radius 4
+    for ln in gt.lines:
+        for ex, ey in ((ln.x0, ln.y0), (ln.x1, ln.y1)):
+            ex, ey = round(ex), round(ey)
+            ys, xs = np.nonzero(np.all(ov[max(0, ey - 6):ey + 7, max(0, ex - 6):ex + 7]
+                                       == MAGENTA, axis=2))
+            assert ys.size >= 20 and ys.max() - ys.min() <= 9 and xs.max() - xs.min() <= 9
+    # the caption in green in the top left corner, nothing red without a detection
+    assert np.all(ov[5:22, 6:160] == GREEN, axis=2).sum() > 30
+    assert not np.all(ov == RED, axis=2).any()
+
+
+def test_overlay_draws_a_valid_detection_in_red_and_tints_the_mask():
+    from croprow_ros1.perception.detection import RowDetection
+
+    gt = _three_rows()
+    det = RowDetection.from_points(100.0, 0.0, 420.0, 511.0)
+    ov = draw_ground_truth(None, gt, det)
+    red = np.all(ov == RED, axis=2)
+    x = round(100 + 320 * 200 / 511)
+    assert red[200, x - 3:x + 4].sum() >= 2                          # the line, 2 px thick
+    assert red[30:40, 6:200].sum() > 20                              # its caption below the GT's
+    assert not red[50:, :90].any() and not red[200, x + 5:].any()
+    # an invalid detection draws nothing
+    bad = RowDetection.invalid()
+    assert not np.all(draw_ground_truth(None, gt, bad) == RED, axis=2).any()
+    # the mask tint: half the image, half (255, 80, 0), where the mask is set
+    img = np.full((256, 256), 100, np.uint8)                         # grey, half size
+    mask = np.zeros((128, 128), np.uint8)
+    mask[100:, :10] = 1
+    ov = draw_ground_truth(img, gt, mask=mask)
+    assert ov.shape == (512, 512, 3)
+    assert tuple(ov[500, 5]) == (177, 90, 50)                        # 0.5 * 100 + 0.5 * c
+    assert tuple(ov[10, 500]) == (100, 100, 100)                     # untouched, no tint
+    assert img[0, 0] == 100 and img.shape == (256, 256)              # the input is not drawn on
