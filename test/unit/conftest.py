@@ -23,20 +23,30 @@ except ImportError:  # the py38 runtime check runs without hypothesis
     pass
 
 
+def _import_visp():
+    """The ViSP module (croprow_visp_servo, built by catkin), or a skip; a failure under
+    CROPROW_REQUIRE_VISP=1."""
+    try:
+        import croprow_visp_servo
+    except ImportError as exc:
+        if os.environ.get("CROPROW_REQUIRE_VISP") == "1":
+            pytest.fail(f"croprow_visp_servo not importable: {exc}")
+        pytest.skip("croprow_visp_servo not built (source .ws/devel/setup.bash)")
+    return croprow_visp_servo
+
+
+@pytest.fixture(scope="module")
+def visp():
+    """The ViSP module for a module of IBVS tests (``_import_visp``)."""
+    return _import_visp()
+
+
 @pytest.fixture
 def need_visp():
-    """``need_visp(law)``: for the IBVS law, the ViSP module (croprow_visp_servo, built by
-    catkin) or a skip, a failure under CROPROW_REQUIRE_VISP=1; other laws need nothing."""
+    """``need_visp(law)``: for the IBVS law, the ViSP module (``_import_visp``: a skip, or a
+    failure under CROPROW_REQUIRE_VISP=1); other laws need nothing."""
     def need(law: str = "ibvs"):
-        if law != "ibvs":
-            return None
-        try:
-            import croprow_visp_servo
-        except ImportError as exc:
-            if os.environ.get("CROPROW_REQUIRE_VISP") == "1":
-                pytest.fail(f"croprow_visp_servo not importable: {exc}")
-            pytest.skip("croprow_visp_servo not built")
-        return croprow_visp_servo
+        return _import_visp() if law == "ibvs" else None
     return need
 
 

@@ -4,7 +4,6 @@ Fails instead of skipping when CROPROW_REQUIRE_VISP=1 (the catkin test command s
 """
 
 import math
-import os
 
 import numpy as np
 import pytest
@@ -15,21 +14,6 @@ from croprow_ros1.control import CameraMounting, IbvsParams
 from croprow_ros1.control import geometry as g
 from croprow_ros1.control.params import CameraIntrinsics
 from croprow_ros1.perception.detection import RowDetection
-
-
-def _visp():
-    try:
-        import croprow_visp_servo
-    except ImportError as exc:
-        if os.environ.get("CROPROW_REQUIRE_VISP") == "1":
-            pytest.fail(f"croprow_visp_servo not importable: {exc}")
-        pytest.skip("croprow_visp_servo not built (source .ws/devel/setup.bash)")
-    return croprow_visp_servo
-
-
-@pytest.fixture(scope="module")
-def visp():
-    return _visp()
 
 
 @pytest.fixture(scope="module")
