@@ -178,3 +178,20 @@ def test_overlay_draws_a_valid_detection_in_red_and_tints_the_mask():
     assert tuple(ov[500, 5]) == (177, 90, 50)                        # 0.5 * 100 + 0.5 * c
     assert tuple(ov[10, 500]) == (100, 100, 100)                     # untouched, no tint
     assert img[0, 0] == 100 and img.shape == (256, 256)              # the input is not drawn on
+
+
+def test_binarize_label_thresholds_strictly_and_keeps_tiny_labels():
+    # 0-255 labels: above the threshold (127) only; JPEG grey at exactly 127 is background
+    lab = np.array([[0, 127], [128, 255]], np.uint8)
+    m = binarize_label(lab)
+    assert m.shape == (512, 512) and m.dtype == np.uint8 and set(np.unique(m)) == {0, 1}
+    assert m[0, 0] == 0 and m[0, 511] == 0 and m[511, 0] == 1 and m[511, 511] == 1
+    # 0/1 float labels at 0.5, a label of 2s is a 0-255 one (2 <= 127: background)
+    assert binarize_label(np.array([[0.0, 1.0]], np.float32))[0, 511] == 1
+    assert not binarize_label(np.full((4, 4), 2, np.uint8)).any()
+    # one pixel is a label (nearest-neighbour upscaling), an empty array is not
+    assert binarize_label(np.array([[255]], np.uint8)).all()
+    with pytest.raises(LabelError, match=r"non-empty HxW .* got shape \(0, 3\)"):
+        binarize_label(np.zeros((0, 3), np.uint8))
+    with pytest.raises(LabelError, match="got shape"):
+        binarize_label(np.zeros(5, np.uint8))
