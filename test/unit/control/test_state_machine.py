@@ -14,6 +14,7 @@ from croprow_ros1.control import (
     StateMachineParams,
     Twist,
 )
+from croprow_ros1.control.params import TurnParams
 from croprow_ros1.perception.detection import RowDetection
 
 DT = 0.05  # 20 Hz
@@ -499,3 +500,43 @@ def test_any_input_sequence_gives_finite_bounded_twists(steps):
         assert abs(cmd.v) <= 1.0 and abs(cmd.omega) <= 2.0
         if sm.state in (RowState.WAITING, RowState.HALTED, RowState.SAFE_STOP):
             assert tuple(cmd) == (0.0, 0.0)
+
+
+def _drive(sm, script, t0, odom=True):
+    """Feed ``script`` (one detection per tick, odometry driving along x at the command's v);
+    return [(state, v, omega)] per tick."""
+    t, x, y, yaw, out = t0, 0.0, 0.0, 0.0, []
+    for det in script:
+        if odom:
+            sm.on_odom(x, y, t, yaw=yaw)
+        sm.update(det, t)
+        cmd = sm.command(t)
+        out.append((sm.state, round(cmd.v, 9), round(cmd.omega, 9)))
+        x += cmd.v * DT * math.cos(yaw)
+        y += cmd.v * DT * math.sin(yaw)
+        yaw += cmd.omega * DT
+        t += DT
+    return out
+
+
+@pytest.mark.parametrize("odom", [True, False])
+@pytest.mark.parametrize("field_rows", [1, 2])
+def test_reset_is_a_clean_start_whatever_state_it_interrupts(odom, field_rows):
+    """~reset mid-row, mid-exit or mid-turn leaves nothing behind: from then on the machine acts
+    exactly as a new one given the same input (rows, end of row, headland, dropouts)."""
+    later = ([good()] * 12 + [RowDetection.invalid()] * 3 + [good()] * 10 + [eor()] * 8
+             + [headland()] * 200 + [good()] * 40)
+    for before in ([good()] * 8,                                   # FOLLOWING
+                   [good()] * 10 + [eor()] * 8 + [headland()] * 20,  # EXITING
+                   [good()] * 10 + [eor()] * 8 + [headland()] * 200,  # after the exit
+                   [good()] * 5 + [RowDetection.invalid()] * 40):  # SAFE_STOP
+        used = machine(turn=TurnParams(rows=field_rows))
+        _drive(used, before, 0.0, odom)
+        t0 = 100.0
+        used.reset(now=t0)
+        assert used.state == RowState.WAITING
+        fresh = machine(turn=TurnParams(rows=field_rows))
+        fresh.reset(now=t0)
+        assert _drive(used, later, t0 + DT, odom) == _drive(fresh, later, t0 + DT, odom)
+        after = [[tuple(tr) for tr in m.transitions if tr[0] > t0] for m in (used, fresh)]
+        assert after[0] == after[1] and len(after[0]) >= 3
