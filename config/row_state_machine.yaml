@@ -169,10 +169,11 @@ acquire_max_offset: 0.35
 # ACQUIRING: and its angle to the vertical within this. [deg, (0, 60]]
 acquire_max_heading_deg: 15.0
 
-# ACQUIRING -> FOLLOWING once the target row line's x at the image bottom and at the image top
-# both lie within this share of the half width of the centre (in each of the last acquire_frames
-# consistent rows; the top bounds the heading, the bottom the offset); vision steers at
-# acquire_speed until then. [-, (0, 1]]
+# ACQUIRING -> FOLLOWING, when the state machine has no camera geometry (a metric test otherwise),
+# once the target row line's x at the image bottom and at the image top both lie within this share
+# of the half width of the centre (in each of the last acquire_frames consistent rows; the top
+# bounds the heading, the bottom the offset); vision steers at acquire_speed until then.
+# [-, (0, 1]]
 entry_max_offset: 0.05
 
 # ACQUIRING: odometry puts the robot more than this share of a row spacing off the target row line

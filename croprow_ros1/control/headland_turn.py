@@ -40,7 +40,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .params import RobotLimits, TurnParams
+from .ground import row_on_ground
+from .params import CameraIntrinsics, CameraMounting, RobotLimits, TurnParams
 from .twist import ZERO, Twist, safe_twist
 
 #: a pose whose heading is within this of the row direction (either way) has its wheels
@@ -426,3 +427,27 @@ class LineHold:
         desired_err = -math.atan(p.lateral_gain * e)
         omega = p.heading_gain * wrap(desired_err - herr)
         return safe_twist(self.speed, omega, self.limits)
+
+
+def row_in_base_link(det, intrinsics: CameraIntrinsics, mounting: CameraMounting,
+                     max_range: float = 15.0) -> tuple[float, float] | None:
+    """The detected row line on the ground in base_link: (lateral offset at base_link [m], +
+    left; heading of the row's direction to the robot's x axis [rad], + counter-clockwise),
+    from the image line's nearest and farthest ground points (a straight image line is a
+    straight ground line under the pinhole model); None when less than a pixel row of it lies
+    on the ground or the detection is not finite."""
+    try:
+        pts = row_on_ground((float(det.anchor_x), float(det.anchor_y)),
+                            (float(det.bottom_x), float(det.bottom_y)), mounting, intrinsics,
+                            n=16, max_range=max_range)
+    except (AttributeError, TypeError, ValueError):
+        return None
+    if len(pts) < 2:
+        return None
+    (x0, y0), (x1, y1) = min(pts), max(pts)   # nearest and farthest ahead
+    if not x1 - x0 > 1e-3:
+        return None
+    slope = (y1 - y0) / (x1 - x0)
+    lateral = y0 - slope * x0
+    heading = math.atan(slope)
+    return (lateral, heading) if math.isfinite(lateral) and math.isfinite(heading) else None

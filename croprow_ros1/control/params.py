@@ -311,7 +311,9 @@ class TurnParams:
     acquire_max_heading_deg: float = param(15.0, "ACQUIRING: and its angle to the vertical "
                                                  "within this", "deg", lo=0.0, hi=60.0,
                                            lo_open=True)
-    entry_max_offset: float = param(0.05, "ACQUIRING -> FOLLOWING once the target row line's "
+    entry_max_offset: float = param(0.05, "ACQUIRING -> FOLLOWING, when the state machine has "
+                                          "no camera geometry (a metric test otherwise), "
+                                          "once the target row line's "
                                           "x at the image bottom and at the image top both lie "
                                           "within this share of the half width of the centre "
                                           "(in each of the last acquire_frames consistent "
@@ -319,6 +321,17 @@ class TurnParams:
                                           "offset); "
                                           "vision steers at acquire_speed until then", "-",
                                     lo=0.0, hi=1.0, lo_open=True)
+    entry_max_lateral: float = param(0.03, "ACQUIRING -> FOLLOWING with the camera geometry "
+                                           "known (RowStateMachine's camera: intrinsics and "
+                                           "mounting; without it entry_max_offset): "
+                                           "the target row line on the ground within this of "
+                                           "base_link (in each of the last acquire_frames "
+                                           "consistent rows)", "m", lo=0.0, hi=1.0,
+                                     lo_open=True)
+    entry_max_heading_deg: float = param(2.0, "ACQUIRING -> FOLLOWING with the camera geometry "
+                                               "known: and the target row's heading to the "
+                                               "robot within this",
+                                         "deg", lo=0.0, hi=45.0, lo_open=True)
     max_odom_error: float = param(0.5, "ACQUIRING: odometry puts the robot more than this "
                                        "share of a row spacing off the target row line -> "
                                        "HALTED (the turn went wrong)", "-", lo=0.0, hi=1.0,

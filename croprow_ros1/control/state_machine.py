@@ -36,8 +36,11 @@ is the fraction of good rows among the CropRows that arrived in the last ``good_
                           good rows *consistent* with the target row (bottom point near the
                           image centre, angle small: a neighbour would lie about one spacing
                           off), then steers by the follow twist at that speed
-- ACQUIRING -> FOLLOWING  consistent rows, and the row line's x at the image bottom and top
-                          within ``turn.entry_max_offset`` of the centre: the next row
+- ACQUIRING -> FOLLOWING  consistent rows, aligned: with the camera geometry (``camera``) the
+                          row line on the ground within ``turn.entry_max_lateral`` of
+                          base_link and ``turn.entry_max_heading_deg`` of the robot's heading,
+                          without it the row line's x at the image bottom and top within
+                          ``turn.entry_max_offset`` of the centre: the next row
 - TURNING, ACQUIRING -> HALTED
                           the turn not done in ``turn.timeout``; no consistent, aligned row within
                           ``turn.acquire_distance``; odometry more than ``turn.max_odom_error``
@@ -73,8 +76,8 @@ import numpy as np
 
 from ..perception.detection import RowDetection
 from .exit import ExitManoeuvre, HeadingHoldExit, circular_mean
-from .headland_turn import LineHold, TurnPlan, TurnTracker, plan_turn
-from .params import StateMachineParams
+from .headland_turn import LineHold, TurnPlan, TurnTracker, plan_turn, row_in_base_link
+from .params import CameraIntrinsics, CameraMounting, StateMachineParams
 from .twist import ZERO, Twist, safe_twist
 
 #: ``shifts`` of a row from the scan's fallback anchor (every anchor band failed); never good.
@@ -129,9 +132,13 @@ class RowStateMachine:
     from each good row, otherwise feed follow twists with ``on_follow``."""
 
     def __init__(self, params: StateMachineParams | None = None,
-                 controller: Callable[[RowDetection], Twist] | None = None):
+                 controller: Callable[[RowDetection], Twist] | None = None,
+                 camera: tuple[CameraIntrinsics, CameraMounting] | None = None):
         self.params = params or StateMachineParams()
         self.controller = controller
+        self.camera = None
+        if camera is not None:
+            self.set_camera(*camera)
         self.transitions: deque[Transition] = deque(maxlen=200)
         self._now = -math.inf
         self.reset()
@@ -183,6 +190,19 @@ class RowStateMachine:
         self._acq_locked = False          # vision steers (consistent rows seen)
         self._acq_rows: deque[tuple[float, float]] = deque(maxlen=64)  # (offset, deg) of the streak
         self._fresh_streak = 0            # consecutive fresh CropRows (resume of a turn)
+
+    def set_camera(self, intrinsics: CameraIntrinsics | None,
+                   mounting: CameraMounting | None = None) -> None:
+        """The camera geometry (scan-space intrinsics, mounting on base_link): the entry test
+        of a new row is then metric (``turn.entry_max_lateral`` / ``entry_max_heading_deg``
+        of the row line on the ground); None: the image test (``turn.entry_max_offset``)."""
+        if intrinsics is None:
+            self.camera = None
+            return
+        if not isinstance(intrinsics, CameraIntrinsics) or not isinstance(mounting,
+                                                                          CameraMounting):
+            raise TypeError("camera: (CameraIntrinsics, CameraMounting) expected")
+        self.camera = (intrinsics, mounting)
 
     def on_row(self, det: RowDetection | None, now: float, stamp: float | None = None
                ) -> RowState:
@@ -624,7 +644,7 @@ class RowStateMachine:
         tp, p = self.params.turn, self.params
         if good and self.is_target_row(det, tp.acquire_max_offset, tp.acquire_max_heading_deg):
             self._acq_streak += 1
-            self._acq_rows.append(_line_offsets(det))
+            self._acq_rows.append(self._entry_errors(det))
         else:
             self._acq_streak = 0
             self._acq_rows.clear()
@@ -636,16 +656,35 @@ class RowStateMachine:
             # centre in each of the last acquire_frames consistent rows (the robot no longer
             # swinging through the alignment at the end of the turn)
             last = list(self._acq_rows)[-p.acquire_frames:]
-            off = sum(o for o, _ in last) / len(last)
-            top = sum(a for _, a in last) / len(last)
-            if all(max(abs(o), abs(a)) <= tp.entry_max_offset for o, a in last):
+            first = sum(o for o, _ in last) / len(last)
+            second = sum(a for _, a in last) / len(last)
+            if self.camera is not None:
+                # metric: the row line on the ground (camera model) at base_link
+                aligned = all(abs(o) <= tp.entry_max_lateral
+                              and abs(math.degrees(a)) <= tp.entry_max_heading_deg
+                              for o, a in last)
+                how = (f"lateral {100 * first:+.1f} cm, heading {math.degrees(second):+.2f} deg "
+                       f"at base_link over {len(last)} rows")
+            else:
+                aligned = all(max(abs(o), abs(a)) <= tp.entry_max_offset for o, a in last)
+                how = (f"bottom {first:+.3f}, top {second:+.3f} of the half width over "
+                       f"{len(last)} rows")
+            if aligned:
                 # the headland frames of the turn and the approach say nothing about the row
                 # now ahead (as after a false end of row)
                 self._window = deque(x for x in self._window if x[1])
                 self._start_following(
                     f"row {self.rows_done + 1} acquired after {self._acq_distance:.2f} m "
-                    f"(bottom {off:+.3f}, top {top:+.3f} of the half width over {len(last)} "
-                    "rows)")
+                    f"({how})")
+
+    def _entry_errors(self, det) -> tuple[float, float]:
+        """The entry test's two errors of a consistent row: with the camera geometry (lateral
+        [m], heading [rad]) of the row line at base_link, else the line's x at the image bottom
+        and top as shares of the half width. A row off the ground (no projection) fails."""
+        if self.camera is None:
+            return _line_offsets(det)
+        got = row_in_base_link(det, *self.camera)
+        return got if got is not None else (math.inf, math.inf)
 
     def _acquire_command(self) -> Twist:
         pose = self.odom_pose()

@@ -261,17 +261,25 @@ def line_confidence(m: np.ndarray, top: float, bottom: float, shifts: int,
     """The scan's reported confidence of a given line (top at y = 0, bottom at y = H - 1) in a
     prepared mask: its line contrast against the triangle ROI's candidates from the same top,
     times the support term (for a row found otherwise, e.g. by the row tracker near its track)."""
+    return line_confidences(m, top, bottom, shifts, params)[1]
+
+
+def line_confidences(m: np.ndarray, top: float, bottom: float, shifts: int,
+                     params: ScanParams) -> tuple[float, float]:
+    """(line contrast, reported confidence) of a given line: the contrast alone is what the
+    scan's validity rule (``min_confidence``) judges, the confidence adds the support term."""
     lo, hi = _candidate_range(top)
     cand = np.arange(lo, hi + 1, dtype=np.int32)
     anchor = int(np.clip(round(top), 0, SCAN_SIZE - 1))
     sums = _line_sums(m, anchor, cand)
     own = float(_line_sums(m, anchor, np.array([int(np.clip(round(bottom), 0, SCAN_SIZE - 1))],
                                                 np.int32))[0])
-    conf = float(np.clip((own - float(np.median(sums))) / FULL_CONFIDENCE_CONTRAST, 0.0, 1.0))
+    contrast = float(np.clip((own - float(np.median(sums))) / FULL_CONFIDENCE_CONTRAST, 0.0, 1.0))
+    conf = contrast
     if params.full_support > 0 and conf > 0:
         y0 = min(shifts, params.max_shifts) * params.band_height
         conf *= min(1.0, row_support(m, top, bottom, y0) / params.full_support)
-    return conf
+    return contrast, conf
 
 
 def _line_scan(m: np.ndarray, anchor: float) -> tuple[float, float, float, float]:

@@ -9,7 +9,11 @@ frame, measurement noise ``measurement_px``). Each frame:
 1. the frame's own row is accepted when both of its ends lie within ``gate_px`` of the track;
 2. otherwise the mask is searched again near the tracked line (both ends within
    ``search_px``); the strongest line there is the measurement when its line score reaches
-   ``min_score_ratio`` of the frame's row (the same row is still there, only less central);
+   ``min_score_ratio`` of the frame's row (the same row is still there, only less central) or,
+   when the frame's scan found no row (its anchor band held another row's part, e.g. a
+   neighbour bending towards the centre beyond the row's end, and that one's line had no
+   contrast), of the track's last line score, with the line contrast the scan asks of its own
+   rows;
 3. otherwise the tracked row is no longer in view: after ``switch_after`` such frames (default
    1) whose own row lies elsewhere, the track moves to that row (the robot really is at another
    row); until then the output row is invalid (nothing is extrapolated). After ``max_coast``
@@ -33,7 +37,7 @@ import numpy as np
 from .. import SCAN_SIZE
 from ..params import check, param
 from .detection import RowDetection
-from .scan import SHIFTS_ALL_FAILED, ScanParams, _refine, line_confidence
+from .scan import SHIFTS_ALL_FAILED, ScanParams, _refine, line_confidences
 
 
 @dataclass(frozen=True)
@@ -100,6 +104,7 @@ class RowTracker:
         self.misses = 0
         self.elsewhere = 0
         self.age = 0
+        self.score = 0.0                       # line sum of the last measurement
 
     @property
     def active(self) -> bool:
@@ -110,6 +115,7 @@ class RowTracker:
         self.var = np.full(2, self.params.measurement_px ** 2)
         self.misses = self.elsewhere = 0
         self.age = 1
+        self.score = float(det.line_score)
 
     def _within(self, top: float, bottom: float, gate: float) -> bool:
         return abs(top - self.state[0]) <= gate and abs(bottom - self.state[1]) <= gate
@@ -129,6 +135,28 @@ class RowTracker:
             self.reset()  # the end of the row: the next row starts a new track
         return out
 
+    def _refind(self, mask: np.ndarray, det: RowDetection) -> tuple | None:
+        """The tracked row searched again near the track: (top, bottom, confidence, line sum)
+        or None. Beside a row elsewhere it needs ``min_score_ratio`` of that row's line sum;
+        in a frame whose scan found no row, that share of the track's last line sum and the
+        scan's own validity (line contrast >= ``ScanParams.min_confidence``): the row being
+        followed is still there, as strong, only the scan's anchor missed it."""
+        p = self.params
+        top, bottom, score = search_line(mask, self.state[0], self.state[1], p.search_px,
+                                         p.search_step_px)
+        ref = det.line_score if det.valid else self.score
+        if not (ref > 0 and score >= p.min_score_ratio * ref):
+            return None
+        if p.refine_px > 0:
+            fit = _refine(mask, top, bottom, p.refine_px)
+            if fit is not None and self._within(fit[0], fit[1], p.search_px + p.refine_px):
+                top, bottom = fit
+        # its own confidence, not the frame row's (often a weak line elsewhere)
+        contrast, conf = line_confidences(mask, top, bottom, det.shifts, self.scan)
+        if not det.valid and contrast < self.scan.min_confidence:
+            return None
+        return top, bottom, conf, score
+
     def _update(self, mask: np.ndarray | None, det: RowDetection) -> RowDetection:
         p = self.params
         raw = dict(raw_valid=bool(det.valid),
@@ -146,19 +174,13 @@ class RowTracker:
         self.var = self.var + p.process_px ** 2  # predict: the row may have moved
         meas = None
         if det.valid and self._within(det.anchor_x, det.bottom_x, p.gate_px):
-            meas = (det.anchor_x, det.bottom_x, det.confidence)
+            meas = (det.anchor_x, det.bottom_x, det.confidence, det.line_score)
         elif ending and self._within(det.raw_anchor_x, det.raw_bottom_x, p.gate_px):
-            meas = (det.raw_anchor_x, det.raw_bottom_x, det.confidence)
-        elif det.valid and mask is not None:  # a row elsewhere: is the tracked one still there?
-            top, bottom, score = search_line(mask, self.state[0], self.state[1], p.search_px,
-                                             p.search_step_px)
-            if det.line_score > 0 and score >= p.min_score_ratio * det.line_score:
-                if p.refine_px > 0:
-                    fit = _refine(mask, top, bottom, p.refine_px)
-                    if fit is not None and self._within(fit[0], fit[1], p.search_px + p.refine_px):
-                        top, bottom = fit
-                # its own confidence, not the frame row's (often a weak line elsewhere)
-                meas = (top, bottom, line_confidence(mask, top, bottom, det.shifts, self.scan))
+            meas = (det.raw_anchor_x, det.raw_bottom_x, det.confidence, det.line_score)
+        elif mask is not None and (det.valid or det.shifts != SHIFTS_ALL_FAILED):
+            # a row elsewhere, or none (the scan's anchor on another row's part, a line without
+            # contrast): is the tracked one still there?
+            meas = self._refind(mask, det)
         if meas is None:
             self.misses += 1
             self.elsewhere = self.elsewhere + 1 if det.valid else 0
@@ -173,6 +195,7 @@ class RowTracker:
                            eor_detected=det.eor_detected, line_score=det.line_score,
                            confidence=det.confidence, tracked=False, **raw)
         self._correct(meas[0], meas[1])
+        self.score = float(meas[3])
         top, bottom = float(self.state[0]), float(self.state[1])
         out = RowDetection.from_points(top, 0.0, bottom, float(det.height - 1), width=det.width,
                                        height=det.height, shifts=det.shifts, eor_raw=det.eor_raw,

@@ -151,7 +151,8 @@ def run_field_trial(scenario: Scenario, seed: int, perception, kind: str = "unet
                                           turn=tp)
     if smp.turn.rows != rows:
         smp = replace(smp, turn=tp)
-    sm = RowStateMachine(smp, controller=ctrl)
+    # the entry test in metres and degrees: the simulated camera's geometry
+    sm = RowStateMachine(smp, controller=ctrl, camera=(cam.scan_intrinsics, cam.mounting))
     perception.reset()
     dt = 1.0 / sc.camera.rate_hz
     L = sc.field.row_length

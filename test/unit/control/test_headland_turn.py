@@ -217,3 +217,46 @@ def test_footprint_shapes():
     w = wheel_corners((0.0, 0.0, math.pi / 2), p)
     centres = w.mean(axis=1)
     assert np.allclose(sorted(np.round(centres[:, 0], 4)), [-0.2775, -0.2775, 0.2775, 0.2775])
+
+
+def _image_row(lateral, heading, mount, cam):
+    """The scan-space detection of the ground line through (0, lateral) at ``heading`` to the
+    robot's x axis (base_link), projected by the pinhole model."""
+    from croprow_ros1.control.geometry import c_R_e
+    from croprow_ros1.perception.detection import RowDetection
+
+    R = c_R_e(mount.tilt)
+    uv = []
+    for s in (1.5, 3.0):
+        p = np.array([s * math.cos(heading), lateral + s * math.sin(heading), 0.0])
+        c = R @ (p - np.array([mount.forward, 0.0, mount.height]))
+        uv.append((cam.fx * c[0] / c[2] + cam.cx, cam.fy * c[1] / c[2] + cam.cy))
+    (u0, v0), (u1, v1) = uv
+    at = lambda v: u0 + (u1 - u0) * (v - v0) / (v1 - v0)  # noqa: E731
+    return RowDetection.from_points(at(0.0), 0.0, at(511.0), 511.0, confidence=0.9)
+
+
+@pytest.mark.parametrize("lateral, heading_deg", [(0.0, 0.0), (0.04, 0.0), (-0.03, 2.5),
+                                                  (0.06, -2.2), (-0.2, 10.0)])
+def test_row_in_base_link_inverts_the_camera_projection(lateral, heading_deg):
+    from croprow_ros1.control.headland_turn import row_in_base_link
+    from croprow_ros1.control.params import CameraIntrinsics, CameraMounting
+
+    for mount in (CameraMounting(), CameraMounting(height=0.7, tilt=math.radians(25), forward=0.2)):
+        cam = CameraIntrinsics()
+        det = _image_row(lateral, math.radians(heading_deg), mount, cam)
+        lat, head = row_in_base_link(det, cam, mount)
+        assert lat == pytest.approx(lateral, abs=1e-3)
+        assert math.degrees(head) == pytest.approx(heading_deg, abs=0.02)
+
+
+def test_row_in_base_link_rejects_what_is_not_on_the_ground():
+    from croprow_ros1.control.headland_turn import row_in_base_link
+    from croprow_ros1.control.params import CameraIntrinsics, CameraMounting
+    from croprow_ros1.perception.detection import RowDetection
+
+    cam, mount = CameraIntrinsics(), CameraMounting(tilt=math.radians(5))  # horizon in view
+    above = RowDetection.from_points(250.0, 0.0, 260.0, 100.0)  # the whole line above it
+    assert row_in_base_link(above, cam, mount) is None
+    assert row_in_base_link(RowDetection.invalid(), CameraIntrinsics(), CameraMounting()) is None
+    assert row_in_base_link(None, cam, mount) is None

@@ -31,11 +31,11 @@ def headland():
 class World:
     """The machine with perfect unicycle odometry integrating its own commands."""
 
-    def __init__(self, rows=2, **turn):
+    def __init__(self, rows=2, camera=None, **turn):
         turn.setdefault("headland_depth", 4.0)
         self.sm = RowStateMachine(
             StateMachineParams(exit=ExitParams(distance=2.0), turn=TurnParams(rows=rows, **turn)),
-            controller=lambda det: FOLLOW)
+            controller=lambda det: FOLLOW, camera=camera)
         self.t, self.pose, self.cmd = 0.0, [0.0, 0.0, 0.0], Twist(0.0, 0.0)
         self.states = []
 
@@ -216,3 +216,27 @@ def test_turn_timeout_halts():
     w.to_turning()
     w.until(RowState.HALTED, headland, limit=5.0)
     assert "not done after 2 s" in w.sm.reason
+
+
+def test_entry_with_the_camera_geometry_is_metric():
+    """The image test admits a row line 0.045 of the half width off at the image bottom and the
+    other way at the top: 6.3 cm off base_link with 1.9 deg (the default camera). With the
+    camera geometry the entry is judged in metres and degrees on the ground: that row is
+    steered onto, not entered; an aligned one is entered."""
+    from croprow_ros1.control.params import CameraIntrinsics, CameraMounting
+
+    crossed = lambda: good(bottom_x=256 + 0.045 * 256, top_x=256 - 0.045 * 256)  # noqa: E731
+    plain = World(rows=2)
+    plain.to_turning()
+    plain.until(RowState.ACQUIRING, headland)
+    plain.until(RowState.FOLLOWING, crossed, limit=2.0)   # the image test lets it in
+    w = World(rows=2, camera=(CameraIntrinsics(), CameraMounting()))
+    w.to_turning()
+    w.until(RowState.ACQUIRING, headland)
+    for _ in range(20):
+        w.tick(crossed())
+    assert w.sm.state == RowState.ACQUIRING
+    w.until(RowState.FOLLOWING, lambda: good(bottom_x=256.5, top_x=255.5), limit=2.0)
+    assert "cm" in w.sm.reason and "at base_link" in w.sm.reason
+    with pytest.raises(TypeError):
+        RowStateMachine(camera=(CameraMounting(), CameraIntrinsics()))

@@ -130,3 +130,43 @@ def test_row_refound_near_the_track_reports_its_own_confidence():
     out = tracker.update(m, weak)
     assert out.valid and out.tracked and abs(out.bottom_x - 186) < 4
     assert out.confidence > 0.9
+
+
+def _row_end_with_neighbour_apex(central: float = 0.8, y_end: int = 150) -> np.ndarray:
+    """A frame near the row's end as the U-Net paints it: the central row (bottom 256) ends at
+    ``y_end``; the left neighbour's upper part bends upright into the anchor columns (thick,
+    more row pixels per column in the first shifted band than the central row) and runs off
+    slanted to the image's left edge."""
+    m = np.zeros((H, H), np.float32)
+    if central > 0:
+        cv2.line(m, (262, y_end), (256, H - 1), central, 8)
+    cv2.line(m, (135, 102), (135, 205), 0.9, 12)
+    cv2.line(m, (135, 205), (20, H - 1), 0.9, 10)
+    return cv2.GaussianBlur(m, (0, 0), 1.0)
+
+
+def test_row_refound_near_the_track_when_the_frame_scan_found_none():
+    """The scan's anchor lands on a neighbour's upright part whose line has no contrast (the
+    frame holds no valid row); the followed row, still there as strong, is found near the
+    track (it stopped the robot mid-row with a clear row in the mask). A frame without it, or
+    with only a trace of it, still gives no row."""
+    scan = ScanParams(refine_px=4, wide_search=True)
+    full = np.zeros((H, H), np.float32)
+    cv2.line(full, (262, 0), (256, H - 1), 0.8, 8)
+    full = cv2.GaussianBlur(full, (0, 0), 1.0)
+    m = _row_end_with_neighbour_apex()
+    alone = triangle_scan(m, scan)
+    assert not alone.valid and alone.shifts == 1  # the anchor is the neighbour's, no line
+    tracker = RowTracker(scan=scan)
+    assert tracker.update(full, triangle_scan(full, scan)).valid
+    out = tracker.update(m, alone)
+    assert out.valid and out.tracked and out.shifts == 1
+    assert abs(out.bottom_x - 256) < 4 and abs(out.anchor_x - 262) < 6
+    assert out.confidence > 0.5 and not out.raw_valid
+    for gone in (_row_end_with_neighbour_apex(central=0.0),
+                 _row_end_with_neighbour_apex(central=0.25)):
+        tracker = RowTracker(scan=scan)
+        tracker.update(full, triangle_scan(full, scan))
+        det = triangle_scan(gone, scan)
+        assert not det.valid
+        assert not tracker.update(gone, det).valid
