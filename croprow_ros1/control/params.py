@@ -310,8 +310,15 @@ class TurnParams:
                                             "one spacing off)", "-", lo=0.0, hi=1.0,
                                       lo_open=True)
     acquire_max_heading_deg: float = param(15.0, "ACQUIRING: and its angle to the vertical "
-                                                 "within this", "deg", lo=0.0, hi=60.0,
-                                           lo_open=True)
+                                                 "within this (with the camera geometry: the "
+                                                 "row's heading on the ground)", "deg", lo=0.0,
+                                           hi=60.0, lo_open=True)
+    acquire_max_lateral: float = param(0.4, "ACQUIRING with the camera geometry known: a row is "
+                                            "the target row only when its line on the ground "
+                                            "lies within this share of row_spacing of "
+                                            "base_link (a neighbour lies one spacing off; the "
+                                            "image test acquire_max_offset admitted a row 45 cm "
+                                            "off at 13 deg)", "-", lo=0.0, hi=1.0, lo_open=True)
     entry_max_offset: float = param(0.05, "ACQUIRING -> FOLLOWING, when the state machine has "
                                           "no camera geometry (a metric test otherwise), "
                                           "once the target row line's "

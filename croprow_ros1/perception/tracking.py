@@ -137,10 +137,12 @@ class RowTracker:
 
     def _refind(self, mask: np.ndarray, det: RowDetection) -> tuple | None:
         """The tracked row searched again near the track: (top, bottom, confidence, line sum)
-        or None. Beside a row elsewhere it needs ``min_score_ratio`` of that row's line sum;
-        in a frame whose scan found no row, that share of the track's last line sum and the
-        scan's own validity (line contrast >= ``ScanParams.min_confidence``): the row being
-        followed is still there, as strong, only the scan's anchor missed it."""
+        or None. Beside a row elsewhere it needs ``min_score_ratio`` of that row's line sum, in
+        a frame whose scan found no row that share of the track's last line sum, and either way
+        the scan's own validity (line contrast >= ``ScanParams.min_confidence``): the row being
+        followed is still there, as strong, only the scan's anchor missed it. (A line of no
+        contrast dragged along by the search held a track for seconds while the frame's scan
+        saw the true row: no switch, no row to acquire.)"""
         p = self.params
         top, bottom, score = search_line(mask, self.state[0], self.state[1], p.search_px,
                                          p.search_step_px)
@@ -151,9 +153,10 @@ class RowTracker:
             fit = _refine(mask, top, bottom, p.refine_px)
             if fit is not None and self._within(fit[0], fit[1], p.search_px + p.refine_px):
                 top, bottom = fit
-        # its own confidence, not the frame row's (often a weak line elsewhere)
+        # its own confidence, not the frame row's (often a weak line elsewhere); a line without
+        # the contrast the scan asks of a row is no row: it holds no track against the frame's
         contrast, conf = line_confidences(mask, top, bottom, det.shifts, self.scan)
-        if not det.valid and contrast < self.scan.min_confidence:
+        if contrast < self.scan.min_confidence:
             return None
         return top, bottom, conf, score
 

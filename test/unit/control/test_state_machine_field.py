@@ -240,3 +240,49 @@ def test_entry_with_the_camera_geometry_is_metric():
     assert "cm" in w.sm.reason and "at base_link" in w.sm.reason
     with pytest.raises(TypeError):
         RowStateMachine(camera=(CameraMounting(), CameraIntrinsics()))
+
+
+def test_acquisition_with_the_camera_geometry_rejects_a_row_far_off_base_link():
+    """A row seen slanted across the image after the turn (bottom 0.32 of the half width off,
+    13.8 deg): consistent by the image test, but 35 cm off base_link on the ground (the robot
+    would steer onto a neighbour). With the camera geometry it is not the target row; a row
+    17 cm off (0.22 of the half width, where odometry may leave the robot) still is."""
+    from croprow_ros1.control.params import CameraIntrinsics, CameraMounting
+
+    slanted = lambda: good(bottom_x=175.0, top_x=300.0)  # noqa: E731
+    plain = World(rows=2)
+    plain.to_turning()
+    plain.until(RowState.ACQUIRING, headland)
+    plain.tick(slanted())
+    assert plain.sm._acq_streak == 1
+    w = World(rows=2, camera=(CameraIntrinsics(), CameraMounting()))
+    w.to_turning()
+    w.until(RowState.ACQUIRING, headland)
+    for _ in range(5):
+        w.tick(slanted())
+    assert w.sm._acq_streak == 0 and w.sm.state == RowState.ACQUIRING
+    w.tick(good(bottom_x=200.0, top_x=256.0))
+    assert w.sm._acq_streak == 1
+
+
+def test_turn_is_planned_along_the_row_seen_not_the_robot_heading():
+    """The robot follows the row 4 deg off its direction (odometry yaw 4 deg, the row seen at
+    -4 deg on the ground): with the camera geometry the turn's row frame lies along the row
+    (yaw 0), without it along the robot's mean yaw (4 deg)."""
+    from croprow_ros1.control.params import CameraIntrinsics, CameraMounting
+    from test_headland_turn import _image_row
+
+    cam, mount = CameraIntrinsics(), CameraMounting()
+    seen = _image_row(0.0, math.radians(-4.0), mount, cam)
+    for camera, want in ((None, 4.0), ((cam, mount), 0.0)):
+        w = World(rows=2, camera=camera)
+        w.sm.controller = lambda det: Twist(0.5, 0.0)
+        w.pose[2] = math.radians(4.0)
+        for _ in range(40):
+            w.tick(seen)
+        end = _image_row(0.0, math.radians(-4.0), mount, cam)
+        end.shifts, end.eor_detected, end.eor_filtered = 2, True, 250.0
+        for _ in range(3):
+            w.tick(end)
+        w.until(RowState.TURNING, headland)
+        assert math.degrees(w.sm.plan.origin[2]) == pytest.approx(want, abs=0.05)

@@ -170,3 +170,20 @@ def test_row_refound_near_the_track_when_the_frame_scan_found_none():
         det = triangle_scan(gone, scan)
         assert not det.valid
         assert not tracker.update(gone, det).valid
+
+
+def test_a_line_without_contrast_near_the_track_holds_no_track():
+    """Near the track only a broad smear (every line there sums alike: no line contrast, no
+    row) while the frame's scan sees a row elsewhere: the track moves to that row. (After a
+    headland turn such a line, dragged along by the search, held the track for seconds while
+    the scan saw the target row.)"""
+    tracker = RowTracker()
+    m = two_rows(1.0, 0.0, shift=70.0)
+    first = tracker.update(m, triangle_scan(m, ScanParams(refine_px=4)))
+    assert first.valid
+    smear = np.zeros((H, H), np.float32)
+    smear[:, 60:470] = 0.6
+    elsewhere = RowDetection.from_points(420.0, 0.0, 440.0, 511.0, confidence=0.9,
+                                         line_score=300.0)
+    out = tracker.update(smear, elsewhere)
+    assert out.valid and out.tracked and abs(out.bottom_x - 440.0) < 1e-6
