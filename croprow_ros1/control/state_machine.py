@@ -27,9 +27,7 @@ is the fraction of good rows among the CropRows that arrived in the last ``good_
                           turn fits or no fresh odometry is there to drive one (the reason says)
 - EXITING   -> TURNING    the same, with rows of the plan left: the headland turn
                           (``control.headland_turn``) planned from the odometry pose, the row's
-                          heading at the exit's start (with the camera geometry: odometry yaw +
-                          the row's heading on the ground over the last follow window; else the
-                          mean odometry yaw) and the row step of this turn
+                          heading held in the exit and the row step of this turn
                           (``turn.row_step``, alternating sides by default), driven closed-loop
                           on wheel odometry
 - TURNING   -> ACQUIRING  the turn's last segment done: the robot faces the target row in the
@@ -179,8 +177,6 @@ class RowStateMachine:
         self._odom: tuple[float, float, float] | None = None  # (time, x, y)
         self._odom_pose: tuple[float, float, float, float] | None = None  # (time, x, y, yaw)
         self._yaw_hist: deque[tuple[float, float]] = deque(maxlen=2000)  # FOLLOWING odom yaw
-        # FOLLOWING, with the camera geometry: the row's direction in odom (yaw + its angle)
-        self._row_dir_hist: deque[tuple[float, float]] = deque(maxlen=2000)
         self._exit_start_odom: tuple[float, float] | None = None  # odom (x, y) at the exit start
         self._row_heading: float | None = None  # the row's heading in odom (exit start)
         self.rows_done = 0                # rows of the field plan driven to their exit's end
@@ -235,7 +231,6 @@ class RowStateMachine:
             self._last_good_shifts = int(_num(getattr(det, "shifts", 0)))
             if self._last_good_shifts == 0:
                 self._last_full = max(self._last_full, min(stamp_f, self._now))
-            self._note_row_direction(det)
             if self.controller is not None:
                 try:
                     v, omega = self.controller(det)
@@ -533,13 +528,6 @@ class RowStateMachine:
         recent = [yaw for t, yaw in self._yaw_hist if t >= self._now - w]
         self._row_heading = (circular_mean(recent) if pose is not None and len(recent) >= 3
                              else None)
-        if self._row_heading is not None and self.camera is not None:
-            # the turn's row frame along the row itself, not along the robot's heading then
-            # (the follow law swings by a few degrees near the row's end: the blind approach
-            # on that heading ran 4 deg across the next row)
-            seen = [d for t, d in self._row_dir_hist if t >= self._now - w]
-            if len(seen) >= 3:
-                self._row_heading = circular_mean(seen)
         hold = self._hold_heading(window)
         if hold is not None:
             self._exit = HeadingHoldExit(v, hold, self.params.exit, self.params.limits)
@@ -699,17 +687,6 @@ class RowStateMachine:
                 self._start_following(
                     f"row {self.rows_done + 1} acquired after {self._acq_distance:.2f} m "
                     f"({how})")
-
-    def _note_row_direction(self, det) -> None:
-        """FOLLOWING, a good row, the camera geometry known and the odometry fresh: the row's
-        direction in the odometry frame (odometry yaw + the row's heading on the ground)."""
-        if self._state != RowState.FOLLOWING or self.camera is None:
-            return
-        pose = self.odom_pose()
-        got = row_in_base_link(det, *self.camera) if pose is not None else None
-        if got is not None:
-            d = pose[2] + got[1]
-            self._row_dir_hist.append((self._now, math.atan2(math.sin(d), math.cos(d))))
 
     def _entry_errors(self, det) -> tuple[float, float]:
         """The entry test's two errors of a consistent row: with the camera geometry (lateral

@@ -264,25 +264,3 @@ def test_acquisition_with_the_camera_geometry_rejects_a_row_far_off_base_link():
     w.tick(good(bottom_x=200.0, top_x=256.0))
     assert w.sm._acq_streak == 1
 
-
-def test_turn_is_planned_along_the_row_seen_not_the_robot_heading():
-    """The robot follows the row 4 deg off its direction (odometry yaw 4 deg, the row seen at
-    -4 deg on the ground): with the camera geometry the turn's row frame lies along the row
-    (yaw 0), without it along the robot's mean yaw (4 deg)."""
-    from croprow_ros1.control.params import CameraIntrinsics, CameraMounting
-    from test_headland_turn import _image_row
-
-    cam, mount = CameraIntrinsics(), CameraMounting()
-    seen = _image_row(0.0, math.radians(-4.0), mount, cam)
-    for camera, want in ((None, 4.0), ((cam, mount), 0.0)):
-        w = World(rows=2, camera=camera)
-        w.sm.controller = lambda det: Twist(0.5, 0.0)
-        w.pose[2] = math.radians(4.0)
-        for _ in range(40):
-            w.tick(seen)
-        end = _image_row(0.0, math.radians(-4.0), mount, cam)
-        end.shifts, end.eor_detected, end.eor_filtered = 2, True, 250.0
-        for _ in range(3):
-            w.tick(end)
-        w.until(RowState.TURNING, headland)
-        assert math.degrees(w.sm.plan.origin[2]) == pytest.approx(want, abs=0.05)
