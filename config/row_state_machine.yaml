@@ -87,13 +87,24 @@ exit_duration: 20.0
 # (dynamic_reconfigure). [m, (0, 50]]
 exit_distance: 3.0
 
-# exit mode: hold = hold the row heading on wheel odometry (needs odom; without fresh odom the
-# paper's exit runs), decay = the paper's omega_EOR * exp(-decay * t). [-, hold, decay]
-exit_mode: hold
+# exit mode: line = track the row line estimated at the exit's start (the last good rows on the
+# ground, placed by odometry) on wheel odometry, hold = hold the robot's mean odometry yaw of the
+# last follow window (line falls back to it without a usable line estimate), decay = the paper's
+# omega_EOR * exp(-decay * t); without fresh odom the paper's exit runs. [-, line, hold, decay]
+exit_mode: line
 
-# hold exit: omega = gain * (held heading - odom yaw). Live-tunable (dynamic_reconfigure).
+# line/hold exit: omega = gain * (desired heading - odom yaw). Live-tunable (dynamic_reconfigure).
 # [1/s, (0, 20]]
 exit_heading_gain: 2.0
+
+# optical centre above the ground. [m, [0.1, 5]]
+camera_height: 1.0
+
+# camera pitch below the horizontal. [deg, (0, 90)]
+camera_tilt_deg: 35.0
+
+# camera ahead of base_link (the rotation centre). [m, [-2, 2]]
+camera_forward: 0.4
 
 # rows of the field plan: after the last row's exit HALTED, after the others a headland turn into
 # the next row (1 = one row, then HALTED). [rows, [1, 1000]]
@@ -166,15 +177,22 @@ acquire_distance: 3.0
 # width of the image centre (a neighbour lies about one spacing off). [-, (0, 1]]
 acquire_max_offset: 0.35
 
-# ACQUIRING: and its angle to the vertical within this. [deg, (0, 60]]
+# ACQUIRING: and its angle to the vertical within this, and the row's heading on the ground too.
+# [deg, (0, 60]]
 acquire_max_heading_deg: 15.0
 
-# ACQUIRING -> FOLLOWING, when the state machine has no camera geometry (a metric test otherwise),
-# once the target row line's x at the image bottom and at the image top both lie within this share
-# of the half width of the centre (in each of the last acquire_frames consistent rows; the top
-# bounds the heading, the bottom the offset); vision steers at acquire_speed until then.
-# [-, (0, 1]]
-entry_max_offset: 0.05
+# ACQUIRING: and its line on the ground (the camera geometry) only when it lies within this share
+# of row_spacing of base_link (a neighbour lies one spacing off; the image test acquire_max_offset
+# admitted a row 45 cm off at 13 deg). [-, (0, 1]]
+acquire_max_lateral: 0.4
+
+# ACQUIRING -> FOLLOWING once the target row line on the ground (the camera geometry: mounting and
+# intrinsics) lies within this of base_link in each of the last acquire_frames consistent rows;
+# vision steers at acquire_speed until then. [m, (0, 1]]
+entry_max_lateral: 0.03
+
+# ACQUIRING -> FOLLOWING: and the target row's heading to the robot within this. [deg, (0, 45]]
+entry_max_heading_deg: 2.0
 
 # ACQUIRING: odometry puts the robot more than this share of a row spacing off the target row line
 # -> HALTED (the turn went wrong). [-, (0, 1]]

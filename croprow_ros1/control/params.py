@@ -26,8 +26,9 @@ FOLLOW_SPEED = 0.5
 #: arrives and by the simulator and the test bags; the real intrinsics come from camera_info.
 D435I_WIDTH, D435I_HEIGHT = 640, 480
 D435I_FOCAL_PX = 610.0
-#: exit manoeuvres: hold the row heading on odometry (default) or the paper's decaying omega
-EXIT_MODES = ("hold", "decay")
+#: exit manoeuvres: track the row line estimated at the exit's start on odometry (default), hold
+#: the robot's heading on odometry, or the paper's decaying omega
+EXIT_MODES = ("line", "hold", "decay")
 
 
 def d435i_k(width: int = D435I_WIDTH, height: int | None = None) -> list[float]:
@@ -229,13 +230,38 @@ class ExitParams:
                          lo=0.0, hi=10.0, tunable=True)
     duration: float = param(20.0, "exit manoeuvre duration T_e until HALTED", "s",
                             lo=0.0, hi=600.0, lo_open=True, tunable=True)
-    mode: str = param("hold", "exit mode: hold = hold the row heading on wheel odometry (needs "
-                      "odom; without fresh odom the paper's exit runs), decay = the paper's "
-                      "omega_EOR * exp(-decay * t)", "-", choices=EXIT_MODES)
-    heading_gain: float = param(2.0, "hold exit: omega = gain * (held heading - odom yaw)", "1/s",
+    mode: str = param("line", "exit mode: line = track the row line estimated at the exit's "
+                      "start (the last good rows on the ground, placed by odometry) on wheel "
+                      "odometry, hold = hold the robot's mean odometry yaw of the last follow "
+                      "window (line falls back to it without a usable line estimate), decay = "
+                      "the paper's omega_EOR * exp(-decay * t); without fresh odom the paper's "
+                      "exit runs", "-", choices=EXIT_MODES)
+    heading_gain: float = param(2.0, "line/hold exit: omega = gain * (desired heading - odom "
+                                     "yaw)", "1/s",
                                 lo=0.0, hi=20.0, lo_open=True, tunable=True)
-    hold_max_omega: float = param(0.5, "hold exit: |omega| limit", "rad/s", lo=0.0,
+    hold_max_omega: float = param(0.5, "line/hold exit: |omega| limit", "rad/s", lo=0.0,
                                   hi=HUSKY_MAX_OMEGA, lo_open=True)
+    line_distance: float = param(5.0, "line exit: the row line is fitted to the good rows seen "
+                                      "within this distance (odometry) before the exit's start: "
+                                      "as much of the row as odometry drift allows (the last "
+                                      "metres before a row's end, its end in view, are the "
+                                      "least accurate)", "m", lo=0.2, hi=50.0, tunable=True)
+    line_segment: float = param(0.5, "line exit: each row's ground segment runs this far beyond "
+                                     "its bottom point P_r (the nearest, most accurate part; "
+                                     "never beyond the row's measured end)", "m", lo=0.05,
+                                hi=10.0, tunable=True)
+    line_lateral_gain: float = param(1.5, "line exit: desired heading error = -atan(gain * "
+                                          "cross-track error)", "1/m", lo=0.0, hi=20.0,
+                                     tunable=True)
+    line_max_correction_deg: float = param(5.0, "line exit: bound of the desired heading error "
+                                                "that corrects the cross-track error", "deg",
+                                           lo=0.0, hi=45.0, tunable=True)
+    line_max_offset: float = param(0.15, "line exit: a fitted line farther than this from the "
+                                         "robot at the exit's start is doubtful: hold instead",
+                                   "m", lo=0.0, hi=2.0, lo_open=True)
+    line_max_heading_deg: float = param(10.0, "line exit: a fitted line more than this off the "
+                                              "robot's yaw at the exit's start is doubtful: hold "
+                                              "instead", "deg", lo=0.0, hi=90.0, lo_open=True)
     distance: float = param(3.0, "exit manoeuvre distance until HALTED (wheel odometry while "
                                  "fresh, else v*t; 3 m: base_link starts ~1.9 m before the row's "
                                  "end, the Husky (0.99 m long) clears it by ~0.6 m)", "m",
@@ -310,36 +336,24 @@ class TurnParams:
                                             "one spacing off)", "-", lo=0.0, hi=1.0,
                                       lo_open=True)
     acquire_max_heading_deg: float = param(15.0, "ACQUIRING: and its angle to the vertical "
-                                                 "within this (with the camera geometry: the "
-                                                 "row's heading on the ground)", "deg", lo=0.0,
+                                                 "within this, and the row's heading on the "
+                                                 "ground too", "deg", lo=0.0,
                                            hi=60.0, lo_open=True)
-    acquire_max_lateral: float = param(0.4, "ACQUIRING with the camera geometry known: a row is "
-                                            "the target row only when its line on the ground "
+    acquire_max_lateral: float = param(0.4, "ACQUIRING: and its line on the ground (the camera "
+                                            "geometry) only when it "
                                             "lies within this share of row_spacing of "
                                             "base_link (a neighbour lies one spacing off; the "
                                             "image test acquire_max_offset admitted a row 45 cm "
                                             "off at 13 deg)", "-", lo=0.0, hi=1.0, lo_open=True)
-    entry_max_offset: float = param(0.05, "ACQUIRING -> FOLLOWING, when the state machine has "
-                                          "no camera geometry (a metric test otherwise), "
-                                          "once the target row line's "
-                                          "x at the image bottom and at the image top both lie "
-                                          "within this share of the half width of the centre "
-                                          "(in each of the last acquire_frames consistent "
-                                          "rows; the top bounds the heading, the bottom the "
-                                          "offset); "
-                                          "vision steers at acquire_speed until then", "-",
-                                    lo=0.0, hi=1.0, lo_open=True)
-    entry_max_lateral: float = param(0.03, "ACQUIRING -> FOLLOWING with the camera geometry "
-                                           "known (RowStateMachine's camera: intrinsics and "
-                                           "mounting; without it entry_max_offset): "
-                                           "the target row line on the ground within this of "
-                                           "base_link (in each of the last acquire_frames "
-                                           "consistent rows)", "m", lo=0.0, hi=1.0,
-                                     lo_open=True)
-    entry_max_heading_deg: float = param(2.0, "ACQUIRING -> FOLLOWING with the camera geometry "
-                                               "known: and the target row's heading to the "
-                                               "robot within this",
-                                         "deg", lo=0.0, hi=45.0, lo_open=True)
+    entry_max_lateral: float = param(0.03, "ACQUIRING -> FOLLOWING once the target row line on "
+                                           "the ground (the camera geometry: mounting and "
+                                           "intrinsics) lies within this of base_link in each "
+                                           "of the last acquire_frames consistent rows; vision "
+                                           "steers at acquire_speed until then", "m", lo=0.0,
+                                     hi=1.0, lo_open=True)
+    entry_max_heading_deg: float = param(2.0, "ACQUIRING -> FOLLOWING: and the target row's "
+                                              "heading to the robot within this", "deg",
+                                         lo=0.0, hi=45.0, lo_open=True)
     max_odom_error: float = param(0.5, "ACQUIRING: odometry puts the robot more than this "
                                        "share of a row spacing off the target row line -> "
                                        "HALTED (the turn went wrong)", "-", lo=0.0, hi=1.0,
@@ -358,9 +372,6 @@ class TurnParams:
             raise ParamError("row_step", "must not be 0 (the next row is at least one over)")
         if self.track_width + self.wheel_width > self.body_width + 0.2:
             raise ParamError("track_width", "plus wheel_width must fit the body width (+0.2 m)")
-        if self.entry_max_offset > self.acquire_max_offset:
-            raise ParamError("entry_max_offset", f"must be <= acquire_max_offset "
-                                                 f"({self.acquire_max_offset})")
 
     def step(self, turn: int) -> int:
         """Signed row step (+ left) of turn number ``turn`` (0 = the first)."""

@@ -36,11 +36,9 @@ is the fraction of good rows among the CropRows that arrived in the last ``good_
                           good rows *consistent* with the target row (bottom point near the
                           image centre, angle small: a neighbour would lie about one spacing
                           off), then steers by the follow twist at that speed
-- ACQUIRING -> FOLLOWING  consistent rows, aligned: with the camera geometry (``camera``) the
-                          row line on the ground within ``turn.entry_max_lateral`` of
-                          base_link and ``turn.entry_max_heading_deg`` of the robot's heading,
-                          without it the row line's x at the image bottom and top within
-                          ``turn.entry_max_offset`` of the centre: the next row
+- ACQUIRING -> FOLLOWING  consistent rows, aligned: the row line on the ground (``mounting``,
+                          ``camera``) within ``turn.entry_max_lateral`` of base_link and
+                          ``turn.entry_max_heading_deg`` of the robot's heading: the next row
 - TURNING, ACQUIRING -> HALTED
                           the turn not done in ``turn.timeout``; no consistent, aligned row within
                           ``turn.acquire_distance``; odometry more than ``turn.max_odom_error``
@@ -59,8 +57,12 @@ is the fraction of good rows among the CropRows that arrived in the last ``good_
 - any       -> WAITING    on ``reset()`` (for the next row) or when the clock jumps back
 
 Outputs: zero twist in WAITING, HALTED and SAFE_STOP; in FOLLOWING the latest follow twist scaled
-by the share (1 at ``full_share``, 0 at ``stop_share``: same path, slower); omega_EOR
-exp(-lambda t) at the follow speed in EXITING. Every output is finite and clamped to the limits.
+by the share (1 at ``full_share``, 0 at ``stop_share``: same path, slower); in EXITING at the
+follow speed the row line fitted at the exit's start tracked on odometry (``exit.mode`` line:
+the good rows of the last ``exit.line_distance`` put on the ground with the camera geometry and
+placed by odometry; a doubtful line falls back to the hold), the heading held on odometry (hold)
+or omega_EOR exp(-lambda t) (decay, and whenever no fresh odometry is there). Every output is
+finite and clamped to the limits.
 Call ``command(now)`` at ``rate_hz``.
 """
 
@@ -75,7 +77,15 @@ from typing import NamedTuple
 import numpy as np
 
 from ..perception.detection import RowDetection
-from .exit import ExitManoeuvre, HeadingHoldExit, circular_mean
+from .exit import (
+    ExitManoeuvre,
+    HeadingHoldExit,
+    RowLine,
+    RowLineExit,
+    circular_mean,
+    fit_row_line,
+    row_segment_on_ground,
+)
 from .headland_turn import LineHold, TurnPlan, TurnTracker, plan_turn, row_in_base_link
 from .params import CameraIntrinsics, CameraMounting, StateMachineParams
 from .twist import ZERO, Twist, safe_twist
@@ -106,16 +116,6 @@ class Transition(NamedTuple):
     reason: str
 
 
-def _line_offsets(det) -> tuple[float, float]:
-    """The row line's x at the image bottom and at the image top (row 0), as shares of the half
-    width from the centre (+ right)."""
-    half = float(det.width) / 2.0
-    ax, ay, bx, by = (float(det.anchor_x), float(det.anchor_y), float(det.bottom_x),
-                      float(det.bottom_y))
-    top = ax + (bx - ax) * (0.0 - ay) / (by - ay) if by != ay else ax
-    return (bx - half) / half, (top - half) / half
-
-
 def _flag(x) -> bool:
     return x is True or (isinstance(x, np.bool_) and bool(x))
 
@@ -129,16 +129,17 @@ def _num(x) -> float:
 
 class RowStateMachine:
     """Row-end state machine; ``controller`` (RowDetection -> Twist) computes the follow twist
-    from each good row, otherwise feed follow twists with ``on_follow``."""
+    from each good row, otherwise feed follow twists with ``on_follow``. ``mounting`` and
+    ``camera`` (scan-space intrinsics; defaults: the nominal D435i on the default mast, as the
+    IBVS law's) put the rows on the ground for the line exit (``exit.mode`` "line")."""
 
     def __init__(self, params: StateMachineParams | None = None,
                  controller: Callable[[RowDetection], Twist] | None = None,
-                 camera: tuple[CameraIntrinsics, CameraMounting] | None = None):
+                 mounting: CameraMounting | None = None, camera: CameraIntrinsics | None = None):
         self.params = params or StateMachineParams()
         self.controller = controller
-        self.camera = None
-        if camera is not None:
-            self.set_camera(*camera)
+        self.mounting = mounting or CameraMounting()
+        self.camera = camera or CameraIntrinsics.d435i_640x480()
         self.transitions: deque[Transition] = deque(maxlen=200)
         self._now = -math.inf
         self.reset()
@@ -179,6 +180,9 @@ class RowStateMachine:
         self._yaw_hist: deque[tuple[float, float]] = deque(maxlen=2000)  # FOLLOWING odom yaw
         self._exit_start_odom: tuple[float, float] | None = None  # odom (x, y) at the exit start
         self._row_heading: float | None = None  # the row's heading in odom (exit start)
+        # FOLLOWING this row: (odom position, ground segment of a good row in odom), line exit
+        self._line_hist: deque[tuple[tuple[float, float], tuple]] = deque(maxlen=3000)
+        self.exit_line: RowLine | None = None  # the row line of the current (or last) line exit
         self.rows_done = 0                # rows of the field plan driven to their exit's end
         self.turns = 0                    # headland turns started
         self.plan: TurnPlan | None = None  # the current (or last) headland turn
@@ -190,19 +194,6 @@ class RowStateMachine:
         self._acq_locked = False          # vision steers (consistent rows seen)
         self._acq_rows: deque[tuple[float, float]] = deque(maxlen=64)  # (offset, deg) of the streak
         self._fresh_streak = 0            # consecutive fresh CropRows (resume of a turn)
-
-    def set_camera(self, intrinsics: CameraIntrinsics | None,
-                   mounting: CameraMounting | None = None) -> None:
-        """The camera geometry (scan-space intrinsics, mounting on base_link): the entry test
-        of a new row is then metric (``turn.entry_max_lateral`` / ``entry_max_heading_deg``
-        of the row line on the ground); None: the image test (``turn.entry_max_offset``)."""
-        if intrinsics is None:
-            self.camera = None
-            return
-        if not isinstance(intrinsics, CameraIntrinsics) or not isinstance(mounting,
-                                                                          CameraMounting):
-            raise TypeError("camera: (CameraIntrinsics, CameraMounting) expected")
-        self.camera = (intrinsics, mounting)
 
     def on_row(self, det: RowDetection | None, now: float, stamp: float | None = None
                ) -> RowState:
@@ -231,6 +222,8 @@ class RowStateMachine:
             self._last_good_shifts = int(_num(getattr(det, "shifts", 0)))
             if self._last_good_shifts == 0:
                 self._last_full = max(self._last_full, min(stamp_f, self._now))
+            if self._state == RowState.FOLLOWING:
+                self._keep_row_segment(det)
             if self.controller is not None:
                 try:
                     v, omega = self.controller(det)
@@ -342,7 +335,9 @@ class RowStateMachine:
             scale = self.speed_scale
             return safe_twist(self._follow.v * scale, self._follow.omega * scale, limits)
         if self._state == RowState.EXITING and self._exit is not None:
-            if isinstance(self._exit, HeadingHoldExit):
+            if isinstance(self._exit, RowLineExit):
+                cmd = self._exit.command(self.exit_elapsed, self.odom_pose())
+            elif isinstance(self._exit, HeadingHoldExit):
                 cmd = self._exit.command(self.exit_elapsed, self.odom_yaw())
             else:
                 cmd = self._exit.command(self.exit_elapsed)
@@ -416,9 +411,9 @@ class RowStateMachine:
                       ) -> bool:
         """ACQUIRING: a good row whose bottom point lies within ``tol_offset`` of the half width
         of the image centre and whose angle is within ``tol_deg``: the target row (the turn
-        ends on its line; a neighbour would appear about one spacing to the side). With the
-        camera geometry also its line on the ground: within ``turn.acquire_max_lateral``
-        spacings of base_link and ``tol_deg`` of the robot's heading."""
+        ends on its line; a neighbour would appear about one spacing to the side), and
+        its line on the ground (camera geometry) within ``turn.acquire_max_lateral`` spacings of
+        base_link and ``tol_deg`` of the robot's heading."""
         try:
             off = abs(float(det.lateral_offset_px)) / (float(det.width) / 2.0)
             ang = abs(math.degrees(float(det.heading_error_rad)))
@@ -427,10 +422,8 @@ class RowStateMachine:
         if not (math.isfinite(off) and math.isfinite(ang) and off <= tol_offset
                 and ang <= tol_deg):
             return False
-        if self.camera is None:
-            return True
         # metric: the row line on the ground near base_link and near the robot's heading
-        got = row_in_base_link(det, *self.camera)
+        got = row_in_base_link(det, self.camera, self.mounting)
         tp = self.params.turn
         return (got is not None and abs(got[0]) <= tp.acquire_max_lateral * tp.row_spacing
                 and abs(math.degrees(got[1])) <= tol_deg)
@@ -528,11 +521,22 @@ class RowStateMachine:
         recent = [yaw for t, yaw in self._yaw_hist if t >= self._now - w]
         self._row_heading = (circular_mean(recent) if pose is not None and len(recent) >= 3
                              else None)
+        line, why = self._fit_exit_line(pose)
+        self.exit_line = line
         hold = self._hold_heading(window)
-        if hold is not None:
+        if line is not None:
+            self._exit = RowLineExit(v, line, self.params.exit, self.params.limits)
+            along, e, herr = line.offset(*pose)
+            # the turn's row frame: the fitted row line, level with the robot
+            self._row_heading = line.heading
+            self._exit_start_odom = (line.x + along * math.cos(line.heading),
+                                     line.y + along * math.sin(line.heading))
+            reason = (f"end of row (tracking the row line on odometry: robot {100 * e:+.1f} cm, "
+                      f"{math.degrees(herr):+.2f} deg off it, {self._eor_streak} frames)")
+        elif hold is not None:
             self._exit = HeadingHoldExit(v, hold, self.params.exit, self.params.limits)
             reason = (f"end of row (holding heading {math.degrees(hold):+.2f} deg on odometry, "
-                      f"{self._eor_streak} frames)")
+                      f"{self._eor_streak} frames{why})")
         else:
             self._exit = ExitManoeuvre(v, omega, self.params.exit, self.params.limits)
             reason = f"end of row (omega_EOR={omega:+.3f} rad/s, {self._eor_streak} frames)"
@@ -543,10 +547,47 @@ class RowStateMachine:
         self._abort_streak = 0
         self._go(RowState.EXITING, reason)
 
+    def _keep_row_segment(self, det) -> None:
+        """A good row while FOLLOWING with a fresh odometry pose: its ground segment (base_link,
+        through the camera geometry) placed in the odometry frame, for the line exit."""
+        if self.params.exit.mode != "line":
+            return
+        pose = self.odom_pose()
+        if pose is None:
+            return
+        seg = row_segment_on_ground(det, self.mounting, self.camera, self.params.exit.line_segment)
+        if seg is None:
+            return
+        x, y, yaw = pose
+        c, s_ = math.cos(yaw), math.sin(yaw)
+        self._line_hist.append(((x, y), tuple((x + c * px - s_ * py, y + s_ * px + c * py)
+                                              for px, py in seg)))
+
+    def _fit_exit_line(self, pose) -> tuple[RowLine | None, str]:
+        """The row line for the line exit (None, and why not, when it is not used): fitted to
+        the ground segments of the good rows seen within ``exit.line_distance`` of the robot's
+        position; doubtful (None)
+        when it lies more than ``line_max_offset`` from the robot or ``line_max_heading_deg``
+        off its yaw."""
+        ep = self.params.exit
+        if ep.mode != "line" or pose is None:
+            return None, ""
+        segs = [seg for (x, y), seg in self._line_hist
+                if math.hypot(pose[0] - x, pose[1] - y) <= ep.line_distance]
+        self._line_hist.clear()  # the next row's exit fits the next row's segments
+        line = fit_row_line(segs)
+        if line is None:
+            return None, f"; no row line: {len(segs)} good rows on the ground"
+        _, e, herr = line.offset(*pose)
+        if abs(e) > ep.line_max_offset or abs(herr) > math.radians(ep.line_max_heading_deg):
+            return None, (f"; row line doubtful: robot {100 * e:+.1f} cm, "
+                          f"{math.degrees(herr):+.1f} deg off it")
+        return line, ""
+
     def _hold_heading(self, window: float) -> float | None:
         """The row's heading in the odom frame for the hold exit: the mean odometry yaw over the
         last ``window`` (at least 0.5 s) of following; None without fresh odometry."""
-        if self.params.exit.mode != "hold" or self.odom_yaw() is None:
+        if self.params.exit.mode not in ("hold", "line") or self.odom_yaw() is None:
             return None
         w = max(0.5, window)
         recent = [yaw for t, yaw in self._yaw_hist if t >= self._now - w]
@@ -669,17 +710,11 @@ class RowStateMachine:
             last = list(self._acq_rows)[-p.acquire_frames:]
             first = sum(o for o, _ in last) / len(last)
             second = sum(a for _, a in last) / len(last)
-            if self.camera is not None:
-                # metric: the row line on the ground (camera model) at base_link
-                aligned = all(abs(o) <= tp.entry_max_lateral
-                              and abs(math.degrees(a)) <= tp.entry_max_heading_deg
-                              for o, a in last)
-                how = (f"lateral {100 * first:+.1f} cm, heading {math.degrees(second):+.2f} deg "
-                       f"at base_link over {len(last)} rows")
-            else:
-                aligned = all(max(abs(o), abs(a)) <= tp.entry_max_offset for o, a in last)
-                how = (f"bottom {first:+.3f}, top {second:+.3f} of the half width over "
-                       f"{len(last)} rows")
+            # metric: the row line on the ground (camera model) at base_link
+            aligned = all(abs(o) <= tp.entry_max_lateral
+                          and abs(math.degrees(a)) <= tp.entry_max_heading_deg for o, a in last)
+            how = (f"lateral {100 * first:+.1f} cm, heading {math.degrees(second):+.2f} deg "
+                   f"at base_link over {len(last)} rows")
             if aligned:
                 # the headland frames of the turn and the approach say nothing about the row
                 # now ahead (as after a false end of row)
@@ -689,12 +724,9 @@ class RowStateMachine:
                     f"({how})")
 
     def _entry_errors(self, det) -> tuple[float, float]:
-        """The entry test's two errors of a consistent row: with the camera geometry (lateral
-        [m], heading [rad]) of the row line at base_link, else the line's x at the image bottom
-        and top as shares of the half width. A row off the ground (no projection) fails."""
-        if self.camera is None:
-            return _line_offsets(det)
-        got = row_in_base_link(det, *self.camera)
+        """The entry test's errors of a consistent row: lateral [m] and heading [rad] of the row
+        line on the ground at base_link (camera geometry); a row off the ground fails."""
+        got = row_in_base_link(det, self.camera, self.mounting)
         return got if got is not None else (math.inf, math.inf)
 
     def _acquire_command(self) -> Twist:

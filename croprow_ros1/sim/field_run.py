@@ -151,8 +151,7 @@ def run_field_trial(scenario: Scenario, seed: int, perception, kind: str = "unet
                                           turn=tp)
     if smp.turn.rows != rows:
         smp = replace(smp, turn=tp)
-    # the entry test in metres and degrees: the simulated camera's geometry
-    sm = RowStateMachine(smp, controller=ctrl, camera=(cam.scan_intrinsics, cam.mounting))
+    sm = RowStateMachine(smp, controller=ctrl, mounting=cam.mounting, camera=cam.scan_intrinsics)
     perception.reset()
     dt = 1.0 / sc.camera.rate_hz
     L = sc.field.row_length

@@ -136,8 +136,6 @@ def test_headland_too_shallow_refuses_with_a_reason():
 def test_params_reject_nonsense():
     with pytest.raises(ParamError, match="row_step"):
         TurnParams(row_step=0)
-    with pytest.raises(ParamError, match="entry_max_offset"):
-        TurnParams(entry_max_offset=0.5, acquire_max_offset=0.3)
     with pytest.raises(ParamError, match="turn_type"):
         TurnParams(turn_type="k")
     assert [TurnParams(row_step=1).step(i) for i in range(4)] == [1, -1, 1, -1]

@@ -31,11 +31,11 @@ def headland():
 class World:
     """The machine with perfect unicycle odometry integrating its own commands."""
 
-    def __init__(self, rows=2, camera=None, **turn):
+    def __init__(self, rows=2, **turn):
         turn.setdefault("headland_depth", 4.0)
         self.sm = RowStateMachine(
             StateMachineParams(exit=ExitParams(distance=2.0), turn=TurnParams(rows=rows, **turn)),
-            controller=lambda det: FOLLOW, camera=camera)
+            controller=lambda det: FOLLOW)
         self.t, self.pose, self.cmd = 0.0, [0.0, 0.0, 0.0], Twist(0.0, 0.0)
         self.states = []
 
@@ -218,19 +218,12 @@ def test_turn_timeout_halts():
     assert "not done after 2 s" in w.sm.reason
 
 
-def test_entry_with_the_camera_geometry_is_metric():
-    """The image test admits a row line 0.045 of the half width off at the image bottom and the
-    other way at the top: 6.3 cm off base_link with 1.9 deg (the default camera). With the
-    camera geometry the entry is judged in metres and degrees on the ground: that row is
-    steered onto, not entered; an aligned one is entered."""
-    from croprow_ros1.control.params import CameraIntrinsics, CameraMounting
-
+def test_entry_is_metric():
+    """A row line 0.045 of the half width off at the image bottom and the other way at the top
+    (an image test of 0.05 of the half width admitted it) is 6.3 cm off base_link with 1.9 deg
+    on the ground (the default camera): steered onto, not entered; an aligned one is entered."""
     crossed = lambda: good(bottom_x=256 + 0.045 * 256, top_x=256 - 0.045 * 256)  # noqa: E731
-    plain = World(rows=2)
-    plain.to_turning()
-    plain.until(RowState.ACQUIRING, headland)
-    plain.until(RowState.FOLLOWING, crossed, limit=2.0)   # the image test lets it in
-    w = World(rows=2, camera=(CameraIntrinsics(), CameraMounting()))
+    w = World(rows=2)
     w.to_turning()
     w.until(RowState.ACQUIRING, headland)
     for _ in range(20):
@@ -238,29 +231,18 @@ def test_entry_with_the_camera_geometry_is_metric():
     assert w.sm.state == RowState.ACQUIRING
     w.until(RowState.FOLLOWING, lambda: good(bottom_x=256.5, top_x=255.5), limit=2.0)
     assert "cm" in w.sm.reason and "at base_link" in w.sm.reason
-    with pytest.raises(TypeError):
-        RowStateMachine(camera=(CameraMounting(), CameraIntrinsics()))
 
 
-def test_acquisition_with_the_camera_geometry_rejects_a_row_far_off_base_link():
+def test_acquisition_rejects_a_row_far_off_base_link():
     """A row seen slanted across the image after the turn (bottom 0.32 of the half width off,
-    13.8 deg): consistent by the image test, but 35 cm off base_link on the ground (the robot
-    would steer onto a neighbour). With the camera geometry it is not the target row; a row
-    17 cm off (0.22 of the half width, where odometry may leave the robot) still is."""
-    from croprow_ros1.control.params import CameraIntrinsics, CameraMounting
-
-    slanted = lambda: good(bottom_x=175.0, top_x=300.0)  # noqa: E731
-    plain = World(rows=2)
-    plain.to_turning()
-    plain.until(RowState.ACQUIRING, headland)
-    plain.tick(slanted())
-    assert plain.sm._acq_streak == 1
-    w = World(rows=2, camera=(CameraIntrinsics(), CameraMounting()))
+    13.8 deg: within the image test) lies 35 cm off base_link on the ground (steering onto it
+    took the robot to a neighbour): not the target row; a row 17 cm off (0.22 of the half
+    width, where odometry may leave the robot) is."""
+    w = World(rows=2)
     w.to_turning()
     w.until(RowState.ACQUIRING, headland)
     for _ in range(5):
-        w.tick(slanted())
+        w.tick(good(bottom_x=175.0, top_x=300.0))
     assert w.sm._acq_streak == 0 and w.sm.state == RowState.ACQUIRING
     w.tick(good(bottom_x=200.0, top_x=256.0))
     assert w.sm._acq_streak == 1
-
