@@ -345,16 +345,24 @@ class TurnParams:
                                             "one spacing off)", "-", lo=0.0, hi=1.0,
                                       lo_open=True)
     acquire_max_heading_deg: float = param(15.0, "ACQUIRING: and its angle to the vertical "
-                                                 "within this", "deg", lo=0.0, hi=60.0,
-                                           lo_open=True)
-    entry_max_offset: float = param(0.05, "ACQUIRING -> FOLLOWING once the target row line's "
-                                          "x at the image bottom and at the image top both lie "
-                                          "within this share of the half width of the centre "
-                                          "(in each of the last acquire_frames consistent "
-                                          "rows; the top bounds the heading, the bottom the "
-                                          "offset); "
-                                          "vision steers at acquire_speed until then", "-",
-                                    lo=0.0, hi=1.0, lo_open=True)
+                                                 "within this, and the row's heading on the "
+                                                 "ground too", "deg", lo=0.0,
+                                           hi=60.0, lo_open=True)
+    acquire_max_lateral: float = param(0.4, "ACQUIRING: and its line on the ground (the camera "
+                                            "geometry) only when it "
+                                            "lies within this share of row_spacing of "
+                                            "base_link (a neighbour lies one spacing off; the "
+                                            "image test acquire_max_offset admitted a row 45 cm "
+                                            "off at 13 deg)", "-", lo=0.0, hi=1.0, lo_open=True)
+    entry_max_lateral: float = param(0.03, "ACQUIRING -> FOLLOWING once the target row line on "
+                                           "the ground (the camera geometry: mounting and "
+                                           "intrinsics) lies within this of base_link in each "
+                                           "of the last acquire_frames consistent rows; vision "
+                                           "steers at acquire_speed until then", "m", lo=0.0,
+                                     hi=1.0, lo_open=True)
+    entry_max_heading_deg: float = param(2.0, "ACQUIRING -> FOLLOWING: and the target row's "
+                                              "heading to the robot within this", "deg",
+                                         lo=0.0, hi=45.0, lo_open=True)
     max_odom_error: float = param(0.5, "ACQUIRING: odometry puts the robot more than this "
                                        "share of a row spacing off the target row line -> "
                                        "HALTED (the turn went wrong)", "-", lo=0.0, hi=1.0,
@@ -373,9 +381,6 @@ class TurnParams:
             raise ParamError("row_step", "must not be 0 (the next row is at least one over)")
         if self.track_width + self.wheel_width > self.body_width + 0.2:
             raise ParamError("track_width", "plus wheel_width must fit the body width (+0.2 m)")
-        if self.entry_max_offset > self.acquire_max_offset:
-            raise ParamError("entry_max_offset", f"must be <= acquire_max_offset "
-                                                 f"({self.acquire_max_offset})")
 
     def step(self, turn: int) -> int:
         """Signed row step (+ left) of turn number ``turn`` (0 = the first)."""

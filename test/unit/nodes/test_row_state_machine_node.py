@@ -198,10 +198,10 @@ def test_field_plan_parameters_reach_the_turn():
 
     p = RowStateMachineParams(field_rows=6, row_step=-2, alternate_turns=False, row_spacing=0.75,
                               headland_depth=4.0, turn_type='pivot', robot_width=0.8,
-                              acquire_distance=2.0, entry_max_offset=0.1)
+                              acquire_distance=2.0, entry_max_lateral=0.06)
     assert p.machine_params().turn == TurnParams(
         rows=6, row_step=-2, alternate=False, row_spacing=0.75, headland_depth=4.0,
-        turn_type='pivot', body_width=0.8, acquire_distance=2.0, entry_max_offset=0.1)
+        turn_type='pivot', body_width=0.8, acquire_distance=2.0, entry_max_lateral=0.06)
     with pytest.raises(ValueError, match=r'^~row_step must not be 0'):
         RowStateMachineParams(row_step=0)
     with pytest.raises(ValueError, match=r'^~turn_type must be one of'):
