@@ -337,6 +337,23 @@ def _augment_params(a):
         if not 0 <= a.aug_row_end <= 1:
             raise SystemExit(f"--aug-row-end: need a probability in [0, 1], got {a.aug_row_end}")
         over["row_end"] = a.aug_row_end
+    if a.aug_jpeg is not None:
+        if not 0 <= a.aug_jpeg <= 1:
+            raise SystemExit(f"--aug-jpeg: need a probability in [0, 1], got {a.aug_jpeg}")
+        over["jpeg"] = a.aug_jpeg
+    if a.aug_jpeg_quality is not None:
+        lo, hi = a.aug_jpeg_quality
+        if not 1 <= lo <= hi <= 100:
+            raise SystemExit(f"--aug-jpeg-quality: need 1 <= LO <= HI <= 100, got {lo} {hi}")
+        over["jpeg_quality"] = (lo, hi)
+    if a.aug_jpeg_scale is not None:
+        if not 1 <= a.aug_jpeg_scale <= 8:
+            raise SystemExit(f"--aug-jpeg-scale: need a factor in [1, 8], got {a.aug_jpeg_scale}")
+        over["jpeg_scale_max"] = a.aug_jpeg_scale
+    if a.aug_resolution is not None:
+        if not 0 <= a.aug_resolution <= 1:
+            raise SystemExit(f"--aug-resolution: need a probability in [0, 1], got {a.aug_resolution}")
+        over["resolution"] = a.aug_resolution
     return replace(p, **over)
 
 
@@ -563,6 +580,14 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("--aug-row-end", type=float,
                    help="probability that the rows end in view: bare ground above a random image "
                         "row, label cleared there (default 0)")
+    t.add_argument("--aug-jpeg", type=float, help="probability of JPEG compression (default 0.3)")
+    t.add_argument("--aug-jpeg-quality", type=int, nargs=2, metavar=("LO", "HI"),
+                   help="JPEG quality range of that augmentation, uniform (default 8 90)")
+    t.add_argument("--aug-jpeg-scale", type=float,
+                   help="compress at a random 1-x times the training size, then scale back: a "
+                        "camera's JPEG at its own resolution (default 1: at the training size)")
+    t.add_argument("--aug-resolution", type=float,
+                   help="probability of a lower sensor resolution, 30-90 %% of the side (default 0.25)")
     t.add_argument("--resume", action="store_true", help="continue from OUT/checkpoint.pt")
     t.add_argument("--no-export", action="store_true", help="skip the ONNX export at the end")
     t.set_defaults(func=_cmd_train)

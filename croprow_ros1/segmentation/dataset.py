@@ -87,7 +87,10 @@ class AugmentParams:
     hue_deg: float = 10.0          # hue rotation up to this many degrees (p = saturation)
     blur: float = 0.3              # defocus (sigma 0.5-3 px) or motion (3-13 px)
     resolution: float = 0.25       # down to 30-90 % of the side and back up
-    jpeg: float = 0.3              # JPEG quality 8-90
+    jpeg: float = 0.3              # JPEG compression, quality uniform in jpeg_quality
+    jpeg_quality: tuple[int, int] = (8, 90)
+    jpeg_scale_max: float = 1.0    # > 1: compress at a random 1-x times the training size and scale
+                                   # back (a camera's JPEG at its own resolution: smaller blocks)
     noise: float = 0.2             # extra Gaussian noise sigma 2-12
 
 
@@ -234,10 +237,15 @@ def _optics(img: np.ndarray, rng: np.random.Generator, p: AugmentParams) -> np.n
     if rng.random() < p.noise:
         img = img + rng.normal(0, rng.uniform(2, 12), img.shape).astype(np.float32)
     if rng.random() < p.jpeg:
-        q = int(rng.integers(8, 91))
-        ok, buf = cv2.imencode(".jpg", np.clip(img, 0, 255).astype(np.uint8), [cv2.IMWRITE_JPEG_QUALITY, q])
+        q = int(rng.integers(p.jpeg_quality[0], p.jpeg_quality[1] + 1))
+        big = s
+        if p.jpeg_scale_max > 1.0:
+            big = round(s * rng.uniform(1.0, p.jpeg_scale_max))
+        src = img if big == s else cv2.resize(img, (big, big), interpolation=cv2.INTER_LINEAR)
+        ok, buf = cv2.imencode(".jpg", np.clip(src, 0, 255).astype(np.uint8), [cv2.IMWRITE_JPEG_QUALITY, q])
         if ok:
-            img = cv2.imdecode(buf, cv2.IMREAD_UNCHANGED).astype(np.float32)
+            dec = cv2.imdecode(buf, cv2.IMREAD_UNCHANGED).astype(np.float32)
+            img = dec if big == s else cv2.resize(dec, (s, s), interpolation=cv2.INTER_AREA)
     return img
 
 

@@ -109,3 +109,29 @@ def test_row_end_clears_the_label_and_the_crop_above_the_cut(crdld_dir):
     img, lab = augment(data.images[0], data.labels[0], np.random.default_rng(0),
                        AugmentParams(**{**only.__dict__, "row_end": 0.0}))
     np.testing.assert_allclose(lab, data.labels[0] / 255, atol=1e-6)
+
+
+def test_jpeg_at_camera_resolution_is_milder_per_pixel_and_the_default_is_unchanged(crdld_dir):
+    """--aug-jpeg-scale: the JPEG is made at 1-x times the training size and scaled back, like a
+    camera's JPEG at its own resolution (8x8 blocks smaller than the network's pixels), so at the
+    same quality it departs less from the clean image than a JPEG made at the training size;
+    jpeg_scale_max 1 (the default) draws and gives exactly what it always did."""
+    import cv2
+
+    data = load_crdld([crdld_dir], 256)
+    only = dict(hflip=0.0, camera=0.0, affine=0.0, line_width=0.0, clean=1.0, blur=0.0,
+                resolution=0.0, noise=0.0, jpeg=1.0, jpeg_quality=(10, 10))
+    assert AugmentParams().jpeg_scale_max == 1.0 and AugmentParams().jpeg_quality == (8, 90)
+    for i in range(len(data.images)):
+        src = data.images[i]
+        at_size, _ = augment(src, data.labels[i], np.random.default_rng(i), AugmentParams(**only))
+        ok, buf = cv2.imencode(".jpg", src, [cv2.IMWRITE_JPEG_QUALITY, 10])
+        assert ok
+        np.testing.assert_array_equal(at_size, cv2.imdecode(buf, cv2.IMREAD_UNCHANGED))
+        scaled, lab = augment(src, data.labels[i], np.random.default_rng(i),
+                              AugmentParams(**only, jpeg_scale_max=4.0))
+        assert scaled.shape == src.shape and np.isfinite(scaled).all()
+        ref = src.astype(np.float32)
+        err_scaled, err_at_size = (float(np.abs(a - ref).mean()) for a in (scaled, at_size))
+        assert 0.0 < err_scaled < err_at_size
+        np.testing.assert_allclose(lab, data.labels[i] / 255, atol=1e-6)  # the label is untouched

@@ -88,6 +88,13 @@ def test_train_cli_camera_augmentation_options():
     assert _augment_params(build_parser().parse_args([*base, "--aug-row-end", "0.25"])).row_end == 0.25
     with pytest.raises(SystemExit):
         _augment_params(build_parser().parse_args([*base, "--aug-row-end", "1.5"]))
+    p = _augment_params(build_parser().parse_args([*base, "--aug-jpeg", "0.5", "--aug-jpeg-quality", "4",
+                                                   "60", "--aug-jpeg-scale", "3", "--aug-resolution", "0.4"]))
+    assert (p.jpeg, p.jpeg_quality, p.jpeg_scale_max, p.resolution) == (0.5, (4, 60), 3.0, 0.4)
+    for bad in (["--aug-jpeg", "1.2"], ["--aug-jpeg-quality", "50", "20"], ["--aug-jpeg-quality", "0", "20"],
+                ["--aug-jpeg-scale", "0.5"], ["--aug-resolution", "-0.1"]):
+        with pytest.raises(SystemExit):
+            _augment_params(build_parser().parse_args([*base, *bad]))
 
 
 def test_onnx_and_torch_backends_agree(tiny_model, crdld_dir, tmp_path):
