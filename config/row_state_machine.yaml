@@ -177,14 +177,22 @@ acquire_distance: 3.0
 # width of the image centre (a neighbour lies about one spacing off). [-, (0, 1]]
 acquire_max_offset: 0.35
 
-# ACQUIRING: and its angle to the vertical within this. [deg, (0, 60]]
+# ACQUIRING: and its angle to the vertical within this, and the row's heading on the ground too.
+# [deg, (0, 60]]
 acquire_max_heading_deg: 15.0
 
-# ACQUIRING -> FOLLOWING once the target row line's x at the image bottom and at the image top
-# both lie within this share of the half width of the centre (in each of the last acquire_frames
-# consistent rows; the top bounds the heading, the bottom the offset); vision steers at
-# acquire_speed until then. [-, (0, 1]]
-entry_max_offset: 0.05
+# ACQUIRING: and its line on the ground (the camera geometry) only when it lies within this share
+# of row_spacing of base_link (a neighbour lies one spacing off; the image test acquire_max_offset
+# admitted a row 45 cm off at 13 deg). [-, (0, 1]]
+acquire_max_lateral: 0.4
+
+# ACQUIRING -> FOLLOWING once the target row line on the ground (the camera geometry: mounting and
+# intrinsics) lies within this of base_link in each of the last acquire_frames consistent rows;
+# vision steers at acquire_speed until then. [m, (0, 1]]
+entry_max_lateral: 0.03
+
+# ACQUIRING -> FOLLOWING: and the target row's heading to the robot within this. [deg, (0, 45]]
+entry_max_heading_deg: 2.0
 
 # ACQUIRING: odometry puts the robot more than this share of a row spacing off the target row line
 # -> HALTED (the turn went wrong). [-, (0, 1]]

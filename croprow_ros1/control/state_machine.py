@@ -36,8 +36,9 @@ is the fraction of good rows among the CropRows that arrived in the last ``good_
                           good rows *consistent* with the target row (bottom point near the
                           image centre, angle small: a neighbour would lie about one spacing
                           off), then steers by the follow twist at that speed
-- ACQUIRING -> FOLLOWING  consistent rows, and the row line's x at the image bottom and top
-                          within ``turn.entry_max_offset`` of the centre: the next row
+- ACQUIRING -> FOLLOWING  consistent rows, aligned: the row line on the ground (``mounting``,
+                          ``camera``) within ``turn.entry_max_lateral`` of base_link and
+                          ``turn.entry_max_heading_deg`` of the robot's heading: the next row
 - TURNING, ACQUIRING -> HALTED
                           the turn not done in ``turn.timeout``; no consistent, aligned row within
                           ``turn.acquire_distance``; odometry more than ``turn.max_odom_error``
@@ -85,7 +86,7 @@ from .exit import (
     fit_row_line,
     row_segment_on_ground,
 )
-from .headland_turn import LineHold, TurnPlan, TurnTracker, plan_turn
+from .headland_turn import LineHold, TurnPlan, TurnTracker, plan_turn, row_in_base_link
 from .params import CameraIntrinsics, CameraMounting, StateMachineParams
 from .twist import ZERO, Twist, safe_twist
 
@@ -113,16 +114,6 @@ class Transition(NamedTuple):
     source: RowState
     target: RowState
     reason: str
-
-
-def _line_offsets(det) -> tuple[float, float]:
-    """The row line's x at the image bottom and at the image top (row 0), as shares of the half
-    width from the centre (+ right)."""
-    half = float(det.width) / 2.0
-    ax, ay, bx, by = (float(det.anchor_x), float(det.anchor_y), float(det.bottom_x),
-                      float(det.bottom_y))
-    top = ax + (bx - ax) * (0.0 - ay) / (by - ay) if by != ay else ax
-    return (bx - half) / half, (top - half) / half
 
 
 def _flag(x) -> bool:
@@ -420,13 +411,22 @@ class RowStateMachine:
                       ) -> bool:
         """ACQUIRING: a good row whose bottom point lies within ``tol_offset`` of the half width
         of the image centre and whose angle is within ``tol_deg``: the target row (the turn
-        ends on its line; a neighbour would appear about one spacing to the side)."""
+        ends on its line; a neighbour would appear about one spacing to the side), and
+        its line on the ground (camera geometry) within ``turn.acquire_max_lateral`` spacings of
+        base_link and ``tol_deg`` of the robot's heading."""
         try:
             off = abs(float(det.lateral_offset_px)) / (float(det.width) / 2.0)
             ang = abs(math.degrees(float(det.heading_error_rad)))
         except (AttributeError, TypeError, ValueError, ZeroDivisionError):
             return False
-        return math.isfinite(off) and math.isfinite(ang) and off <= tol_offset and ang <= tol_deg
+        if not (math.isfinite(off) and math.isfinite(ang) and off <= tol_offset
+                and ang <= tol_deg):
+            return False
+        # metric: the row line on the ground near base_link and near the robot's heading
+        got = row_in_base_link(det, self.camera, self.mounting)
+        tp = self.params.turn
+        return (got is not None and abs(got[0]) <= tp.acquire_max_lateral * tp.row_spacing
+                and abs(math.degrees(got[1])) <= tol_deg)
 
     def is_good(self, det: RowDetection | None) -> bool:
         """A row to follow (freshness aside): valid, finite, not from the fallback anchor,
@@ -703,7 +703,7 @@ class RowStateMachine:
         tp, p = self.params.turn, self.params
         if good and self.is_target_row(det, tp.acquire_max_offset, tp.acquire_max_heading_deg):
             self._acq_streak += 1
-            self._acq_rows.append(_line_offsets(det))
+            self._acq_rows.append(self._entry_errors(det))
         else:
             self._acq_streak = 0
             self._acq_rows.clear()
@@ -715,16 +715,26 @@ class RowStateMachine:
             # centre in each of the last acquire_frames consistent rows (the robot no longer
             # swinging through the alignment at the end of the turn)
             last = list(self._acq_rows)[-p.acquire_frames:]
-            off = sum(o for o, _ in last) / len(last)
-            top = sum(a for _, a in last) / len(last)
-            if all(max(abs(o), abs(a)) <= tp.entry_max_offset for o, a in last):
+            first = sum(o for o, _ in last) / len(last)
+            second = sum(a for _, a in last) / len(last)
+            # metric: the row line on the ground (camera model) at base_link
+            aligned = all(abs(o) <= tp.entry_max_lateral
+                          and abs(math.degrees(a)) <= tp.entry_max_heading_deg for o, a in last)
+            how = (f"lateral {100 * first:+.1f} cm, heading {math.degrees(second):+.2f} deg "
+                   f"at base_link over {len(last)} rows")
+            if aligned:
                 # the headland frames of the turn and the approach say nothing about the row
                 # now ahead (as after a false end of row)
                 self._window = deque(x for x in self._window if x[1])
                 self._start_following(
                     f"row {self.rows_done + 1} acquired after {self._acq_distance:.2f} m "
-                    f"(bottom {off:+.3f}, top {top:+.3f} of the half width over {len(last)} "
-                    "rows)")
+                    f"({how})")
+
+    def _entry_errors(self, det) -> tuple[float, float]:
+        """The entry test's errors of a consistent row: lateral [m] and heading [rad] of the row
+        line on the ground at base_link (camera geometry); a row off the ground fails."""
+        got = row_in_base_link(det, self.camera, self.mounting)
+        return got if got is not None else (math.inf, math.inf)
 
     def _acquire_command(self) -> Twist:
         pose = self.odom_pose()

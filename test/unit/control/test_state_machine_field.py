@@ -216,3 +216,33 @@ def test_turn_timeout_halts():
     w.to_turning()
     w.until(RowState.HALTED, headland, limit=5.0)
     assert "not done after 2 s" in w.sm.reason
+
+
+def test_entry_is_metric():
+    """A row line 0.045 of the half width off at the image bottom and the other way at the top
+    (an image test of 0.05 of the half width admitted it) is 6.3 cm off base_link with 1.9 deg
+    on the ground (the default camera): steered onto, not entered; an aligned one is entered."""
+    crossed = lambda: good(bottom_x=256 + 0.045 * 256, top_x=256 - 0.045 * 256)  # noqa: E731
+    w = World(rows=2)
+    w.to_turning()
+    w.until(RowState.ACQUIRING, headland)
+    for _ in range(20):
+        w.tick(crossed())
+    assert w.sm.state == RowState.ACQUIRING
+    w.until(RowState.FOLLOWING, lambda: good(bottom_x=256.5, top_x=255.5), limit=2.0)
+    assert "cm" in w.sm.reason and "at base_link" in w.sm.reason
+
+
+def test_acquisition_rejects_a_row_far_off_base_link():
+    """A row seen slanted across the image after the turn (bottom 0.32 of the half width off,
+    13.8 deg: within the image test) lies 35 cm off base_link on the ground (steering onto it
+    took the robot to a neighbour): not the target row; a row 17 cm off (0.22 of the half
+    width, where odometry may leave the robot) is."""
+    w = World(rows=2)
+    w.to_turning()
+    w.until(RowState.ACQUIRING, headland)
+    for _ in range(5):
+        w.tick(good(bottom_x=175.0, top_x=300.0))
+    assert w.sm._acq_streak == 0 and w.sm.state == RowState.ACQUIRING
+    w.tick(good(bottom_x=200.0, top_x=256.0))
+    assert w.sm._acq_streak == 1
