@@ -333,14 +333,15 @@ def _augment_params(a):
         over["max_tilt_deg"] = a.aug_max_tilt
     if a.aug_max_roll is not None:
         over["max_roll_deg"] = a.aug_max_roll
-    if a.aug_row_end is not None:
-        if not 0 <= a.aug_row_end <= 1:
-            raise SystemExit(f"--aug-row-end: need a probability in [0, 1], got {a.aug_row_end}")
-        over["row_end"] = a.aug_row_end
-    if a.aug_jpeg is not None:
-        if not 0 <= a.aug_jpeg <= 1:
-            raise SystemExit(f"--aug-jpeg: need a probability in [0, 1], got {a.aug_jpeg}")
-        over["jpeg"] = a.aug_jpeg
+    # probabilities: (option, AugmentParams field)
+    for flag, key in (("aug_row_end", "row_end"), ("aug_jpeg", "jpeg"),
+                      ("aug_resolution", "resolution")):
+        value = getattr(a, flag)
+        if value is not None:
+            if not 0 <= value <= 1:
+                raise SystemExit(f"--{flag.replace('_', '-')}: need a probability in [0, 1], "
+                                 f"got {value}")
+            over[key] = value
     if a.aug_jpeg_quality is not None:
         lo, hi = a.aug_jpeg_quality
         if not 1 <= lo <= hi <= 100:
@@ -350,10 +351,6 @@ def _augment_params(a):
         if not 1 <= a.aug_jpeg_scale <= 8:
             raise SystemExit(f"--aug-jpeg-scale: need a factor in [1, 8], got {a.aug_jpeg_scale}")
         over["jpeg_scale_max"] = a.aug_jpeg_scale
-    if a.aug_resolution is not None:
-        if not 0 <= a.aug_resolution <= 1:
-            raise SystemExit(f"--aug-resolution: need a probability in [0, 1], got {a.aug_resolution}")
-        over["resolution"] = a.aug_resolution
     return replace(p, **over)
 
 
