@@ -37,6 +37,7 @@ class RespawnTest(unittest.TestCase):
     def setUpClass(cls):
         rospy.init_node('check_respawn')
         cls.max_stop = float(rospy.get_param('~max_stop_s', 0.35))
+        cls.respawn_delay = float(rospy.get_param('~respawn_delay', 1.0))  # [s] as launched
         cls.recover_s = float(rospy.get_param('~recover_wall_s', 30.0))
         cls.lock = threading.Lock()
         cls.cmds, cls.states, cls.rows = [], [], []
@@ -98,7 +99,10 @@ class RespawnTest(unittest.TestCase):
         os.kill(pid, signal.SIGKILL)
         r['sm_back'] = cls.wait_for(lambda: cls.following_since(r['sm_kill_wall']), cls.recover_s)
         with cls.lock:
-            after = [c for c in cls.cmds if c[1] > r['sm_kill_wall']]
+            # a twist the killed process published just before SIGKILL can still arrive a few ms
+            # after it: the respawned process starts only ~respawn_delay later, so arrivals
+            # within half of it are the old process's, not the new one's first command
+            after = [c for c in cls.cmds if c[1] > r['sm_kill_wall'] + 0.5 * cls.respawn_delay]
             r['sm_after'] = after[:]
             r['sm_pid2'] = None
         try:
