@@ -11,6 +11,10 @@ printed and written to .mutation/<module>/result.json; the surviving mutants are
 `mutmut show`. The unit tests run as in run_tests.sh (CROPROW_REQUIRE_ROS/VISP set); the catkin
 devel space (messages, cfg, ViSP module) is reached through CROPROW_DEVEL_PYTHON (HOOK below).
 A baseline of an older commit: git archive COMMIT | tar -x -C DIR; tools/mutation.py --root DIR.
+After adding tests, ``--survivors`` re-runs only the surviving mutants of the last run of an
+unchanged module against the tree's current tests (the scratch copy's tests are refreshed and
+mutmut's test-to-function map is rebuilt, so new tests are run) and counts the module again:
+minutes instead of the whole run.
 Needs `source tools/env.sh` and mutmut (requirements-dev.txt).
 """
 
@@ -102,14 +106,15 @@ def run_module(name: str, tests: list[str] | None = None, root: Path = ROOT,
         'also_copy=\n' + ''.join(f'    {c}\n' for c in COPY if c != 'croprow_ros1') +
         'pytest_add_cli_args_test_selection=\n' + ''.join(f'    {t}\n' for t in tests) +
         'pytest_add_cli_args=-p no:cacheprovider -q -x\n')
-    env = dict(os.environ, OMP_NUM_THREADS='1', CROPROW_REQUIRE_ROS='1',
-               CROPROW_REQUIRE_VISP='1', MPLBACKEND='Agg',
-               CROPROW_DEVEL_PYTHON=str(ROOT / '.ws/devel/lib/python3/dist-packages'))
+    env = _env()
+    with (work / 'mutmut.log').open('w') as f:
+        subprocess.run([sys.executable, '-m', 'mutmut', 'run', '--max-children', '1'], cwd=work,
+                       env=env, stdout=f, stderr=subprocess.STDOUT, check=False)
+    return _write_result(name, path, tests, work, env)
+
+
+def _counts(work: Path, env: dict) -> tuple[dict, list]:
     mutmut = [sys.executable, '-m', 'mutmut']
-    log = work / 'mutmut.log'
-    with log.open('w') as f:
-        subprocess.run([*mutmut, 'run', '--max-children', '1'], cwd=work, env=env, stdout=f,
-                       stderr=subprocess.STDOUT, check=False)
     out = subprocess.run([*mutmut, 'results', '--all', 'true'], cwd=work, env=env,
                          capture_output=True, text=True, check=False).stdout
     counts: dict[str, int] = {}
@@ -120,15 +125,44 @@ def run_module(name: str, tests: list[str] | None = None, root: Path = ROOT,
             counts[m.group(2)] = counts.get(m.group(2), 0) + 1
             if m.group(2) in ('survived', 'no tests'):
                 survivors.append(m.group(1))
+    return counts, survivors
+
+
+def rerun_survivors(name: str, root: Path = ROOT, out: Path = ROOT / '.mutation') -> dict:
+    """Re-run the survivors of the last run of ``name`` against the current tests of ``root``."""
+    path, _ = MODULES[name]
+    work = out / name
+    old = json.loads((work / 'result.json').read_text())
+    if (work / path).read_bytes() != (root / path).read_bytes():
+        raise SystemExit(f'{path} changed since the last run of {name}: run it in full')
+    shutil.rmtree(work / 'test')
+    shutil.copytree(root / 'test', work / 'test', ignore=shutil.ignore_patterns('__pycache__'))
+    (work / 'test' / 'conftest.py').write_text(HOOK)
+    (work / 'mutants' / 'mutmut-stats.json').unlink(missing_ok=True)  # map the new tests too
+    env = _env()
+    with (work / 'mutmut.log').open('a') as f:
+        subprocess.run([sys.executable, '-m', 'mutmut', 'run', '--max-children', '1',
+                        *old['survivors']], cwd=work, env=env, stdout=f,
+                       stderr=subprocess.STDOUT, check=False)
+    return _write_result(name, path, old['tests'], work, env)
+
+
+def _env() -> dict:
+    return dict(os.environ, OMP_NUM_THREADS='1', CROPROW_REQUIRE_ROS='1',
+                CROPROW_REQUIRE_VISP='1', MPLBACKEND='Agg',
+                CROPROW_DEVEL_PYTHON=str(ROOT / '.ws/devel/lib/python3/dist-packages'))
+
+
+def _write_result(name: str, path: str, tests: list, work: Path, env: dict) -> dict:
+    counts, survivors = _counts(work, env)
     killed = counts.get('killed', 0) + counts.get('timeout', 0)
     total = killed + counts.get('survived', 0) + counts.get('no tests', 0)
     result = {'module': name, 'file': path, 'tests': tests, 'counts': counts, 'killed': killed,
               'total': total, 'kill_rate': round(killed / total, 4) if total else None,
               'survivors': survivors}
-    diffs = []
-    for mutant in survivors:
-        diffs.append(subprocess.run([*mutmut, 'show', mutant], cwd=work, env=env,
-                                    capture_output=True, text=True, check=False).stdout)
+    diffs = [subprocess.run([sys.executable, '-m', 'mutmut', 'show', m], cwd=work, env=env,
+                            capture_output=True, text=True, check=False).stdout
+             for m in survivors]
     (work / 'survivors.diff').write_text('\n'.join(diffs))
     (work / 'result.json').write_text(json.dumps(result, indent=1))
     return result
@@ -142,12 +176,17 @@ def main(argv=None) -> int:
                     help='source tree to test (e.g. an exported older commit, for a baseline)')
     ap.add_argument('--out', type=Path, default=ROOT / '.mutation', help='scratch folder')
     ap.add_argument('--list', action='store_true')
+    ap.add_argument('--survivors', action='store_true',
+                    help='re-run only the last run\'s survivors (the module unchanged since)')
     args = ap.parse_args(argv)
     if args.list:
         print('\n'.join(f'{k}: {v[0]}  ({" ".join(v[1])})' for k, v in MODULES.items()))
         return 0
     for name in args.modules or list(MODULES):
-        r = run_module(name, args.tests, args.root.resolve(), args.out.resolve())
+        if args.survivors:
+            r = rerun_survivors(name, args.root.resolve(), args.out.resolve())
+        else:
+            r = run_module(name, args.tests, args.root.resolve(), args.out.resolve())
         rate = 'n/a' if r['kill_rate'] is None else f"{100 * r['kill_rate']:.1f} %"
         print(f"{name:14s} {r['killed']:4d} / {r['total']:4d} killed = {rate}  {r['counts']}",
               flush=True)
