@@ -86,6 +86,19 @@ STATUS = re.compile(r'^\s*(\S+): (killed|survived|no tests|timeout|suspicious|sk
                     r'not checked|segfault|check was interrupted by user|caught by type check)\s*$')
 
 
+def _copy_tree(root: Path, work: Path) -> None:
+    """The package and what the tests read besides it (configs, docs, model, ...)."""
+    for item in COPY:
+        src, dst = root / item, work / item
+        if dst.is_dir():
+            shutil.rmtree(dst)
+        if src.is_dir():
+            shutil.copytree(src, dst, ignore=shutil.ignore_patterns('__pycache__'))
+        elif src.is_file():
+            shutil.copy2(src, dst)
+    (work / 'test' / 'conftest.py').write_text(HOOK)
+
+
 def run_module(name: str, tests: list[str] | None = None, root: Path = ROOT,
                out: Path = ROOT / '.mutation') -> dict:
     path, default_tests = MODULES[name]
@@ -93,13 +106,7 @@ def run_module(name: str, tests: list[str] | None = None, root: Path = ROOT,
     work = out / name
     shutil.rmtree(work, ignore_errors=True)
     work.mkdir(parents=True)
-    for item in COPY:  # what the tests read besides the package (configs, docs, model, ...)
-        src = root / item
-        if src.is_dir():
-            shutil.copytree(src, work / item, ignore=shutil.ignore_patterns('__pycache__'))
-        elif src.is_file():
-            shutil.copy2(src, work / item)
-    (work / 'test' / 'conftest.py').write_text(HOOK)
+    _copy_tree(root, work)
     (work / 'setup.cfg').write_text(
         '[mutmut]\nsource_paths=croprow_ros1\n'
         f'only_mutate={path}\n'
@@ -135,9 +142,7 @@ def rerun_survivors(name: str, root: Path = ROOT, out: Path = ROOT / '.mutation'
     old = json.loads((work / 'result.json').read_text())
     if (work / path).read_bytes() != (root / path).read_bytes():
         raise SystemExit(f'{path} changed since the last run of {name}: run it in full')
-    shutil.rmtree(work / 'test')
-    shutil.copytree(root / 'test', work / 'test', ignore=shutil.ignore_patterns('__pycache__'))
-    (work / 'test' / 'conftest.py').write_text(HOOK)
+    _copy_tree(root, work)  # the current tests and the rest of the package
     (work / 'mutants' / 'mutmut-stats.json').unlink(missing_ok=True)  # map the new tests too
     env = _env()
     with (work / 'mutmut.log').open('a') as f:
