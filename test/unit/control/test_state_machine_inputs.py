@@ -215,3 +215,6 @@ def test_reset_at_a_time_logs_the_transition_at_that_time():
     assert sm.transitions[-1] == (10.0, RowState.FOLLOWING, RowState.WAITING, "next row")
     sm.reset(math.nan)                               # a bad time is ignored, no entry
     assert len(sm.transitions) == 2 and sm.state == RowState.WAITING
+    for k in range(3):                               # and the clock goes on from 10 s
+        sm.on_row(good(), 10.0 + k * DT)
+    assert sm.state == RowState.FOLLOWING
