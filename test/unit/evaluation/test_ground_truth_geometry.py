@@ -257,3 +257,49 @@ def test_overlay_writes_the_detection_caption_in_red_beside_the_gt_caption():
     # the caption's text changes with the detection
     other = draw_ground_truth(None, gt, RowDetection.from_points(400.0, 0.0, 440.0, 511.0))
     assert not np.array_equal(red[24:42, :250], np.all(other == (0, 0, 255), axis=2)[24:42, :250])
+
+
+def test_overlay_scales_the_image_by_area_tints_exactly_and_antialiases():
+    from types import SimpleNamespace
+
+    gt = central_row_from_label(_label([((256, 0), (256, 511))]))
+    # a 3x image with every third column white: area averaging gives an even grey (255 / 3),
+    # point sampling would alias it to black or white
+    img = np.zeros((1536, 1536), np.uint8)
+    img[:, 2::3] = 255
+    ov = draw_ground_truth(img, gt)
+    assert np.all(ov[300, 40:60] == 85)
+    # the tint: 0.5 * grey + 0.5 * (255, 80, 0), truncated (grey 101: 178, 90, 50)
+    mask = np.zeros((4, 4), np.uint8)
+    mask[3, 0] = 1                                   # one cell: nearest-neighbour, 128 px square
+    ov = draw_ground_truth(np.full((512, 512, 3), 101, np.uint8), gt, mask=mask)
+    assert tuple(ov[400, 10]) == (178, 90, 50)
+    tinted = np.all(ov == (178, 90, 50), axis=2)
+    assert tinted[384:, :128].all() and not tinted[:384].any() and not tinted[:, 128:].any()
+    # lines and captions are anti-aliased: pixels between the colour and the background
+    ov = draw_ground_truth(None, gt)
+    cap = ov[4:22, 6:200, 1]
+    assert ((cap > 0) & (cap < 255)).sum() > 50
+    row = ov[300, 240:272, 1]
+    assert ((row > 0) & (row < 255)).any()
+    # a detection-like object without a validity flag is not drawn
+    loose = SimpleNamespace(anchor_x=400.0, anchor_y=0.0, bottom_x=480.0, bottom_y=511.0,
+                            heading_error_deg=5.0)
+    assert not np.all(draw_ground_truth(None, gt, loose) == (0, 0, 255), axis=2).any()
+
+
+def test_edge_cases_of_extraction_and_choice():
+    # a component of exactly min_area pixels is a row, one pixel less is a speck
+    lab = np.zeros((512, 512), np.uint8)
+    lab[300:330, 250:252] = 255                      # 60 px
+    assert len(central_row_from_label(lab).lines) == 1
+    lab[329, 251] = 0                                # 59 px
+    with pytest.raises(LabelError, match="no crop-row line"):
+        central_row_from_label(lab)
+    # the error texts
+    with pytest.raises(LabelError) as err:
+        central_row_from_label(np.zeros((8, 8), np.uint8))
+    assert str(err.value) == "label holds no white pixels (no crop-row line)"
+    # a row ending one pixel above the lower half (y = 255 < 0.5 * 511) does not reach it
+    lab = _label([((256, 0), (256, 255)), ((120, 0), (60, 511))], width=1)
+    assert central_row_from_label(lab, GTParams(min_area=20)).bottom_x == pytest.approx(60, abs=1)
