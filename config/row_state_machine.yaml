@@ -106,6 +106,24 @@ camera_tilt_deg: 35.0
 # camera ahead of base_link (the rotation centre). [m, [-2, 2]]
 camera_forward: 0.4
 
+# camera mounting source: 'auto' = tf (base_frame -> camera frame) when it exists within
+# tf_timeout, else the camera_* parameters; 'tf' = the same, warning loudly on the fallback;
+# 'params' = the camera_* parameters. [auto, tf, params]
+camera_pose: auto
+
+# robot base frame (tf, markers). [frame]
+base_frame: base_link
+
+# camera optical frame; '' = the frame_id of the first camera_info or crop_row. [frame]
+camera_frame: ""
+
+# how long to wait for the camera transform at start. [s, [0, 60]]
+tf_timeout: 3.0
+
+# when the pose comes from the parameters: broadcast it as a static transform (controller_node
+# does so by default: one broadcaster is enough). [bool]
+publish_camera_tf: false
+
 # rows of the field plan: after the last row's exit HALTED, after the others a headland turn into
 # the next row (1 = one row, then HALTED). [rows, [1, 1000]]
 field_rows: 1

@@ -35,3 +35,7 @@ odom_frame: odom
 
 # robot frame (odometry child frame). [-]
 base_frame: base_link
+
+# broadcast the scenario camera mounting as the static transform base_frame -> frame_id (a URDF's
+# part). [bool]
+publish_camera_tf: true

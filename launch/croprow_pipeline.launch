@@ -96,6 +96,7 @@
       <rosparam command="load" file="$(arg state_machine_config)"/>
       <remap from="cmd_vel" to="$(arg cmd_vel)"/>
       <remap from="odom" to="$(arg odom)"/>
+      <remap from="camera_info" to="$(arg camera_info)"/>
     </node>
 
     <node if="$(arg rviz)" pkg="rviz" type="rviz" name="rviz"

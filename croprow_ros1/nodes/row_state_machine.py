@@ -1,9 +1,13 @@
 """Row-end state machine node: follow twist + CropRow -> robot twist, at a fixed rate.
 
 Subscribes ``crop_row`` (croprow_ros1/CropRow; its freshness is judged by its ``header.stamp``,
-the image's), ``cmd_vel_follow`` (geometry_msgs/Twist, from controller_node) and ``odom``
+the image's), ``cmd_vel_follow`` (geometry_msgs/Twist, from controller_node), ``odom``
 (nav_msgs/Odometry: the exit's distance and heading hold, v*t without it; needed for the
-headland turns of a field plan, ``~field_rows`` > 1); on a
+headland turns of a field plan, ``~field_rows`` > 1) and ``camera_info``
+(sensor_msgs/CameraInfo: the intrinsics of the rows' ground checks, the acquisition and the
+line exit; the nominal D435i's until the first one). The camera mounting comes from tf
+(``~base_frame`` -> the camera frame, as controller_node resolves it) or the ``~camera_*``
+parameters (``~camera_pose``); on a
 ROS-time timer (``~rate_hz`` >= 10 Hz, works with /use_sim_time) publishes ``cmd_vel``
 (geometry_msgs/Twist: the follow twist while FOLLOWING, the exit manoeuvre while EXITING, zero
 otherwise and whenever the input is stale or invalid) and ``row_state`` (croprow_ros1/RowState).
@@ -22,16 +26,20 @@ from dataclasses import dataclass
 import rospy
 from geometry_msgs.msg import Twist
 from nav_msgs.msg import Odometry
+from sensor_msgs.msg import CameraInfo
 from std_srvs.srv import Empty, EmptyResponse
 
 from croprow_ros1.cfg import RowStateMachineConfig
 from croprow_ros1.control import ExitParams, RowStateMachine, StateMachineParams
-from croprow_ros1.control.params import CameraMounting, TurnParams
+from croprow_ros1.control.params import CameraIntrinsics, CameraMounting, TurnParams
 from croprow_ros1.msg import CropRow, RowState
 from croprow_ros1.nodes import _live, _params
 from croprow_ros1.nodes._live import Health, InputStats, LiveParams
+from croprow_ros1.nodes.camera_pose import CameraPose, pose_params
 from croprow_ros1.nodes.ros_image import msg_to_detection
 from croprow_ros1.params import derived, param
+
+_POSE = pose_params()
 
 
 @dataclass(frozen=True)
@@ -68,6 +76,13 @@ class RowStateMachineParams:
     camera_height: float = derived(CameraMounting, 'height')
     camera_tilt_deg: float = derived(CameraMounting, 'tilt', scale=180.0 / math.pi, unit='deg')
     camera_forward: float = derived(CameraMounting, 'forward')
+    camera_pose: str = _POSE['camera_pose']
+    base_frame: str = _POSE['base_frame']
+    camera_frame: str = _POSE['camera_frame']
+    tf_timeout: float = _POSE['tf_timeout']
+    publish_camera_tf: bool = param(False, "when the pose comes from the parameters: broadcast "
+                                    "it as a static transform (controller_node does so by "
+                                    "default: one broadcaster is enough)")
     field_rows: int = derived(TurnParams, 'rows')
     row_step: int = derived(TurnParams, 'row_step')
     alternate_turns: bool = derived(TurnParams, 'alternate')
@@ -110,8 +125,8 @@ class RowStateMachineParams:
         self.machine_params()
 
     def mounting(self) -> CameraMounting:
-        """The camera mounting of the line exit (the rows on the ground; controller_node's
-        ``~camera_*`` values; the intrinsics are the nominal D435i's)."""
+        """The camera mounting of the ``~camera_*`` parameters (used until, or unless, tf
+        gives one)."""
         return _params.build(self, CameraMounting)
 
     def machine_params(self) -> StateMachineParams:
@@ -140,6 +155,7 @@ class RowStateMachineDriver:
     def __init__(self, params: RowStateMachineParams):
         self.params = params
         self.machine = RowStateMachine(params.machine_params(), mounting=params.mounting())
+        self.tf_mounting = None      # the camera mounting from tf (None: the ~camera_* values)
         self._lock = threading.Lock()
         self._state = self.machine.state
         self._since = math.nan
@@ -187,7 +203,22 @@ class RowStateMachineDriver:
         with self._lock:
             self.params = params
             self.machine.params = machine_params
-            self.machine.mounting = params.mounting()
+            self.machine.mounting = self.tf_mounting or params.mounting()
+
+    def set_mounting(self, mount: CameraMounting) -> None:
+        """The camera mounting from tf (it then stays, through live tuning too)."""
+        with self._lock:
+            self.tf_mounting = mount
+            self.machine.mounting = mount
+
+    def set_camera_info(self, k, width: int, height: int) -> bool:
+        """New camera intrinsics (row-major K, image size) for the ground checks; True when
+        they changed. Raises ValueError for an unusable camera_info (the previous stay)."""
+        cam = CameraIntrinsics.from_camera_info(list(k), int(width), int(height))
+        with self._lock:
+            changed = cam != self.machine.camera
+            self.machine.camera = cam
+        return changed
 
     def reset(self, now: float) -> None:
         with self._lock:
@@ -226,6 +257,7 @@ class RowStateMachineNode:
     def __init__(self):
         self.params = _params.load(RowStateMachineParams, 'row_state_machine')
         self.core = RowStateMachineDriver(self.params)
+        self.pose = CameraPose(self.params, self.core.set_mounting, node='row_state_machine')
         self._last_state = None
         self.cmd_pub = rospy.Publisher('cmd_vel', Twist, queue_size=10)
         self.state_pub = rospy.Publisher('row_state', RowState, queue_size=10)
@@ -234,6 +266,8 @@ class RowStateMachineNode:
         self.follow_sub = rospy.Subscriber('cmd_vel_follow', Twist, self.on_follow,
                                            queue_size=self.params.queue_size, tcp_nodelay=True)
         self.odom_sub = rospy.Subscriber('odom', Odometry, self.on_odom, queue_size=10)
+        self.info_sub = rospy.Subscriber('camera_info', CameraInfo, self.on_camera_info,
+                                         queue_size=1)
         self.reset_srv = rospy.Service('~reset', Empty, self.on_reset)
         self._detector_reset = (rospy.ServiceProxy(self.params.detector_reset, Empty)
                                 if self.params.detector_reset else None)
@@ -257,6 +291,7 @@ class RowStateMachineNode:
     def on_row(self, msg):
         now = self._now()
         self.core.on_row(msg, now)
+        self.pose.saw_frame(getattr(getattr(msg, 'header', None), 'frame_id', ''))
         self.rows.add(now, _live.latency(getattr(getattr(msg, 'header', None), 'stamp', None)),
                       bool(getattr(msg, 'valid', False)))
 
@@ -270,6 +305,18 @@ class RowStateMachineNode:
 
     def on_odom(self, msg):
         self.core.on_odom(msg, self._now())
+
+    def on_camera_info(self, msg):
+        self.pose.saw_frame(msg.header.frame_id)
+        try:
+            if self.core.set_camera_info(msg.K, msg.width, msg.height):
+                cam = self.core.machine.camera
+                rospy.loginfo('row_state_machine: camera_info %dx%d -> scan-space fx=%.1f '
+                              'fy=%.1f cx=%.1f cy=%.1f px', msg.width, msg.height, cam.fx,
+                              cam.fy, cam.cx, cam.cy)
+        except Exception as exc:
+            rospy.logwarn_throttle(self.params.warn_period,
+                                   'row_state_machine: unusable camera_info ignored (%s)', exc)
 
     def reconfigure(self, params: RowStateMachineParams) -> None:
         self.params = params

@@ -8,7 +8,10 @@ and ``true_offsets`` (geometry_msgs/Vector3Stamped: x = distance along the centr
 y = lateral offset from the nearest row line [m], z = heading to the row [rad]).
 The simulation is ``croprow_ros1.sim`` (field, renderer, robot); this module only converts
 messages and keeps the pace (``~real_time_factor``). Like the Husky's velocity controller, the
-robot stops when no cmd_vel arrived for ``~cmd_timeout`` seconds of simulated time.
+robot stops when no cmd_vel arrived for ``~cmd_timeout`` seconds of simulated time. Like a
+robot's URDF, it broadcasts the scenario's camera mounting as the static transform
+``~base_frame`` -> ``~frame_id`` (``~publish_camera_tf``), so that the pipeline's nodes take
+the camera pose from tf (their ``~camera_pose`` auto) whatever the scenario's camera.
 """
 
 from __future__ import annotations
@@ -20,16 +23,23 @@ from dataclasses import dataclass
 
 import numpy as np
 import rospy
-from geometry_msgs.msg import Twist, Vector3Stamped
+import tf2_ros
+from geometry_msgs.msg import TransformStamped, Twist, Vector3Stamped
 from nav_msgs.msg import Odometry
 from rosgraph_msgs.msg import Clock
-from sensor_msgs.msg import CameraInfo
+from sensor_msgs.msg import CameraInfo, Image
 
+from croprow_ros1.control import ground as G
 from croprow_ros1.msg import CropRow
 from croprow_ros1.nodes import _params
 from croprow_ros1.nodes.ros_image import detection_to_msg, numpy_to_image
 from croprow_ros1.params import param
 from croprow_ros1.perception.detection import RowDetection
+from croprow_ros1.sim.field import Field
+from croprow_ros1.sim.loop import row_line_offsets
+from croprow_ros1.sim.render import Camera, Renderer
+from croprow_ros1.sim.robot import Robot
+from croprow_ros1.sim.scenario import load_scenario
 
 
 @dataclass(frozen=True)
@@ -52,6 +62,8 @@ class SimulatorParams:
     frame_id: str = param('camera_color_optical_frame', 'image and camera_info frame', '-')
     odom_frame: str = param('odom', 'odometry frame', '-')
     base_frame: str = param('base_link', 'robot frame (odometry child frame)', '-')
+    publish_camera_tf: bool = param(True, 'broadcast the scenario camera mounting as the static '
+                                          'transform base_frame -> frame_id (a URDF\'s part)')
 
     def __post_init__(self):
         _params.validate(self)
@@ -65,11 +77,6 @@ class SimulatorCore:
     """ROS-free core: the world stepped in simulated time, frames and ground truth out."""
 
     def __init__(self, params: SimulatorParams):
-        from croprow_ros1.sim.field import Field
-        from croprow_ros1.sim.render import Camera, Renderer
-        from croprow_ros1.sim.robot import Robot
-        from croprow_ros1.sim.scenario import load_scenario
-
         self.params = params
         self.scenario = load_scenario(params.scenario or None)
         self.field = Field(self.scenario.field, seed=params.seed)
@@ -104,8 +111,6 @@ class SimulatorCore:
 
     def frame(self):
         """(bgr image, true row or None, (s, lateral, heading)) at the current pose."""
-        from croprow_ros1.sim.loop import row_line_offsets
-
         with self._lock:
             pose = self.robot.pose
         img = self.renderer.render(pose)
@@ -129,9 +134,6 @@ class SimulatorNode:
     """The rospy driver: parameters, cmd_vel in, the paced clock, frames and odometry out."""
 
     def __init__(self):
-        from sensor_msgs.msg import Image
-
-        self._rospy = rospy
         self.params = _params.load(SimulatorParams, 'simulator')
         self.core = SimulatorCore(self.params)
         self.clock_pub = rospy.Publisher('/clock', Clock, queue_size=10)
@@ -141,11 +143,25 @@ class SimulatorNode:
         self.row_pub = rospy.Publisher('true_row', CropRow, queue_size=2)
         self.offsets_pub = rospy.Publisher('true_offsets', Vector3Stamped, queue_size=10)
         self.cmd_sub = rospy.Subscriber('cmd_vel', Twist, self.on_cmd, queue_size=10)
+        self._static_tf = self._broadcast_camera() if self.params.publish_camera_tf else None
         sc = self.core.scenario
         rospy.loginfo('simulator: scenario %s (%s, %d rows, %.1f m), camera %dx%d at %.0f Hz, '
                       'real-time factor %.2f', sc.name, sc.field.crop, sc.field.rows,
                       sc.field.row_length, sc.camera.width, sc.camera.height, sc.camera.rate_hz,
                       self.params.real_time_factor)
+
+    def _broadcast_camera(self):
+        """The camera's static transform base_frame -> frame_id (the scenario's mounting)."""
+        (x, y, z), (qx, qy, qz, qw) = G.mounting_to_transform(self.core.camera.mounting)
+        t = TransformStamped()
+        t.header.stamp = self._stamp()
+        t.header.frame_id, t.child_frame_id = self.params.base_frame, self.params.frame_id
+        t.transform.translation.x, t.transform.translation.y, t.transform.translation.z = x, y, z
+        t.transform.rotation.x, t.transform.rotation.y = qx, qy
+        t.transform.rotation.z, t.transform.rotation.w = qz, qw
+        broadcaster = tf2_ros.StaticTransformBroadcaster()
+        broadcaster.sendTransform(t)
+        return broadcaster
 
     def on_cmd(self, msg: Twist):
         try:

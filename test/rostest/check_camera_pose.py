@@ -1,6 +1,7 @@
 #!/usr/bin/env python3
-"""rostest: the controller takes the camera pose from tf when it exists, else its parameters
-(and then broadcasts them as a static transform)."""
+"""rostest: the controller and the row state machine take the camera pose from tf when it
+exists, else their parameters (the controller then broadcasts them as a static transform); the
+simulator broadcasts its scenario's camera mounting."""
 
 import math
 import unittest
@@ -21,6 +22,17 @@ def wait_param(name, timeout=30.0):
     raise AssertionError(f'{name} not set within {timeout} s')
 
 
+def lookup_mounting(frame, timeout=10.0):
+    """CameraMounting and notes of the tf base_link -> ``frame``."""
+    buf = tf2_ros.Buffer()
+    tf2_ros.TransformListener(buf)
+    tr = buf.lookup_transform('base_link', frame, rospy.Time(0),
+                              rospy.Duration(timeout)).transform
+    return mounting_from_transform(
+        (tr.translation.x, tr.translation.y, tr.translation.z),
+        (tr.rotation.x, tr.rotation.y, tr.rotation.z, tr.rotation.w))
+
+
 class CameraPoseTest(unittest.TestCase):
     def test_pose_from_tf(self):
         used = wait_param('/controller_tf/camera_pose_used')
@@ -29,18 +41,26 @@ class CameraPoseTest(unittest.TestCase):
         self.assertAlmostEqual(used['tilt_deg'], 30.0, places=3)
         self.assertAlmostEqual(used['forward'], 0.25, places=4)
 
+    def test_state_machine_pose_from_tf(self):
+        used = wait_param('/row_state_machine_tf/camera_pose_used')
+        self.assertEqual(used['source'], 'tf', used)
+        self.assertAlmostEqual(used['height'], 0.8, places=4)
+        self.assertAlmostEqual(used['tilt_deg'], 30.0, places=3)
+        self.assertAlmostEqual(used['forward'], 0.25, places=4)
+
+    def test_simulator_broadcasts_the_scenario_camera(self):
+        mount, notes = lookup_mounting('sim_camera_optical_frame')
+        self.assertEqual(notes, [])
+        self.assertAlmostEqual(mount.height, 0.8, places=6)
+        self.assertAlmostEqual(math.degrees(mount.tilt), 42.0, places=4)
+        self.assertAlmostEqual(mount.forward, 0.5, places=6)
+
     def test_params_fallback_broadcast_as_static_tf(self):
         used = wait_param('/controller_params/camera_pose_used')
         self.assertEqual(used['source'], 'params', used)
         self.assertEqual((used['height'], used['forward']), (1.1, 0.5))
         self.assertAlmostEqual(used['tilt_deg'], 40.0, places=6)
-        buf = tf2_ros.Buffer()
-        tf2_ros.TransformListener(buf)
-        tr = buf.lookup_transform('base_link', 'unmounted_camera_optical_frame', rospy.Time(0),
-                                  rospy.Duration(10.0)).transform
-        mount, notes = mounting_from_transform(
-            (tr.translation.x, tr.translation.y, tr.translation.z),
-            (tr.rotation.x, tr.rotation.y, tr.rotation.z, tr.rotation.w))
+        mount, notes = lookup_mounting('unmounted_camera_optical_frame')
         self.assertEqual(notes, [])
         self.assertAlmostEqual(mount.height, 1.1, places=6)
         self.assertAlmostEqual(math.degrees(mount.tilt), 40.0, places=4)

@@ -71,7 +71,7 @@ def test_pipeline_launch_runs_the_four_nodes_with_the_args():
             assert (ROOT / default.replace('$(find croprow_ros1)/', '')).is_file()
     sm = nodes['row_state_machine_node']
     assert {r.get('from'): r.get('to') for r in sm.iter('remap')} == {
-        'cmd_vel': '$(arg cmd_vel)', 'odom': '$(arg odom)'}
+        'cmd_vel': '$(arg cmd_vel)', 'odom': '$(arg odom)', 'camera_info': '$(arg camera_info)'}
 
 
 def _launch_nodes(launch, argv):
