@@ -22,7 +22,7 @@ SOURCE_ROOT = Path(__file__).resolve().parents[1]
 
 def _rospkg_path() -> Path | None:
     try:
-        import rospkg
+        import rospkg  # lazy: optional; the library runs without ROS
 
         return Path(rospkg.RosPack().get_path(PACKAGE))
     except Exception:  # rospkg missing, package not on ROS_PACKAGE_PATH

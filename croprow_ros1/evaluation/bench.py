@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import os
+import tempfile
 import time
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -89,11 +91,8 @@ ARCHITECTURES = ((16, 256, 1), (8, 256, 1), (24, 256, 2), (16, 256, 2), (12, 256
 
 def bench_architectures(n: int = 100, threads: int = 2, archs=ARCHITECTURES) -> list[dict]:
     """ONNX Runtime frames/s of untrained U-Nets (speed does not depend on the weights; needs torch)."""
-    import tempfile
-    import warnings
-
-    import onnxruntime as ort
-    import torch
+    import onnxruntime as ort  # lazy, as torch: only this benchmark needs both
+    import torch  # lazy: training-only dependency (the runtime never imports it)
 
     from ..segmentation.model import UNet, UNetConfig, count_parameters
 

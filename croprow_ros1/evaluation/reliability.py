@@ -76,7 +76,7 @@ def write_report(res: dict, rows: list[dict], out: str | Path,
                  no_row: list[float] | None = None) -> None:
     """reliability.json, reliability.md and reliability.png (share of wrong rows per confidence
     bin with counts, and |dP| against confidence)."""
-    import matplotlib
+    import matplotlib  # lazy: plots only (0.8 s to import), scoring runs without it
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt

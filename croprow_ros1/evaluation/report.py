@@ -325,7 +325,7 @@ def _round(d: dict, nd: int = 6) -> dict:
 
 
 def _plots(out: Path, by_class: dict, var: dict, classes) -> list[str]:
-    import matplotlib
+    import matplotlib  # lazy: plots only (0.8 s to import), scoring runs without it
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 

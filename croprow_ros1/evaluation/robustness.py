@@ -24,7 +24,9 @@ import time
 from collections.abc import Callable
 from pathlib import Path
 
+import cv2
 import numpy as np
+from tqdm import tqdm
 
 from ..perception.detection import RowDetection
 from .ground_truth import LabelError, binarize_label, central_row_from_label, load_label
@@ -67,9 +69,6 @@ def run_robustness(dataset_dir: str | Path, detect_fn: Callable[[np.ndarray], Ro
                    progress: bool = True, description: str = "") -> dict:
     """Score ``detect_fn`` (BGR image -> RowDetection) clean and under each shift; write the files
     listed in the module docstring to ``out_dir``; return results.json's dict."""
-    import cv2
-    from tqdm import tqdm
-
     names = list(SHIFTS) if not shifts else list(shifts)
     for name in names:
         if name not in SHIFTS:
@@ -185,7 +184,7 @@ def _table(res: dict, names: list[str], severities) -> str:
 
 
 def _plot(path: Path, res: dict, names: list[str], severities) -> None:
-    import matplotlib
+    import matplotlib  # lazy: plots only (0.8 s to import), scoring runs without it
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt

@@ -86,7 +86,7 @@ class CameraPose:
         why = 'camera_pose: params'
         if p.camera_pose != 'params':
             try:
-                import tf2_ros
+                import tf2_ros  # lazy: optional; without tf2 the ~camera_* parameters serve
 
                 buf = tf2_ros.Buffer()
                 self._listener = tf2_ros.TransformListener(buf)
@@ -130,7 +130,7 @@ class CameraPose:
 
     def _broadcast(self, frame: str) -> None:
         try:
-            import tf2_ros
+            import tf2_ros  # lazy: optional (see _resolve)
         except ImportError as exc:
             rospy.logwarn('%s: cannot broadcast the camera tf: %s', self.node, exc)
             return

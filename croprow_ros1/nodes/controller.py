@@ -198,7 +198,7 @@ class ControllerNode:
         self.row_sub = rospy.Subscriber('crop_row', CropRow, self.on_row,
                                         queue_size=self.params.queue_size, tcp_nodelay=True)
         info = rospy.resolve_name('camera_info')
-        self.info_watchdog = (InputWatchdog(rospy, 'controller', 'camera_info', info,
+        self.info_watchdog = (InputWatchdog('controller', 'camera_info', info,
                                             self.params.input_timeout,
                                             types=('sensor_msgs/CameraInfo',))
                               if self.core.needs_camera_info else None)

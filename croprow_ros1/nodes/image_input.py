@@ -11,13 +11,17 @@
 
 ``InputWatchdog`` warns, naming the resolved topic and what is published instead, when nothing
 arrived on a topic for ``timeout`` seconds (wall clock), at start and whenever it goes silent.
-No rospy import at module level: the nodes pass their ``rospy`` in.
 """
 
 from __future__ import annotations
 
 import threading
 import time
+
+import rospy
+from sensor_msgs.msg import CompressedImage, Image
+
+from croprow_ros1.params import param
 
 TRANSPORTS = ('auto', 'raw', 'compressed')
 IMAGE_TYPES = ('sensor_msgs/Image', 'sensor_msgs/CompressedImage')
@@ -27,8 +31,6 @@ OWN_OUTPUTS = ('crop_row_mask', 'overlay')
 
 def image_transport_param(prefix: str = ''):
     """The ``~image_transport`` node parameter (croprow_ros1.params spec)."""
-    from croprow_ros1.params import param
-
     return param('auto', f"{prefix}camera message type: 'auto' = CompressedImage when the topic "
                          "ends in /compressed, else whatever the publisher sends (Image or "
                          "CompressedImage); 'raw' = Image; 'compressed' = CompressedImage "
@@ -37,8 +39,6 @@ def image_transport_param(prefix: str = ''):
 
 def input_timeout_param(what: str):
     """The ``~input_timeout`` node parameter (croprow_ros1.params spec)."""
-    from croprow_ros1.params import param
-
     return param(5.0, f"warn, naming the topic and the topics published instead, when no {what} "
                       "arrived for this long (at start and whenever it goes silent)", 's',
                  lo=0.0, lo_open=True)
@@ -75,11 +75,15 @@ def silence_message(node: str, what: str, topic: str, age: float | None, waited:
 
 
 class InputWatchdog:
-    """Warns (rospy.logwarn, at most every ``timeout`` s) while ``topic`` is silent."""
+    """Warns (rospy.logwarn, at most every ``timeout`` s) while ``topic`` is silent.
 
-    def __init__(self, rospy, node: str, what: str, topic: str, timeout: float,
-                 types: tuple[str, ...] = IMAGE_TYPES):
-        self._rospy = rospy
+    ``published_topics`` lists (topic, type) pairs for the warning (default: the master's);
+    ``start`` False: no warning thread (``check`` is called by hand)."""
+
+    def __init__(self, node: str, what: str, topic: str, timeout: float,
+                 types: tuple[str, ...] = IMAGE_TYPES, published_topics=None,
+                 start: bool = True):
+        self._published_topics = published_topics or rospy.get_published_topics
         self.node, self.what, self.topic, self.timeout, self.types = node, what, topic, timeout, types
         self.count = 0
         self._start = time.monotonic()
@@ -88,7 +92,8 @@ class InputWatchdog:
         self._stopped = False
         self._thread = threading.Thread(target=self._run, name=f'{node}_{what}_watchdog',
                                         daemon=True)
-        self._thread.start()
+        if start:
+            self._thread.start()
 
     def tick(self) -> None:
         self._last = time.monotonic()
@@ -105,7 +110,7 @@ class InputWatchdog:
             return None
         self._warned = now
         try:
-            published = [(t, ty) for t, ty in self._rospy.get_published_topics()]
+            published = [(t, ty) for t, ty in self._published_topics()]
         except Exception:  # master unreachable: say so through the plain message
             published = []
         age = None if self._last is None else now - self._last
@@ -113,7 +118,6 @@ class InputWatchdog:
                                published, self.types)
 
     def _run(self) -> None:
-        rospy = self._rospy
         while not rospy.is_shutdown() and not self._stopped:
             time.sleep(min(1.0, self.timeout / 2.0))
             if self._stopped:
@@ -126,19 +130,16 @@ class InputWatchdog:
 class ImageInput:
     """One camera subscription (Image / CompressedImage / either) feeding ``callback(msg)``."""
 
-    def __init__(self, rospy, node: str, topic: str, callback, transport: str = 'auto',
+    def __init__(self, node: str, topic: str, callback, transport: str = 'auto',
                  queue_size: int = 1, buff_size: int = 2 ** 24, timeout: float = 5.0,
                  what: str = 'image'):
-        from sensor_msgs.msg import CompressedImage, Image
-
-        self._rospy = rospy
         self._callback = callback
         self.node = node
         self.topic = rospy.resolve_name(topic)
         self.transport = choose_transport(transport, self.topic)
         self._classes = {Image._type: Image, CompressedImage._type: CompressedImage}
         cls = {'raw': Image, 'compressed': CompressedImage, 'any': rospy.AnyMsg}[self.transport]
-        self.watchdog = InputWatchdog(rospy, node, what, self.topic, timeout)
+        self.watchdog = InputWatchdog(node, what, self.topic, timeout)
         # tcp_nodelay: no Nagle delay on the hop (latency), queue_size 1: old frames are dropped
         self.sub = rospy.Subscriber(topic, cls, self._on_msg, queue_size=queue_size,
                                     buff_size=buff_size, tcp_nodelay=True)
@@ -152,18 +153,18 @@ class ImageInput:
                 'any': 'Image or CompressedImage'}[self.transport]
 
     def _on_msg(self, msg) -> None:
-        if isinstance(msg, self._rospy.AnyMsg):
+        if isinstance(msg, rospy.AnyMsg):
             kind = (getattr(msg, '_connection_header', None) or {}).get('type', '')
             cls = self._classes.get(kind)
             if cls is None:
-                self._rospy.logwarn_throttle(
+                rospy.logwarn_throttle(
                     5.0, '%s: %s carries %s, not sensor_msgs/Image or CompressedImage; ignored',
                     self.node, self.topic, kind or 'an unknown type')
                 return
             try:
                 msg = cls().deserialize(msg._buff)
             except Exception as exc:
-                self._rospy.logwarn_throttle(5.0, '%s: undecodable %s on %s (%s)', self.node,
+                rospy.logwarn_throttle(5.0, '%s: undecodable %s on %s (%s)', self.node,
                                              kind, self.topic, exc)
                 return
         self.watchdog.tick()

@@ -182,7 +182,7 @@ class RowDetectorNode:
         self._frames = collections.deque(maxlen=30)
         self._frames_lock = threading.Lock()
         self._frame_input = None
-        self.input = ImageInput(rospy, 'row_detector', topic, self.callback,
+        self.input = ImageInput('row_detector', topic, self.callback,
                                 'raw' if mask else self.params.image_transport,
                                 self.params.queue_size, timeout=self.params.input_timeout,
                                 what='mask' if mask else 'image')
@@ -198,7 +198,7 @@ class RowDetectorNode:
     def _frames_for_overlay(self, want: bool) -> None:
         """Detector mask: subscribe the camera (``image``) only while the overlay is watched."""
         if want and self._frame_input is None:
-            self._frame_input = ImageInput(rospy, 'row_detector', 'image', self._on_frame,
+            self._frame_input = ImageInput('row_detector', 'image', self._on_frame,
                                            self.params.image_transport, queue_size=2,
                                            timeout=self.params.input_timeout,
                                            what='camera frame for the overlay')

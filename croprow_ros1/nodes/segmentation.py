@@ -82,7 +82,7 @@ class SegmentationNode:
         self.failed = 0
         self.health = Health('segmentation', 'crop_row_mask',
                              self.fill_diagnostics)
-        self.input = ImageInput(rospy, 'segmentation', 'image', self.callback,
+        self.input = ImageInput('segmentation', 'image', self.callback,
                                 self.params.image_transport, self.params.queue_size,
                                 timeout=self.params.input_timeout)
         rospy.loginfo('segmentation: %s model %s (input %s px, %d threads); %s (%s) -> %s',

@@ -102,21 +102,9 @@ def test_silence_message_names_the_topic_and_the_alternatives():
     assert 'for 7.5 s' in stale and 'has a publisher' in stale
 
 
-class _FakeRospy:
-    """Only what InputWatchdog.check touches (no thread: is_shutdown is True at once)."""
-
-    def __init__(self, published):
-        self.published = published
-
-    def get_published_topics(self):
-        return self.published
-
-    def is_shutdown(self):
-        return True
-
-
 def test_watchdog_warns_once_per_timeout_and_stops_while_data_flows():
-    dog = image_input.InputWatchdog(_FakeRospy([]), 'n', 'image', '/img', timeout=2.0)
+    dog = image_input.InputWatchdog('n', 'image', '/img', timeout=2.0,
+                                     published_topics=lambda: [], start=False)
     t0 = dog._start
     assert dog.check(t0 + 1.0) is None
     first = dog.check(t0 + 2.5)
