@@ -40,6 +40,7 @@ from rosbags.rosbag1 import Reader, Writer
 from rosbags.typesys import Stores, get_typestore
 from sensor_msgs.msg import CameraInfo, CompressedImage, Image
 
+from croprow_ros1.control.params import d435i_k
 from croprow_ros1.msg import CropRow
 from croprow_ros1.nodes.ros_image import any_to_bgr8
 from croprow_ros1.paths import SOURCE_ROOT
@@ -74,12 +75,6 @@ def field_frames(size: tuple[int, int] | None = None) -> list[np.ndarray]:
     return frames
 
 
-def camera_k(width: int, height: int) -> list[float]:
-    """Row-major K of a RealSense D435i-like colour camera (fx = 610 px at 640 px width)."""
-    f = 610.0 * width / 640.0
-    return [f, 0.0, (width - 1) / 2.0, 0.0, f, (height - 1) / 2.0, 0.0, 0.0, 1.0]
-
-
 def write_bag(path: str | Path, frames: list[np.ndarray], rate: float = 15.0,
               compressed: bool = True, seconds: float | None = None,
               topic: str = IMAGE_TOPIC, info_topic: str = INFO_TOPIC,
@@ -107,7 +102,7 @@ def write_bag(path: str | Path, frames: list[np.ndarray], rate: float = 15.0,
             t_ns = start_ns + round(i * 1e9 / rate)
             header = Header(seq=i, stamp=Time(sec=t_ns // 10**9, nanosec=t_ns % 10**9),
                             frame_id=frame_id)
-            k = camera_k(w, h)
+            k = d435i_k(w, h)
             info = CameraInfo(header=header, height=h, width=w, distortion_model='plumb_bob',
                               D=np.zeros(5), K=np.array(k), R=np.eye(3).reshape(-1),
                               P=np.array([k[0], 0, k[2], 0, 0, k[4], k[5], 0, 0, 0, 1, 0],
@@ -233,7 +228,7 @@ def run(bag: str | None = None, rate: float = 15.0, size: str = '640x480', secon
     topic = IMAGE_TOPIC + ('/compressed' if is_comp else '')
     if info is None:
         hh, ww = any_to_bgr8(images[0]).shape[:2]
-        info = CameraInfo(width=ww, height=hh, K=camera_k(ww, hh))
+        info = CameraInfo(width=ww, height=hh, K=d435i_k(ww, hh))
     extra = ('segmentation_node:=false',) if in_process else ()
     launch, _ = launch_pipeline(topic, tmp, law=law, threads=threads, extra=extra, log=log)
     try:

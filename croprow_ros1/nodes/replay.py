@@ -32,6 +32,7 @@ import rospy
 from geometry_msgs.msg import Twist
 from sensor_msgs.msg import CameraInfo, CompressedImage, Image
 
+from croprow_ros1.control.params import d435i_k
 from croprow_ros1.msg import CropRow, RowState
 from croprow_ros1.nodes import bench_ros
 from croprow_ros1.nodes.ros_image import any_to_bgr8, image_to_numpy
@@ -65,7 +66,7 @@ def run(out: str | Path, bag: str | None = None, rate: float = 10.0, loops: int 
     if info is None:
 
         hh, ww = any_to_bgr8(images[0]).shape[:2]
-        info = CameraInfo(width=ww, height=hh, K=bench_ros.camera_k(ww, hh))
+        info = CameraInfo(width=ww, height=hh, K=d435i_k(ww, hh))
     xvfb = None
     extra = []
     if rviz_png:
