@@ -244,3 +244,63 @@ def test_acquiring_steers_by_the_follow_twist_slowed_to_the_acquire_speed():
     k = TurnParams().acquire_speed / follow.v
     assert w.cmd.v == pytest.approx(follow.v * k)
     assert w.cmd.omega == pytest.approx(follow.omega * k)
+
+
+def test_the_entry_reason_gives_the_mean_errors_at_base_link():
+    w = World(rows=2)
+    w.to_exit_end()
+    w.until(RowState.ACQUIRING, headland)
+    # a row line 0.67 cm right of base_link and 0.07 deg off on the ground (camera geometry)
+    w.until(RowState.FOLLOWING, lambda: good(bottom_x=259.0, top_x=257.0), limit=5.0)
+    assert w.sm.reason.endswith("(lateral -0.7 cm, heading -0.07 deg at base_link over 3 rows)")
+
+
+def test_vision_lost_while_acquiring_needs_a_new_streak_to_steer_again():
+    follow = Twist(0.5, 0.3)
+    w = World(rows=2)
+    w.sm = RowStateMachine(StateMachineParams(exit=ExitParams(distance=2.0),
+                                              turn=TurnParams(rows=2, headland_depth=4.0)),
+                           controller=lambda det: follow)
+    w.to_exit_end()
+    w.until(RowState.ACQUIRING, headland)
+    off = lambda: good(bottom_x=256 + 0.15 * 256, top_x=256 + 0.15 * 256)  # noqa: E731
+    k = TurnParams().acquire_speed / follow.v
+    for _ in range(3):
+        w.tick(off())
+    assert w.sm._acq_locked and w.cmd.omega == pytest.approx(follow.omega * k)
+    # one invalid row (within invalid_grace): the next consistent row steers by vision again
+    w.tick(headland())
+    blind = abs(w.cmd.omega - follow.omega * k) > 0.05
+    assert blind                                        # meanwhile: the approach line
+    w.tick(off())
+    assert w.cmd.omega == pytest.approx(follow.omega * k)
+    # longer than invalid_grace without a good row: vision is lost, one row does not steer
+    for _ in range(8):
+        w.tick(headland())
+    assert not w.sm._acq_locked
+    w.tick(off())
+    assert abs(w.cmd.omega - follow.omega * k) > 0.05
+    for _ in range(2):                                  # a full streak again: steering
+        w.tick(off())
+    assert w.cmd.omega == pytest.approx(follow.omega * k)
+
+
+@pytest.mark.parametrize("samples,law", [(2, "decay"), (3, "hold")])
+def test_the_hold_exit_needs_three_odometry_yaws_in_its_window(samples, law):
+    sm = RowStateMachine(StateMachineParams(exit=ExitParams(mode="hold", distance=2.0),
+                                            exit_confirm_frames=1, eor_omega_window=0.0),
+                         controller=lambda det: FOLLOW)
+    t, dets = 0.0, [good()] * 20 + [good(bottom_x=256.0, top_x=256.0)]
+    for i, det in enumerate(dets):
+        if i >= len(dets) - samples:
+            sm.on_odom(0.0, 0.0, t, yaw=0.1)
+        sm.on_row(det, t)
+        t += DT
+    last = eor()
+    last.shifts = 1
+    sm.on_row(last, t)
+    assert sm.state == RowState.EXITING
+    if law == "hold":
+        assert sm.reason == "end of row (holding heading +5.73 deg on odometry, 1 frames)"
+    else:
+        assert sm.reason == "end of row (omega_EOR=+0.000 rad/s, 1 frames)"
