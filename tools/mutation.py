@@ -70,10 +70,14 @@ MODULES = {
               ['test/unit/control/test_plaw.py', 'test/unit/control/test_state_machine.py']),
     'exit': ('croprow_ros1/control/exit.py',
              ['test/unit/control/test_state_machine.py', 'test/unit/control/test_exit_hold.py',
-              'test/unit/control/test_exit_line.py']),
+              'test/unit/control/test_exit_line.py',
+              'test/unit/control/test_state_machine_inputs.py']),
     'state_machine': ('croprow_ros1/control/state_machine.py',
                       ['test/unit/control/test_state_machine.py',
                        'test/unit/control/test_state_machine_field.py',
+                       'test/unit/control/test_state_machine_rules.py',
+                       'test/unit/control/test_state_machine_field_rules.py',
+                       'test/unit/control/test_state_machine_inputs.py',
                        'test/unit/control/test_exit_hold.py',
                        'test/unit/control/test_exit_line.py',
                        'test/unit/nodes/test_row_state_machine_node.py']),
@@ -99,6 +103,16 @@ def _copy_tree(root: Path, work: Path) -> None:
     (work / 'test' / 'conftest.py').write_text(HOOK)
 
 
+def _write_setup(work: Path, path: str, tests: list[str]) -> None:
+    """mutmut's configuration: mutate only ``path``, run ``tests``."""
+    (work / 'setup.cfg').write_text(
+        '[mutmut]\nsource_paths=croprow_ros1\n'
+        f'only_mutate={path}\n'
+        'also_copy=\n' + ''.join(f'    {c}\n' for c in COPY if c != 'croprow_ros1') +
+        'pytest_add_cli_args_test_selection=\n' + ''.join(f'    {t}\n' for t in tests) +
+        'pytest_add_cli_args=-p no:cacheprovider -q -x\n')
+
+
 def run_module(name: str, tests: list[str] | None = None, root: Path = ROOT,
                out: Path = ROOT / '.mutation') -> dict:
     path, default_tests = MODULES[name]
@@ -107,12 +121,7 @@ def run_module(name: str, tests: list[str] | None = None, root: Path = ROOT,
     shutil.rmtree(work, ignore_errors=True)
     work.mkdir(parents=True)
     _copy_tree(root, work)
-    (work / 'setup.cfg').write_text(
-        '[mutmut]\nsource_paths=croprow_ros1\n'
-        f'only_mutate={path}\n'
-        'also_copy=\n' + ''.join(f'    {c}\n' for c in COPY if c != 'croprow_ros1') +
-        'pytest_add_cli_args_test_selection=\n' + ''.join(f'    {t}\n' for t in tests) +
-        'pytest_add_cli_args=-p no:cacheprovider -q -x\n')
+    _write_setup(work, path, tests)
     env = _env()
     with (work / 'mutmut.log').open('w') as f:
         subprocess.run([sys.executable, '-m', 'mutmut', 'run', '--max-children', '1'], cwd=work,
@@ -137,19 +146,22 @@ def _counts(work: Path, env: dict) -> tuple[dict, list]:
 
 def rerun_survivors(name: str, root: Path = ROOT, out: Path = ROOT / '.mutation') -> dict:
     """Re-run the survivors of the last run of ``name`` against the current tests of ``root``."""
-    path, _ = MODULES[name]
+    path, default_tests = MODULES[name]
     work = out / name
     old = json.loads((work / 'result.json').read_text())
     if (work / path).read_bytes() != (root / path).read_bytes():
         raise SystemExit(f'{path} changed since the last run of {name}: run it in full')
     _copy_tree(root, work)  # the current tests and the rest of the package
+    tests = sorted(set(old['tests']) | {t for t in default_tests if (root / t).exists()},
+                   key=lambda t: (t not in old['tests'], t))
+    _write_setup(work, path, tests)  # new test files of the module run too
     (work / 'mutants' / 'mutmut-stats.json').unlink(missing_ok=True)  # map the new tests too
     env = _env()
     with (work / 'mutmut.log').open('a') as f:
         subprocess.run([sys.executable, '-m', 'mutmut', 'run', '--max-children', '1',
                         *old['survivors']], cwd=work, env=env, stdout=f,
                        stderr=subprocess.STDOUT, check=False)
-    return _write_result(name, path, old['tests'], work, env)
+    return _write_result(name, path, tests, work, env)
 
 
 def _env() -> dict:
