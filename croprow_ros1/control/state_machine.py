@@ -442,7 +442,9 @@ class RowStateMachine:
             return "invalid row"
         values = [_num(getattr(det, k, math.nan)) for k in
                   ("anchor_x", "anchor_y", "bottom_x", "bottom_y", "heading_error_rad", "lateral_offset_px")]
-        if not all(math.isfinite(x) for x in values):
+        # shifts: absent reads as a full row (0); a NaN or inf one is garbage, not a row
+        if not all(math.isfinite(x) for x in values) or not math.isfinite(
+                _num(getattr(det, "shifts", 0))):
             return "non-finite row"
         if _num(getattr(det, "shifts", math.nan)) == FALLBACK_SHIFTS:
             return "row from the fallback anchor"

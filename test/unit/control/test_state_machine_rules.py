@@ -358,3 +358,15 @@ def test_the_exit_clock_runs_to_exactly_its_duration():
     assert sm.state == RowState.EXITING
     sm.command(t0 + 0.5)
     assert sm.state == RowState.HALTED and sm.reason == "exit done: 0.5 s"
+
+
+def test_a_row_with_a_non_finite_shifts_field_is_no_row_and_no_crash():
+    # a decoded message or a caller's row object with garbage in shifts: not good, the machine
+    # goes on (int(nan) raised ValueError in on_row before)
+    for bad in (math.nan, math.inf, -math.inf, "two"):
+        sm = machine(acquire_frames=1)
+        row = good()
+        row.shifts = bad
+        assert sm.on_row(row, 0.0) == RowState.WAITING
+        assert sm.last_problem == "non-finite row"
+        assert sm.on_row(good(), DT) == RowState.FOLLOWING      # share 1 of 2 = stop_share
