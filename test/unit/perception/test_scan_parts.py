@@ -218,3 +218,46 @@ def test_the_fallback_row_keeps_its_raw_line_for_the_tracker():
     paper = triangle_scan(m, ScanParams(fallback_anchor=270.0, fallback_valid=True))
     assert paper.valid and paper.anchor_x == 270.0
     assert paper.confidence == pytest.approx(det.confidence)
+
+
+# ---- mask preparation and the wide search's refusals -------------------------------------------
+def test_prepare_mask_drops_alpha_reads_single_channels_and_clamps_negatives():
+    rgba = np.zeros((512, 512, 4), np.uint8)
+    rgba[5, 5] = (255, 0, 0, 255)                         # alpha is no colour channel
+    assert prepare_mask(rgba)[5, 5] == pytest.approx(1 / 3)
+    one = np.zeros((512, 512, 1), np.float32)
+    one[7, 7] = 0.6
+    assert prepare_mask(one)[7, 7] == pytest.approx(0.6)
+    neg = np.full((512, 512), -0.5, np.float32)
+    neg[3, 3] = 0.25
+    m = prepare_mask(neg)
+    assert m.min() == 0.0 and m[3, 3] == pytest.approx(0.25)
+    b = np.zeros((256, 256), bool)
+    b[10, 10] = True
+    up = prepare_mask(b)
+    assert up.dtype == np.float32 and set(np.unique(up)) == {0.0, 1.0} and up[20:22, 20:22].all()
+    # probabilities are resized bilinearly (values between), integer masks by nearest neighbour
+    f = np.zeros((256, 256), np.float32)
+    f[:, 128:] = 1.0
+    row = prepare_mask(f)[100]
+    assert ((row > 0.0) & (row < 1.0)).any()
+    i = (f * 255).astype(np.uint8)
+    assert set(np.unique(prepare_mask(i))) == {0.0, 1.0}
+    with pytest.raises(ValueError, match="mask is empty"):
+        prepare_mask(np.zeros((0, 5)))
+    with pytest.raises(ValueError, match=r"got shape \(4, 4, 2\)"):
+        prepare_mask(np.zeros((4, 4, 2)))
+
+
+def test_wide_scan_refuses_an_empty_mask_and_rows_whose_end_is_in_view():
+    p = ScanParams(wide_search=True)
+    assert sc.wide_scan(np.zeros((H, H), np.float32), p) is None
+    full = _row(100, 300, width=5)                        # a full-height row at a large heading
+    got = sc.wide_scan(full, p)
+    assert got is not None and got[0] == pytest.approx(100, abs=2) and got[1] == pytest.approx(
+        300, abs=2)
+    assert 0.0 < got[3] <= 1.0
+    lower = _row(100, 300, width=5, y0=H // 2)            # its end in view: not the top band's
+    assert sc.wide_scan(lower, p) is None
+    top_only = _row(100, 300, width=5, y1=H // 4)         # seen on < 60 % of the rows
+    assert sc.wide_scan(top_only, p) is None
