@@ -257,7 +257,7 @@ def test_wide_scan_refuses_an_empty_mask_and_rows_whose_end_is_in_view():
     assert got is not None and got[0] == pytest.approx(100, abs=2) and got[1] == pytest.approx(
         300, abs=2)
     assert 0.0 < got[3] <= 1.0
-    lower = _row(100, 300, width=5, y0=H // 2)            # its end in view: not the top band's
+    lower = _row(100, 300, width=5, y0=int(0.3 * H))     # 70 % of the rows, none of the top band's
     assert sc.wide_scan(lower, p) is None
     top_only = _row(100, 300, width=5, y1=H // 4)         # seen on < 60 % of the rows
     assert sc.wide_scan(top_only, p) is None
