@@ -84,17 +84,50 @@ class HeadingHoldExit:
 
 
 class RowLine(NamedTuple):
-    """A row line in the odometry frame: a point (x, y) [m] on it and its direction [rad]."""
+    """A row path in the odometry frame: a point (x, y) [m] on it, its direction [rad] there,
+    and optionally a bend: ``curvature`` [1/m] (left +) for ``length`` metres of arc from the
+    point, then the straight tangent at the arc's end (a curved row up to its end, then the
+    headland straight on). ``curvature`` 0: the straight line through the point."""
 
     x: float
     y: float
     heading: float
+    curvature: float = 0.0
+    length: float = 0.0
+
+    @property
+    def end(self) -> tuple[float, float, float]:
+        """(x, y, heading) where the arc ends and the straight part begins."""
+        k, s = self.curvature, max(0.0, self.length)
+        if k == 0.0 or s == 0.0:
+            return self.x, self.y, self.heading
+        h1 = self.heading + k * s
+        return (self.x + (math.sin(h1) - math.sin(self.heading)) / k,
+                self.y - (math.cos(h1) - math.cos(self.heading)) / k, h1)
 
     def offset(self, x: float, y: float, yaw: float) -> tuple[float, float, float]:
-        """(along [m], cross-track error left of the line [m], heading error [rad]) of a pose."""
+        """(along [m], cross-track error left of the path [m], heading error [rad]) of a pose
+        against the path's nearest part (along: arc length from the point)."""
+        return self.locate(x, y, yaw)[:3]
+
+    def locate(self, x: float, y: float, yaw: float) -> tuple[float, float, float, float]:
+        """``offset`` and the path's curvature there (0 on the straight part)."""
+        k, s_arc = self.curvature, max(0.0, self.length)
+        if k != 0.0 and s_arc > 0.0:
+            r = 1.0 / k
+            cx, cy = self.x - r * math.sin(self.heading), self.y + r * math.cos(self.heading)
+            a0 = math.atan2(self.y - cy, self.x - cx)
+            dphi = wrap(math.atan2(y - cy, x - cx) - a0)
+            along = dphi / k
+            if along <= s_arc:
+                e = math.copysign(1.0, k) * (abs(r) - math.hypot(x - cx, y - cy))
+                return along, e, wrap(yaw - (self.heading + k * along)), k
+            ex, ey, eh = self.end
+            a, e, herr = RowLine(ex, ey, eh).offset(x, y, yaw)
+            return s_arc + a, e, herr, 0.0
         ux, uy = math.cos(self.heading), math.sin(self.heading)
         ax, ay = x - self.x, y - self.y
-        return ax * ux + ay * uy, -ax * uy + ay * ux, wrap(yaw - self.heading)
+        return ax * ux + ay * uy, -ax * uy + ay * ux, wrap(yaw - self.heading), 0.0
 
 
 def row_segment_on_ground(det, mount: CameraMounting, cam: CameraIntrinsics,
@@ -138,10 +171,7 @@ def row_segment_on_ground(det, mount: CameraMounting, cam: CameraIntrinsics,
     return near, far
 
 
-def fit_row_line(segments, samples: int = 5) -> RowLine | None:
-    """The least-squares line (total least squares) through ``samples`` evenly spaced points of
-    each ground segment ((x0, y0), (x1, y1)) in the odometry frame, directed like the segments'
-    mean direction (near -> far: the travel direction); None for fewer than 3 segments."""
+def _segment_points(segments, samples: int):
     pts, ux, uy = [], 0.0, 0.0
     for (x0, y0), (x1, y1) in segments:
         n = math.hypot(x1 - x0, y1 - y0)
@@ -150,6 +180,14 @@ def fit_row_line(segments, samples: int = 5) -> RowLine | None:
         ux += (x1 - x0) / n
         uy += (y1 - y0) / n
         pts.extend((x0 + k * (x1 - x0), y0 + k * (y1 - y0)) for k in np.linspace(0, 1, samples))
+    return pts, ux, uy
+
+
+def fit_row_line(segments, samples: int = 5) -> RowLine | None:
+    """The least-squares line (total least squares) through ``samples`` evenly spaced points of
+    each ground segment ((x0, y0), (x1, y1)) in the odometry frame, directed like the segments'
+    mean direction (near -> far: the travel direction); None for fewer than 3 segments."""
+    pts, ux, uy = _segment_points(segments, samples)
     if len(pts) < 3 * samples:
         return None
     p = np.asarray(pts, float)
@@ -161,6 +199,50 @@ def fit_row_line(segments, samples: int = 5) -> RowLine | None:
     return RowLine(float(c[0]), float(c[1]), float(math.atan2(d[1], d[0])))
 
 
+class RowCurve(NamedTuple):
+    """A row fitted as a parabola in the frame of its straight line (``line``): the lateral
+    offset l(s) = a + b s + c s^2 at the distance s along ``line`` from its point; the points'
+    extent along it [s_min, s_max]."""
+
+    line: RowLine
+    a: float
+    b: float
+    c: float
+    s_min: float
+    s_max: float
+
+    def point(self, s: float) -> tuple[float, float, float, float]:
+        """(x, y, heading, curvature) of the fitted row at ``s``."""
+        ln = self.line
+        ux, uy = math.cos(ln.heading), math.sin(ln.heading)
+        lat = self.a + self.b * s + self.c * s * s
+        slope = self.b + 2.0 * self.c * s
+        kappa = 2.0 * self.c / (1.0 + slope * slope) ** 1.5
+        return (ln.x + s * ux - lat * uy, ln.y + s * uy + lat * ux, ln.heading + math.atan(slope),
+                kappa)
+
+    def along(self, x: float, y: float) -> float:
+        ln = self.line
+        return (x - ln.x) * math.cos(ln.heading) + (y - ln.y) * math.sin(ln.heading)
+
+
+def fit_row_curve(segments, samples: int = 5) -> RowCurve | None:
+    """``fit_row_line`` and, in its frame, the least-squares parabola through the same points
+    (a curved row: the line is its chord); None as ``fit_row_line`` or when the points span
+    less than 0.5 m along the line."""
+    line = fit_row_line(segments, samples)
+    if line is None:
+        return None
+    p = np.asarray(_segment_points(segments, samples)[0], float)
+    ux, uy = math.cos(line.heading), math.sin(line.heading)
+    s = (p[:, 0] - line.x) * ux + (p[:, 1] - line.y) * uy
+    lat = -(p[:, 0] - line.x) * uy + (p[:, 1] - line.y) * ux
+    if float(s.max() - s.min()) < 0.5:
+        return None
+    c, b, a = np.polyfit(s, lat, 2)
+    return RowCurve(line, float(a), float(b), float(c), float(s.min()), float(s.max()))
+
+
 class RowLineExit:
     """Exit along the row line estimated at its start (mode ``line``, the default).
 
@@ -168,9 +250,11 @@ class RowLineExit:
     of the last good rows (their image lines through the camera geometry, placed by the odometry
     pose of their frames): it holds the row's own direction and position, not the robot's
     heading of the last follow second, so an offset or heading error left at the exit's start
-    is corrected instead of carried through the headland. During the exit v is unchanged and
-    omega = heading_gain * (desired - heading error), desired = -atan(lateral_gain * cross-track
-    error) bounded by ``line_max_correction_deg``, |omega| <= ``hold_max_omega``. Without a fresh
+    is corrected instead of carried through the headland; a curved row's line bends (its
+    ``curvature`` up to the row's end, then straight on). During the exit v is unchanged and
+    omega = v * curvature (where the path bends) + heading_gain * (desired - heading error),
+    desired = -atan(lateral_gain * cross-track error) bounded by ``line_max_correction_deg``,
+    |omega| <= ``hold_max_omega``. Without a fresh
     odometry pose the command is zero (stale information stops the robot).
     """
 
@@ -195,9 +279,9 @@ class RowLineExit:
         if not all(math.isfinite(v) for v in (x, y, yaw, *self.line)):
             return ZERO
         p = self.params
-        _, e, herr = self.line.offset(x, y, yaw)
+        _, e, herr, kappa = self.line.locate(x, y, yaw)
         bound = math.radians(p.line_max_correction_deg)
         desired = max(-bound, min(bound, -math.atan(p.line_lateral_gain * e)))
-        omega = p.heading_gain * wrap(desired - herr)
+        omega = self.v * kappa + p.heading_gain * wrap(desired - herr)
         omega = max(-p.hold_max_omega, min(p.hold_max_omega, omega))
         return safe_twist(self.v, omega, self.limits)

@@ -271,6 +271,12 @@ class ExitParams:
     line_max_heading_deg: float = param(10.0, "line exit: a fitted line more than this off the "
                                               "robot's yaw at the exit's start is doubtful: hold "
                                               "instead", "deg", lo=0.0, hi=90.0, lo_open=True)
+    line_max_radius: float = param(100.0, "line exit: a row fitted with a bend of at most this "
+                                          "radius is followed on its bend (a parabola through "
+                                          "the same segments) up to its measured end, then "
+                                          "straight on its tangent; a larger radius (odometry "
+                                          "drift, noise) is taken as straight; 0: never bend",
+                                   "m", lo=0.0, hi=10000.0, tunable=True)
     distance: float = param(3.0, "exit manoeuvre distance until HALTED (wheel odometry while "
                                  "fresh, else v*t; 3 m: base_link starts ~1.9 m before the row's "
                                  "end, the Husky (0.99 m long) clears it by ~0.6 m)", "m",

@@ -83,7 +83,7 @@ from .exit import (
     RowLine,
     RowLineExit,
     circular_mean,
-    fit_row_line,
+    fit_row_curve,
     row_segment_on_ground,
 )
 from .headland_turn import LineHold, TurnPlan, TurnTracker, plan_turn, row_in_base_link
@@ -524,22 +524,27 @@ class RowStateMachine:
         line, why = self._fit_exit_line(pose)
         hold = self._hold_heading(window)
         if line is not None and hold is not None:
+            # the hold is the robot's mean yaw over the last window: on a bend the row's
+            # direction at the robot has turned on by curvature x v x window / 2 since
+            hold += line.curvature * abs(v) * max(0.5, window) / 2.0
             w = self.params.exit.line_heading_weight
             psi = math.atan2(w * math.sin(line.heading) + (1 - w) * math.sin(hold),
                              w * math.cos(line.heading) + (1 - w) * math.cos(hold))
-            along = line.offset(*pose)[0]
-            line = RowLine(line.x + along * math.cos(line.heading),
-                           line.y + along * math.sin(line.heading), psi)
+            line = line._replace(heading=psi)
         self.exit_line = line
         if line is not None:
             self._exit = RowLineExit(v, line, self.params.exit, self.params.limits)
             along, e, herr = line.offset(*pose)
-            # the turn's row frame: the fitted row line, level with the robot
-            self._row_heading = line.heading
-            self._exit_start_odom = (line.x + along * math.cos(line.heading),
-                                     line.y + along * math.sin(line.heading))
+            # the turn's row frame: the fitted row line (a bent one: its tangent at the row's
+            # end, the end that far along it as the arc is long), level with the robot
+            ex, ey, eh = line.end
+            back = max(0.0, line.length) if line.curvature else -along
+            self._row_heading = eh
+            self._exit_start_odom = (ex - back * math.cos(eh), ey - back * math.sin(eh))
+            bend = (f", bend radius {1 / line.curvature:+.0f} m for {line.length:.2f} m"
+                    if line.curvature else "")
             reason = (f"end of row (tracking the row line on odometry: robot {100 * e:+.1f} cm, "
-                      f"{math.degrees(herr):+.2f} deg off it, {self._eor_streak} frames)")
+                      f"{math.degrees(herr):+.2f} deg off it{bend}, {self._eor_streak} frames)")
         elif hold is not None:
             self._exit = HeadingHoldExit(v, hold, self.params.exit, self.params.limits)
             reason = (f"end of row (holding heading {math.degrees(hold):+.2f} deg on odometry, "
@@ -582,9 +587,20 @@ class RowStateMachine:
         segs = [seg for (x, y), seg in self._line_hist
                 if math.hypot(pose[0] - x, pose[1] - y) <= ep.line_distance]
         self._line_hist.clear()  # the next row's exit fits the next row's segments
-        line = fit_row_line(segs)
-        if line is None:
+        curve = fit_row_curve(segs)
+        if curve is None:
             return None, f"; no row line: {len(segs)} good rows on the ground"
+        # the row at the robot: the fitted line's point level with it, or on a bend (radius at
+        # most line_max_radius) the parabola's point, direction and bend there, bent up to the
+        # farthest row point seen (the row's measured end)
+        s0 = curve.along(pose[0], pose[1])
+        x, y, h, kappa = curve.point(s0)
+        if not (ep.line_max_radius > 0 and abs(kappa) * ep.line_max_radius >= 1.0):
+            ln = curve.line
+            line = RowLine(ln.x + s0 * math.cos(ln.heading), ln.y + s0 * math.sin(ln.heading),
+                           ln.heading)
+        else:
+            line = RowLine(x, y, h, kappa, max(0.0, curve.s_max - s0))
         _, e, herr = line.offset(*pose)
         if abs(e) > ep.line_max_offset or abs(herr) > math.radians(ep.line_max_heading_deg):
             return None, (f"; row line doubtful: robot {100 * e:+.1f} cm, "

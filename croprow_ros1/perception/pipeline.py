@@ -10,6 +10,7 @@ import numpy as np
 from ..params import check, param
 from ..segmentation.infer import load_segmenter
 from .baseline_exg import detect_exg
+from .curved import with_near_field
 from .detection import RowDetection
 from .eor import EndOfRowFilter, EorParams
 from .scan import ScanParams, prepare_mask, triangle_scan
@@ -64,10 +65,15 @@ class RowPerception:
             det, debug = detect_exg(bgr, return_debug=True)
             return prepare_mask(debug.mask), det
         mask = self.segmenter(bgr)
-        return mask, triangle_scan(mask, self.config.scan)
+        return mask, self.detect_mask(mask)
 
     def detect_mask(self, mask: np.ndarray) -> RowDetection:
-        return triangle_scan(mask, self.config.scan)
+        """The triangle scan; with the wide search (the nodes' scan) also the near-field search
+        of a curved row (``curved.with_near_field``) where the scan finds no good row."""
+        det = triangle_scan(mask, self.config.scan)
+        if self.config.scan.wide_search:
+            det = with_near_field(mask, det, self.config.scan)
+        return det
 
     def _track(self, mask: np.ndarray, det: RowDetection) -> RowDetection:
         det = self.eor.update(det)

@@ -1,0 +1,98 @@
+"""Near-field search for curved rows (perception.curved): a row on a 25 m radius seen at a start
+heading of 10-20 deg crosses the anchor bands too slanted for the triangle scan and is too bent
+for the wide search's straight line; its near part is found, and the row's end in view stays
+the scan's (no near-field row there)."""
+
+import math
+
+import cv2
+import numpy as np
+import pytest
+
+from croprow_ros1 import SCAN_SIZE
+from croprow_ros1.perception.curved import near_field_scan, row_continues, with_near_field
+from croprow_ros1.perception.pipeline import PerceptionConfig, RowPerception
+from croprow_ros1.perception.scan import ScanParams, prepare_mask, triangle_scan
+from croprow_ros1.sim.field import Field
+from croprow_ros1.sim.render import Camera, Renderer
+from croprow_ros1.sim.scenario import scenario_from_dict
+
+NODE_SCAN = PerceptionConfig().scan  # the nodes' scan (wide search on)
+
+
+def rendered(R, lateral, heading_deg, along=0.0, length=8.0, seed=5):
+    sc = scenario_from_dict({"field": {"curvature_radius": R, "row_length": length}})
+    fld = Field(sc.field, seed=seed)
+    ren = Renderer(fld, Camera(sc.camera), seed=seed)
+    pose = fld.start_pose(lateral, math.radians(heading_deg), along)
+    return ren.label(pose), ren.true_row(pose)
+
+
+@pytest.mark.parametrize("R, lateral, heading", [(-25.0, 0.0, 10.0), (-25.0, 0.12, 12.3),
+                                                 (-25.0, 0.2, 20.0), (25.0, -0.2, -20.0),
+                                                 (-10.0, 0.0, 10.0)])
+def test_curved_row_found_in_the_near_field(R, lateral, heading):
+    label, gt = rendered(R, lateral, heading)
+    scan = triangle_scan(label, NODE_SCAN)
+    assert not scan.valid or scan.confidence < 0.3  # the scan alone: no good row
+    det = RowPerception(PerceptionConfig(detector="exg")).detect_mask(label)
+    assert det.valid and det.shifts == 0 and det.confidence >= 0.5
+    # the central row (the ground truth's, a straight fit of the whole bent row in view, whose
+    # bottom is the near part's)
+    assert abs(det.bottom_x - gt.bottom_x) < (20.0 if abs(R) < 20 else 12.0)
+    assert abs(det.heading_error_deg - gt.heading_error_deg) < (8.0 if abs(R) < 20 else 4.0)
+
+
+def test_weak_neighbour_replaced_by_the_central_row():
+    # seed 6, -6.3 deg: the scan's own row is the neighbour (bottom 420, confidence 0.2)
+    label, gt = rendered(-25.0, 0.0153, -6.269, seed=6)
+    scan = triangle_scan(label, NODE_SCAN)
+    assert scan.valid and abs(scan.bottom_x - gt.bottom_x) > 150 and scan.confidence < 0.3
+    det = with_near_field(label, scan, NODE_SCAN)
+    assert abs(det.bottom_x - gt.bottom_x) < 15.0 and det.confidence > 0.5
+
+
+@pytest.mark.parametrize("R, along, heading", [(math.inf, 3.0, 0.0), (math.inf, 3.4, 10.0),
+                                               (math.inf, 3.9, 0.0), (-25.0, 3.0, 10.0),
+                                               (-25.0, 3.4, 0.0)])
+def test_row_end_in_view_stays_the_scans(R, along, heading):
+    # 6 m rows, the end 1.6-2.6 m ahead (in the upper half of the image): the near field shows
+    # a straight row, but that row does not go on up the image: no near-field row (it would
+    # hide the row's end from the end-of-row logic)
+    label, _ = rendered(R, 0.0, heading, along=along, length=6.0)
+    assert near_field_scan(prepare_mask(label), NODE_SCAN) is None
+    det = triangle_scan(label, NODE_SCAN)
+    assert with_near_field(label, det, NODE_SCAN) is det
+
+
+def test_good_rows_left_alone():
+    label, _ = rendered(math.inf, 0.05, 5.0)
+    det = triangle_scan(label, NODE_SCAN)
+    assert det.valid and det.confidence >= 0.5
+    assert with_near_field(label, det, NODE_SCAN) is det
+    # the paper's scan (no wide search): no near-field search either
+    paper = RowPerception(PerceptionConfig(detector="exg", scan=ScanParams()))
+    curved, _ = rendered(-25.0, 0.0, 10.0)
+    assert not paper.detect_mask(curved).valid
+
+
+def test_row_continues_traces_a_bend_and_stops_at_an_end():
+    m = np.zeros((SCAN_SIZE, SCAN_SIZE), np.float32)
+    ys = np.arange(SCAN_SIZE)
+    xs = 256 + 0.0006 * (SCAN_SIZE - 1 - ys) ** 2  # bends 157 px to the right at the top
+    pts = np.column_stack([xs, ys]).astype(np.int32)
+    cv2.polylines(m, [pts], False, 1.0, 6)
+    x0, slope = float(xs[256]), -2 * 0.0006 * (SCAN_SIZE - 1 - 256)
+    assert row_continues(m, x0, 256, slope, 51)
+    assert not row_continues(m, x0 + 40.0, 256, slope, 51)  # off the row: nothing there
+    cut = m.copy()
+    cut[:150] = 0.0  # the row ends at y = 150
+    assert not row_continues(cut, x0, 256, slope, 51)
+    near = m.copy()
+    near[:80] = 0.0  # the row ends at y = 80, above the top band's lower half
+    assert not row_continues(near, x0, 256, slope, 51)
+    gap = m.copy()
+    gap[200:230] = 0.0  # a 30 px gap in the row
+    assert row_continues(gap, x0, 256, slope, 51)
+    gap[150:200] = 0.0  # an 80 px gap: no row
+    assert not row_continues(gap, x0, 256, slope, 51)
