@@ -94,6 +94,26 @@ from .twist import ZERO, Twist, safe_twist
 FALLBACK_SHIFTS = 3
 
 
+#: line exit on a bend: the odometry path of the last BEND_PATH_DISTANCE metres must bend the
+#: same way by at least BEND_PATH_AGREEMENT of the row's fitted bend
+BEND_PATH_DISTANCE = 3.0
+BEND_PATH_AGREEMENT = 0.5
+
+
+def _path_curvature(poses, distance: float) -> float:
+    """Curvature [1/m] of an odometry path (x, y, yaw samples, oldest first) over its last
+    ``distance`` metres: the slope of yaw against the path length; 0 over less than half that."""
+    if len(poses) < 3:
+        return 0.0
+    p = np.asarray(poses, float)
+    s = np.concatenate([[0.0], np.cumsum(np.hypot(np.diff(p[:, 0]), np.diff(p[:, 1])))])
+    keep = s >= s[-1] - distance
+    if s[-1] - s[keep][0] < 0.5 * distance or keep.sum() < 3:
+        return 0.0
+    yaw = np.unwrap(p[keep, 2])
+    return float(np.polyfit(s[keep], yaw, 1)[0])
+
+
 class RowState(str, enum.Enum):  # enum.StrEnum is 3.11+; the runtime supports Python 3.8
     WAITING = "WAITING"
     FOLLOWING = "FOLLOWING"
@@ -181,7 +201,7 @@ class RowStateMachine:
         self._exit_start_odom: tuple[float, float] | None = None  # odom (x, y) at the exit start
         self._row_heading: float | None = None  # the row's heading in odom (exit start)
         # FOLLOWING this row: (odom position, ground segment of a good row in odom), line exit
-        self._line_hist: deque[tuple[tuple[float, float], tuple]] = deque(maxlen=3000)
+        self._line_hist: deque[tuple[tuple[float, float, float], tuple]] = deque(maxlen=3000)
         self.exit_line: RowLine | None = None  # the row line of the current (or last) line exit
         self.rows_done = 0                # rows of the field plan driven to their exit's end
         self.turns = 0                    # headland turns started
@@ -572,7 +592,7 @@ class RowStateMachine:
             return
         x, y, yaw = pose
         c, s_ = math.cos(yaw), math.sin(yaw)
-        self._line_hist.append(((x, y), tuple((x + c * px - s_ * py, y + s_ * px + c * py)
+        self._line_hist.append(((x, y, yaw), tuple((x + c * px - s_ * py, y + s_ * px + c * py)
                                               for px, py in seg)))
 
     def _fit_exit_line(self, pose) -> tuple[RowLine | None, str]:
@@ -584,8 +604,9 @@ class RowStateMachine:
         ep = self.params.exit
         if ep.mode != "line" or pose is None:
             return None, ""
-        segs = [seg for (x, y), seg in self._line_hist
-                if math.hypot(pose[0] - x, pose[1] - y) <= ep.line_distance]
+        hist = [(q, seg) for q, seg in self._line_hist
+                if math.hypot(pose[0] - q[0], pose[1] - q[1]) <= ep.line_distance]
+        segs = [seg for _, seg in hist]
         self._line_hist.clear()  # the next row's exit fits the next row's segments
         curve = fit_row_curve(segs)
         if curve is None:
@@ -595,7 +616,13 @@ class RowStateMachine:
         # farthest row point seen (the row's measured end)
         s0 = curve.along(pose[0], pose[1])
         x, y, h, kappa = curve.point(s0)
-        if not (ep.line_max_radius > 0 and abs(kappa) * ep.line_max_radius >= 1.0):
+        # a bend is the row's when the robot, following it, turned with it: the odometry
+        # path's curvature over the last metres agrees (the U-Net's errors in the last metres
+        # before a straight row's end bend a parabola too, the robot's path does not)
+        path = _path_curvature([q for q, _ in hist], BEND_PATH_DISTANCE)
+        bent = (ep.line_max_radius > 0 and abs(kappa) * ep.line_max_radius >= 1.0
+                and path * kappa > 0 and abs(path) >= BEND_PATH_AGREEMENT * abs(kappa))
+        if not bent:
             ln = curve.line
             line = RowLine(ln.x + s0 * math.cos(ln.heading), ln.y + s0 * math.sin(ln.heading),
                            ln.heading)

@@ -152,3 +152,24 @@ def test_curved_row_exit_ends_on_the_rows_tangent(R):
     sm0, (_, e0, herr0) = drive_arc(R, line_max_radius=0.0)
     assert sm0.exit_line.curvature == 0.0
     assert abs(math.degrees(herr0)) > 2.0 and abs(e0) > 0.05
+
+
+def test_bend_the_robot_did_not_drive_is_no_bend():
+    # the rows seen bend (R = 60 m: e.g. a network's errors before a straight row's end) while
+    # the robot drove straight on: the odometry path does not agree, the exit line is straight
+    p = StateMachineParams(rate_hz=20.0, exit_confirm_frames=1)
+    sm = RowStateMachine(p, controller=lambda det: Twist(0.5, 0.0), mounting=MOUNT, camera=CAM)
+    t, x = 0.0, 0.0
+    while x < 3.0:
+        sm.on_odom(x, 0.0, t, yaw=0.0)
+        sm.on_row(seen_on_arc((x, 0.0, 0.0), 60.0), t)
+        sm.command(t)
+        x += 0.025
+        t += 0.05
+    det = seen_on_arc((x, 0.0, 0.0), 60.0)
+    det.shifts, det.eor_detected, det.eor_filtered = 2, True, 250.0
+    sm.on_odom(x, 0.0, t, yaw=0.0)
+    sm.on_row(det, t)
+    assert sm.state == RowState.EXITING and sm.exit_line is not None
+    assert sm.exit_line.curvature == 0.0 and "bend" not in sm.reason
+    assert "tracking the row line" in sm.reason
