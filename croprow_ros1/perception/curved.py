@@ -102,6 +102,10 @@ def near_field_scan(mask: np.ndarray, params: ScanParams | None = None
     p = params or ScanParams()
     m = mask
     y0 = int(NEAR_FROM * SCAN_SIZE)
+    y_top = p.band_height // 2
+    level = p.mask_level if p.mask_level > 0 else 0.5
+    if not (m[y_top:y_top + 2 * TRACE_STEP + 1] >= level).any():
+        return None  # no row reaches the top band (the rows end in view): nothing to trace
     rows = np.arange(y0, SCAN_SIZE, WIDE_STEP, dtype=np.int32)
     sums = _grid_sums(m, _WIDE_TOPS, _WIDE_BOTTOMS, rows)
     best = float(sums.max())
@@ -121,7 +125,7 @@ def near_field_scan(mask: np.ndarray, params: ScanParams | None = None
     if support < NEAR_MIN_SUPPORT:
         return None
     slope = (bottom - top) / (SCAN_SIZE - 1)
-    if not row_continues(m, top + slope * y0, y0, slope, p.band_height // 2, p.mask_level):
+    if not row_continues(m, top + slope * y0, y0, slope, y_top, p.mask_level):
         return None
     contrast = score - float(np.median(sums[ti[k]]))
     conf = float(np.clip(contrast / FULL_CONFIDENCE_CONTRAST, 0.0, 1.0))
