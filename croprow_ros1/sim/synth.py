@@ -16,10 +16,17 @@ from .scenario import CROPS, LIGHTS, SOILS, Scenario
 
 #: images rendered per field before a new one is drawn
 PER_FIELD = 10
+#: camera variation around the scenario's: tilt +- this [deg], height times a factor in this range
+TILT_VARY_DEG = 7.0
+HEIGHT_VARY = (0.8, 1.2)
 
 
 def _varied(scenario: Scenario, rng: np.random.Generator, vary: bool) -> Scenario:
-    """The scenario, or (``vary``) a random field variation around it."""
+    """The scenario, or (``vary``) a random variation of it: the field's crop, spacing, plants,
+    curvature, gaps, weeds, soil and light are drawn at random (its row length at least 8 m);
+    the camera varies around the scenario's (tilt +- 7 deg, height x 0.8-1.2), so a scenario's
+    lower or steeper camera gives lower or steeper frames. The default camera (1.0 m, 35 deg)
+    gives 0.8-1.2 m and 28-42 deg."""
     if not vary:
         return scenario
     f = scenario.field
@@ -36,8 +43,10 @@ def _varied(scenario: Scenario, rng: np.random.Generator, vary: bool) -> Scenari
         weed_density=float(rng.choice([0.0, 0.0, 10.0, 40.0])),
         soil=str(rng.choice(SOILS)), light=str(rng.choice(LIGHTS)),
         shadows=bool(rng.random() < 0.4), row_length=max(f.row_length, 8.0))
-    cam = replace(scenario.camera, tilt_deg=float(rng.uniform(28, 42)),
-                  mount_height=float(rng.uniform(0.8, 1.2)))
+    c = scenario.camera
+    cam = replace(c, tilt_deg=float(np.clip(c.tilt_deg + rng.uniform(-TILT_VARY_DEG, TILT_VARY_DEG),
+                                            1.0, 89.0)),
+                  mount_height=float(np.clip(c.mount_height * rng.uniform(*HEIGHT_VARY), 0.1, 5.0)))
     return replace(scenario, field=fld, camera=cam)
 
 
