@@ -58,12 +58,13 @@ TRACE_MAX_GAP = 40
 SAME_ROW_PX = 24.0
 
 
-def row_continues(m: np.ndarray, x0: float, y0: int, slope: float, y_top: int,
-                  level: float = 0.5) -> bool:
-    """Whether the row through (x0, y0) with dx/dy ``slope`` goes on up to ``y_top`` in the
-    prepared mask ``m``: traced upward in steps of TRACE_STEP rows, each step the row-pixel run
-    nearest the predicted column within TRACE_WINDOW px (the prediction follows the traced
-    points, so the row may bend), no gap of more than TRACE_MAX_GAP rows."""
+def trace_row(m: np.ndarray, x0: float, y0: int, slope: float, y_top: int,
+              level: float = 0.5) -> float:
+    """How far up the row through (x0, y0) with dx/dy ``slope`` goes in the prepared mask ``m``
+    (at most to ``y_top``): the image row of its last traced point. Traced upward in steps of
+    TRACE_STEP rows, each step the row-pixel run nearest the predicted column within
+    TRACE_WINDOW px (the prediction follows the traced points, so the row may bend), ending at a
+    gap of more than TRACE_MAX_GAP rows or at the image side."""
     rows = row_pixels(m, level) if level > 0 else (m >= 0.5).astype(np.float32)
     x, y, last_hit = float(x0), int(y0), int(y0)
     pts: list[tuple[float, float]] = [(float(y0), float(x0))]
@@ -73,11 +74,11 @@ def row_continues(m: np.ndarray, x0: float, y0: int, slope: float, y_top: int,
         lo, hi = math.floor(pred - TRACE_WINDOW), math.ceil(pred + TRACE_WINDOW)
         lo, hi = max(0, lo), min(SCAN_SIZE - 1, hi)
         if lo > hi:
-            return False
+            break
         cols = np.flatnonzero(rows[y, lo:hi + 1] > 0)
         if cols.size == 0:
             if last_hit - y > TRACE_MAX_GAP:
-                return False
+                break
             continue
         # the run of row pixels nearest the prediction, its centre
         c = cols[np.argmin(np.abs(lo + cols - pred))]
@@ -88,23 +89,36 @@ def row_continues(m: np.ndarray, x0: float, y0: int, slope: float, y_top: int,
         if len(pts) >= 4:  # the row's local direction from its last traced points
             yy, xx = np.asarray(pts[-6:]).T
             slope = float(np.polyfit(yy, xx, 1)[0])
-    # the row itself reaches y_top (a gap is allowed on the way, not at the end: a row that
-    # ends below y_top is the row's end in view)
-    return last_hit <= y_top + 2 * TRACE_STEP
+    return float(last_hit)
 
 
-def near_field_scan(mask: np.ndarray, params: ScanParams | None = None
-                    ) -> tuple[float, float, float, float] | None:
+def row_continues(m: np.ndarray, x0: float, y0: int, slope: float, y_top: int,
+                  level: float = 0.5) -> bool:
+    """Whether the row through (x0, y0) goes on up to ``y_top`` (``trace_row``; a gap is
+    allowed on the way, not at the end: a row that ends below y_top is the row's end in view)."""
+    return trace_row(m, x0, y0, slope, y_top, level) <= y_top + 2 * TRACE_STEP
+
+
+#: a near-field row whose row ends in view (``near_field_scan(end_in_view=True)``) must reach
+#: this far above the near field's top [px]: most of the row ahead is in view
+END_MIN_ABOVE = 50
+
+
+def near_field_scan(mask: np.ndarray, params: ScanParams | None = None,
+                    end_in_view: bool = False) -> tuple[float, float, float, float, float] | None:
     """The central row's straight line in the lower image half of a prepared mask: (top x at
-    y = 0, bottom x at y = H - 1, line sum scaled to the full height, confidence) or None when
-    no line there is seen on NEAR_MIN_SUPPORT of the rows or its row does not go on up to the
-    top anchor band (``row_continues``)."""
+    y = 0, bottom x at y = H - 1, line sum scaled to the full height, confidence, the image row
+    up to which the row goes on) or None when no line there is seen on NEAR_MIN_SUPPORT of the
+    rows or its row does not go on up to the top anchor band (``trace_row``); with
+    ``end_in_view`` a row that ends in view is taken too when it reaches END_MIN_ABOVE px above
+    the near field (the row's end far ahead: an acquisition by a camera that sees past a short
+    row's end)."""
     p = params or ScanParams()
     m = mask
     y0 = int(NEAR_FROM * SCAN_SIZE)
     y_top = p.band_height // 2
     level = p.mask_level if p.mask_level > 0 else 0.5
-    if not (m[y_top:y_top + 2 * TRACE_STEP + 1] >= level).any():
+    if not end_in_view and not (m[y_top:y_top + 2 * TRACE_STEP + 1] >= level).any():
         return None  # no row reaches the top band (the rows end in view): nothing to trace
     rows = np.arange(y0, SCAN_SIZE, WIDE_STEP, dtype=np.int32)
     sums = _grid_sums(m, _WIDE_TOPS, _WIDE_BOTTOMS, rows)
@@ -125,30 +139,35 @@ def near_field_scan(mask: np.ndarray, params: ScanParams | None = None
     if support < NEAR_MIN_SUPPORT:
         return None
     slope = (bottom - top) / (SCAN_SIZE - 1)
-    if not row_continues(m, top + slope * y0, y0, slope, y_top, p.mask_level):
+    reach = trace_row(m, top + slope * y0, y0, slope, y_top, p.mask_level)
+    if reach > y_top + 2 * TRACE_STEP and not (end_in_view and reach <= y0 - END_MIN_ABOVE):
         return None
     contrast = score - float(np.median(sums[ti[k]]))
     conf = float(np.clip(contrast / FULL_CONFIDENCE_CONTRAST, 0.0, 1.0))
     if p.full_support > 0:
         conf *= min(1.0, support / p.full_support)
-    return top, bottom, score, conf
+    return top, bottom, score, conf, reach
 
 
-def with_near_field(mask: np.ndarray, det: RowDetection, params: ScanParams | None = None
-                    ) -> RowDetection:
+def with_near_field(mask: np.ndarray, det: RowDetection, params: ScanParams | None = None,
+                    tracking: bool = True) -> RowDetection:
     """The scan's row ``det``, or the near-field row (``near_field_scan``) where the scan found
     no row or only a weak one (confidence below the wide search's trigger) and the near-field
     row is stronger: the same row (bottoms within SAME_ROW_PX) or one whose bottom lies nearer
-    W/2. Only while the rows go on up the image (the row's end in view stays the scan's)."""
+    W/2. While a row is ``tracking`` (followed) only where the rows go on up the image: the
+    row's end in view stays the scan's and the end-of-row logic's. Without a track (an
+    acquisition) also a row whose end is in view, far enough (END_MIN_ABOVE): reported shifted
+    (shifts >= 1) with the end of row measured (the scan's, or where the traced row ends), so
+    that its end is still seen coming."""
     p = params or ScanParams()
     weak = not det.valid or det.confidence < WIDE_TRIGGER_CONTRAST
     if not weak:
         return det
     m = prepare_mask(mask)
-    near = near_field_scan(m, p)
+    near = near_field_scan(m, p, end_in_view=not tracking)
     if near is None:
         return det
-    top, bottom, score, conf = near
+    top, bottom, score, conf, reach = near
     if det.valid:
         # the scan's weak row: replaced by a stronger line of the same row or by one whose
         # bottom lies nearer W/2 (the central row's definition; as by the wide search, a weak
@@ -157,6 +176,15 @@ def with_near_field(mask: np.ndarray, det: RowDetection, params: ScanParams | No
         nearer = abs(bottom - SCAN_SIZE / 2) < abs(det.bottom_x - SCAN_SIZE / 2)
         if conf <= det.confidence or not (same or nearer):
             return det
-    return RowDetection.from_points(top, 0.0, bottom, float(SCAN_SIZE - 1), shifts=0,
-                                    anchor_score=det.anchor_score, line_score=score,
-                                    confidence=conf)
+    shifts, eor_raw = 0, math.nan
+    if reach > p.band_height // 2 + 2 * TRACE_STEP:  # the row's end in view
+        if det.shifts in (1, 2) and math.isfinite(det.eor_raw):
+            shifts, eor_raw = det.shifts, det.eor_raw
+        else:
+            shifts = int(min(p.max_shifts, max(1, math.ceil(reach / p.band_height))))
+            eor_raw = reach
+        if shifts < 1:
+            return det  # the scan may not shift (max_shifts 0): no way to report the end
+    return RowDetection.from_points(top, 0.0, bottom, float(SCAN_SIZE - 1), shifts=shifts,
+                                    eor_raw=eor_raw, anchor_score=det.anchor_score,
+                                    line_score=score, confidence=conf)

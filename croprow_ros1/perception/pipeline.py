@@ -69,10 +69,12 @@ class RowPerception:
 
     def detect_mask(self, mask: np.ndarray) -> RowDetection:
         """The triangle scan; with the wide search (the nodes' scan) also the near-field search
-        of a curved row (``curved.with_near_field``) where the scan finds no good row."""
+        of a curved row (``curved.with_near_field``) where the scan finds no good row (a row's
+        end in view too while no row is tracked: an acquisition)."""
         det = triangle_scan(mask, self.config.scan)
         if self.config.scan.wide_search:
-            det = with_near_field(mask, det, self.config.scan)
+            tracking = self.tracker is None or self.tracker.active
+            det = with_near_field(mask, det, self.config.scan, tracking)
         return det
 
     def _track(self, mask: np.ndarray, det: RowDetection) -> RowDetection:

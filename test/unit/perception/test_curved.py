@@ -96,3 +96,42 @@ def test_row_continues_traces_a_bend_and_stops_at_an_end():
     assert row_continues(gap, x0, 256, slope, 51)
     gap[150:200] = 0.0  # an 80 px gap: no row
     assert not row_continues(gap, x0, 256, slope, 51)
+
+
+def rendered_high(lateral, heading_deg, seed=100):
+    """The camera at 1.4 m, 25 deg (it sees past the 6 m rows' end from their start)."""
+    sc = scenario_from_dict({"camera": {"mount_height": 1.4, "tilt_deg": 25.0, "forward": 0.3}})
+    fld = Field(sc.field, seed=seed)
+    ren = Renderer(fld, Camera(sc.camera), seed=seed)
+    pose = fld.start_pose(lateral, math.radians(heading_deg), 0.0)
+    return ren.label(pose), ren.true_row(pose)
+
+
+@pytest.mark.parametrize("lateral, heading", [(-0.15, -12.0), (0.2, 20.0), (0.0, -20.0)])
+def test_acquisition_with_the_rows_end_in_view(lateral, heading):
+    # a high camera sees the whole 6 m row and its end from the start: seen at 12-20 deg, the
+    # scan finds no row (its shifted anchor's line is cut by the triangle; the wide search asks
+    # for a full-height row)
+    label, gt = rendered_high(lateral, heading)
+    scan = triangle_scan(label, NODE_SCAN)
+    assert not scan.valid
+    # while a row is followed the end in view stays the scan's
+    assert with_near_field(label, scan, NODE_SCAN, tracking=True) is scan
+    # before (no track: an acquisition) the near-field row, shifted, the end of row measured
+    det = with_near_field(label, scan, NODE_SCAN, tracking=False)
+    assert det.valid and det.shifts in (1, 2) and math.isfinite(det.eor_raw)
+    assert det.eor_raw < 0.4 * SCAN_SIZE  # far ahead: above the exit band
+    assert abs(det.bottom_x - gt.bottom_x) < 12.0
+    assert abs(det.heading_error_deg - gt.heading_error_deg) < 2.0
+    # the perception's first frame (no track yet) gets it, and the track starts on it
+    per = RowPerception(PerceptionConfig(detector="exg"))
+    first = per.process_mask(label)
+    assert first.valid and first.tracked and abs(first.bottom_x - gt.bottom_x) < 12.0
+
+
+def test_row_end_near_is_no_acquisition():
+    # the end in the lower image half (the robot 1.5 m before a 6 m row's end): no near-field
+    # row even without a track
+    label, _ = rendered(math.inf, 0.0, 10.0, along=4.5, length=6.0)
+    det = triangle_scan(label, NODE_SCAN)
+    assert with_near_field(label, det, NODE_SCAN, tracking=False) is det
