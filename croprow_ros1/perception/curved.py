@@ -105,14 +105,17 @@ END_MIN_ABOVE = 50
 
 
 def near_field_scan(mask: np.ndarray, params: ScanParams | None = None,
-                    end_in_view: bool = False) -> tuple[float, float, float, float, float] | None:
+                    end_in_view: bool = False, prefer: float | None = None
+                    ) -> tuple[float, float, float, float, float] | None:
     """The central row's straight line in the lower image half of a prepared mask: (top x at
     y = 0, bottom x at y = H - 1, line sum scaled to the full height, confidence, the image row
     up to which the row goes on) or None when no line there is seen on NEAR_MIN_SUPPORT of the
     rows or its row does not go on up to the top anchor band (``trace_row``); with
     ``end_in_view`` a row that ends in view is taken too when it reaches END_MIN_ABOVE px above
     the near field (the row's end far ahead: an acquisition by a camera that sees past a short
-    row's end)."""
+    row's end). ``prefer``: the bottom x of a row already found (the scan's weak row): unless
+    the peak line nearest W/2 lies nearer W/2 than it, the peak line of that row (its bottom
+    within SAME_ROW_PX + the grid step) is taken when there is one."""
     p = params or ScanParams()
     m = mask
     y0 = int(NEAR_FROM * SCAN_SIZE)
@@ -130,6 +133,11 @@ def near_field_scan(mask: np.ndarray, params: ScanParams | None = None,
     if ti.size == 0:
         return None
     k = int(np.argmin(np.abs(_WIDE_BOTTOMS[bi] - SCAN_SIZE / 2)))
+    if (prefer is not None and math.isfinite(prefer)
+            and abs(_WIDE_BOTTOMS[bi[k]] - SCAN_SIZE / 2) >= abs(prefer - SCAN_SIZE / 2)):
+        off = np.abs(_WIDE_BOTTOMS[bi] - prefer)
+        if off.min() <= SAME_ROW_PX + WIDE_STEP:
+            k = int(np.argmin(off))  # the row the scan found, fitted on its near part
     fine = np.arange(-WIDE_STEP, WIDE_STEP + 1, 1, dtype=np.float32)
     tops, bottoms = _WIDE_TOPS[ti[k]] + fine, _WIDE_BOTTOMS[bi[k]] + fine
     local = _grid_sums(m, tops, bottoms, np.arange(y0, SCAN_SIZE, 2, dtype=np.int32))
@@ -164,7 +172,8 @@ def with_near_field(mask: np.ndarray, det: RowDetection, params: ScanParams | No
     if not weak:
         return det
     m = prepare_mask(mask)
-    near = near_field_scan(m, p, end_in_view=not tracking)
+    near = near_field_scan(m, p, end_in_view=not tracking,
+                           prefer=det.bottom_x if det.valid else None)
     if near is None:
         return det
     top, bottom, score, conf, reach = near

@@ -135,3 +135,22 @@ def test_row_end_near_is_no_acquisition():
     label, _ = rendered(math.inf, 0.0, 10.0, along=4.5, length=6.0)
     det = triangle_scan(label, NODE_SCAN)
     assert with_near_field(label, det, NODE_SCAN, tracking=False) is det
+
+
+def test_weak_central_row_refitted_not_swapped_for_an_equally_central_neighbour():
+    # curved.yaml seed 301's start (-4 cm, -12 deg): the image bottom lies about halfway between
+    # two rows (bottoms 366 and 143 in the ground truth, 110 and 113 px off W/2); the scan took
+    # the right one, too bent to be confident (0.10); the near field's W/2 rule alone picks the
+    # other (its near part 104 px off W/2, the scan's row 99): the scan's row is refitted on its
+    # near part instead, and acquired
+    sc = scenario_from_dict({"field": {"curvature_radius": -25.0, "soil": "residue",
+                                       "shadows": True, "row_length": 8.0}})
+    fld = Field(sc.field, seed=301)
+    ren = Renderer(fld, Camera(sc.camera), seed=301)
+    pose = fld.start_pose(-0.0397, math.radians(-11.9886), 0.0)
+    label, gt = ren.label(pose), ren.true_row(pose)
+    scan = triangle_scan(label, NODE_SCAN)
+    assert scan.valid and scan.confidence < 0.3 and abs(scan.bottom_x - gt.bottom_x) < 15
+    assert abs(near_field_scan(prepare_mask(label), NODE_SCAN)[1] - gt.bottom_x) > 150
+    det = with_near_field(label, scan, NODE_SCAN)
+    assert det.confidence > 0.5 and abs(det.bottom_x - gt.bottom_x) < 15
