@@ -2,14 +2,19 @@
 
 from __future__ import annotations
 
+import csv
 import json
 import math
 import time
 from pathlib import Path
 
+import cv2
 import numpy as np
 
 from ..control.state_machine import RowState
+from ..evaluation.ground_truth import draw_ground_truth
+from ..evaluation.metric import P_MAX_FIXED, THETA_MAX_FIXED
+from ..perception.overlay import draw_overlay
 from .loop import frame_eps, make_perception, run_bounds, run_trial
 from .scenario import Scenario
 
@@ -18,8 +23,6 @@ SETTLE_BAND = 0.05   # frames_to_settle: eps stays within 5 points of its final 
 
 
 def _eps_curves(trials, tmax, pmax, fixed=False):
-    from ..evaluation.metric import P_MAX_FIXED, THETA_MAX_FIXED
-
     out = []
     for tr in trials:
         fr = [f for f in tr.frames if f.has_truth]
@@ -45,10 +48,6 @@ def write_frames_csv(results, scenario: Scenario, path: Path) -> None:
     """One line per frame of every trial: where the robot is (distance to the row's end, true
     lateral offset and heading), the state, the detection's errors against the true central row
     and its eps (the run's bounds and the fixed ones; empty where the frame has no true row)."""
-    import csv
-
-    from ..evaluation.metric import P_MAX_FIXED, THETA_MAX_FIXED
-
     tmax, pmax = run_bounds(results)
     L = scenario.field.row_length
     with open(path, "w", newline="") as fh:
@@ -70,11 +69,6 @@ def write_frames_csv(results, scenario: Scenario, path: Path) -> None:
 
 def save_frames(result, out: Path, every: int = 10) -> int:
     """Overlay PNGs (camera frame, mask, detected row, true row, state) of one trial."""
-    import cv2
-
-    from ..evaluation.ground_truth import draw_ground_truth
-    from ..perception.overlay import draw_overlay
-
     out.mkdir(parents=True, exist_ok=True)
     n = 0
     for k, (img, mask, det, gt) in enumerate(result.images):
@@ -192,7 +186,7 @@ def exit_experiment(scenario: Scenario, trials: int, seed: int, perception: str 
 
 
 def _plot_servo(curves, results, summary, path: Path) -> None:
-    import matplotlib
+    import matplotlib  # lazy: plots only (0.8 s to import)
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -236,7 +230,7 @@ def _plot_servo(curves, results, summary, path: Path) -> None:
 
 
 def _plot_exit(results, summary, scenario, path: Path) -> None:
-    import matplotlib
+    import matplotlib  # lazy: plots only (0.8 s to import)
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt

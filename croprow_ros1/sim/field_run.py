@@ -317,7 +317,7 @@ _STATE_COLOURS = {"FOLLOWING": "tab:blue", "EXITING": "tab:orange", "TURNING": "
 def plot_field(results: list[FieldTrial], scenario: Scenario, summary: dict, path: Path) -> None:
     """Top view: crop rows (green), headlands (dashed), the driven paths coloured by state
     (first trial bold, the others thin) and the first trial's wheel tracks."""
-    import matplotlib
+    import matplotlib  # lazy: plots only (0.8 s to import)
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt

@@ -15,11 +15,13 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..control import LAWS
-from ..control.params import IbvsParams, PLawParams, RobotLimits, StateMachineParams
+from ..control.geometry import ground_distance_of_row
+from ..control.params import CameraIntrinsics, IbvsParams, PLawParams, RobotLimits, StateMachineParams
 from ..control.plaw import PaperPController
 from ..control.state_machine import RowState, RowStateMachine
 from ..evaluation.metric import P_MAX_FIXED, THETA_MAX_FIXED
-from ..perception.scan import SHIFTS_ALL_FAILED
+from ..perception.pipeline import PerceptionConfig, RowPerception
+from ..perception.scan import SHIFTS_ALL_FAILED, ScanParams, triangle_scan
 from .field import Field
 from .render import Camera, Renderer
 from .robot import Robot
@@ -32,8 +34,6 @@ ACQUIRE_TIMEOUT = 10.0
 
 def make_perception(kind: str, threads: int = 1, model: str | None = None):
     """The RowPerception of ``kind`` (``oracle``: no network, the scan reads true masks)."""
-    from ..perception.pipeline import PerceptionConfig, RowPerception
-
     if kind not in PERCEPTIONS:
         raise ValueError(f"perception must be one of {PERCEPTIONS}, got {kind!r}")
     if kind == "unet":
@@ -46,7 +46,7 @@ def make_controller(law: str, v: float, camera: Camera, limits: RobotLimits | No
     if law == "p":
         return PaperPController(PLawParams(v=v, limits=limits))
     if law == "ibvs":
-        from ..control.ibvs import IbvsController
+        from ..control.ibvs import IbvsController  # lazy: the ViSP extension, law ibvs only
 
         return IbvsController(IbvsParams(v=v, camera=camera.scan_intrinsics,
                                          mounting=camera.mounting, limits=limits))
@@ -98,8 +98,6 @@ def row_line_offsets(fld: Field, pose) -> tuple[float, float, float]:
 
 def _rows_ended(label) -> bool:
     """True when no anchor band of the true label holds a row (the rows end in view)."""
-    from ..perception.scan import ScanParams, triangle_scan
-
     return triangle_scan(label, ScanParams(fallback_anchor=None)).shifts == SHIFTS_ALL_FAILED
 
 
@@ -189,14 +187,10 @@ def _feed_odom(sm, robot: Robot, t: float) -> None:
 
 def _bottom_distance(cam: Camera) -> float:
     """Ground distance ahead of base_link seen at the image bottom [m]."""
-    from ..control.geometry import ground_distance_of_row
-
     return ground_distance_of_row(cam.height - 1.0, cam.mounting, _full_intrinsics(cam))
 
 
 def _full_intrinsics(cam: Camera):
-    from ..control.params import CameraIntrinsics
-
     c = cam.cfg
     return CameraIntrinsics(fx=c.fx, fy=c.fy, cx=c.cx, cy=c.cy, width=c.width, height=c.height)
 

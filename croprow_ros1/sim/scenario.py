@@ -239,7 +239,7 @@ def load_scenario(path: str | Path | None) -> Scenario:
     """Read a scenario YAML file (None: the default scenario)."""
     if path is None:
         return Scenario()
-    import yaml
+    import yaml  # lazy: only scenario files need PyYAML (not a runtime requirement)
 
     path = Path(path)
     if not path.is_file():
