@@ -5,6 +5,7 @@ the turn timeout, the acquire distance and the odometry leaving the target row l
 import math
 
 import pytest
+from test_state_machine_field import World as FieldWorld
 
 from croprow_ros1.control import ExitParams, RowState, RowStateMachine, StateMachineParams, Twist
 from croprow_ros1.control.params import TurnParams
@@ -29,8 +30,9 @@ def headland():
     return RowDetection.invalid(shifts=3)
 
 
-class World:
-    """The machine with perfect unicycle odometry integrating its own commands, from START."""
+class World(FieldWorld):
+    """The machine with perfect unicycle odometry integrating its own commands, from START
+    (``tick`` and ``until`` are test_state_machine_field's)."""
 
     def __init__(self, rows=2, mode="line", exit_distance=2.0, **turn):
         turn.setdefault("headland_depth", 4.0)
@@ -40,28 +42,6 @@ class World:
             controller=lambda det: FOLLOW)
         self.t, self.pose, self.cmd = 0.0, list(START), Twist(0.0, 0.0)
         self.states = []
-
-    def tick(self, det, odom=True, row=True):
-        sm = self.sm
-        if odom:
-            sm.on_odom(self.pose[0], self.pose[1], self.t, yaw=self.pose[2])
-        if row:
-            sm.on_row(det, self.t)
-        self.cmd = sm.command(self.t)
-        v, w = self.cmd
-        self.pose[0] += v * DT * math.cos(self.pose[2])
-        self.pose[1] += v * DT * math.sin(self.pose[2])
-        self.pose[2] = math.atan2(math.sin(self.pose[2] + w * DT), math.cos(self.pose[2] + w * DT))
-        self.t += DT
-        if not self.states or self.states[-1] != sm.state:
-            self.states.append(sm.state)
-        return sm.state
-
-    def until(self, state, det, limit=60.0, **kw):
-        t_end = self.t + limit
-        while self.sm.state != state and self.t < t_end:
-            self.tick(det() if callable(det) else det, **kw)
-        assert self.sm.state == state, (self.sm.state, self.sm.reason)
 
     def to_exit_end(self):
         for _ in range(40):
