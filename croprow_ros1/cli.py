@@ -361,6 +361,7 @@ def _cmd_train(a) -> int:
     cfg = TrainConfig(data=a.data, val=a.val, out=a.out, epochs=a.epochs, batch_size=a.batch_size,
                       lr=a.lr, dice_weight=a.dice_weight, seed=a.seed, threads=a.threads,
                       max_minutes=a.max_minutes, init=a.init, negatives=a.negatives,
+                      negative_blur=a.negative_blur,
                       select=a.select, keep_epochs=a.keep_epochs, augment=_augment_params(a),
                       model=UNetConfig(base_width=a.width, depth=a.depth, input_size=a.input_size,
                                        stem_stride=a.stem_stride, stem_kernel=a.stem_kernel,
@@ -563,6 +564,9 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("--negatives", type=float, default=0.1,
                    help="per epoch, this share of images without a row (turned frames, textures), "
                         "with empty labels")
+    t.add_argument("--negative-blur", type=float, default=0.0,
+                   help="share of those negatives that are training frames blurred far out of focus "
+                        "(default 0)")
     t.add_argument("--select", choices=("eps_fixed", "eps_paper"), default="eps_fixed",
                    help="keep the epoch with the best val eps_fixed (default) or eps_paper")
     t.add_argument("--keep-epochs", action="store_true",

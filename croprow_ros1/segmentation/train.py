@@ -54,6 +54,10 @@ class TrainConfig:
     negatives: float = 0.1        # per epoch, this share (of the training set) of images without a
                                   # row to follow, with empty labels: training frames turned by 90
                                   # degrees and synthetic noise / textures (evaluation.norow)
+    negative_blur: float = 0.0    # share of those negatives that are training frames blurred far out
+                                  # of focus (sigma NEGATIVE_BLUR_SIGMA x the side: the row is a smear
+                                  # no robot may steer by; 2.5 x the strongest defocus of the shift
+                                  # suite, 0.014, and more)
     augment: AugmentParams = field(default_factory=AugmentParams)
 
 
@@ -112,17 +116,27 @@ class Validator:
         return summarize(np.array(dth), np.array(dp))
 
 
-def negative_images(data, n: int, rng: np.random.Generator) -> np.ndarray:
-    """``n`` images (S x S x 3 RGB uint8) that hold no row to follow: half training frames turned by
-    90 degrees (the rows run across the view), half synthetic noise and textures."""
+NEGATIVE_BLUR_SIGMA = (0.035, 0.09)  # Gaussian sigma of the blurred negatives, share of the side
+
+
+def negative_images(data, n: int, rng: np.random.Generator, blur: float = 0.0) -> np.ndarray:
+    """``n`` images (S x S x 3 RGB uint8) that hold no row to follow: a share ``blur`` of them
+    training frames blurred far out of focus (sigma NEGATIVE_BLUR_SIGMA x the side), of the rest
+    half training frames turned by 90 degrees (the rows run across the view), half synthetic noise
+    and textures."""
     import cv2
 
     from ..evaluation.norow import _MAKERS, SYNTHETIC_KINDS
 
+    if not 0.0 <= blur <= 1.0:
+        raise ValueError(f"negative blur share must be in [0, 1], got {blur}")
     size = data.images.shape[1]
     out = np.empty((n, size, size, 3), np.uint8)
     for k in range(n):
-        if k % 2 == 0:
+        if blur > 0 and rng.random() < blur:
+            img = data.images[int(rng.integers(len(data.images)))]
+            out[k] = cv2.GaussianBlur(img, (0, 0), float(rng.uniform(*NEGATIVE_BLUR_SIGMA)) * size)
+        elif k % 2 == 0:
             img = data.images[int(rng.integers(len(data.images)))]
             out[k] = np.rot90(img, 1 if rng.random() < 0.5 else 3)
         else:
@@ -203,7 +217,7 @@ def train(cfg: TrainConfig, resume: bool = False, log=print) -> dict:
     for epoch in range(start_epoch, cfg.epochs):
         model.train()
         losses = []
-        negatives = negative_images(data, round(cfg.negatives * len(data.images)), rng)
+        negatives = negative_images(data, round(cfg.negatives * len(data.images)), rng, cfg.negative_blur)
         bar = tqdm(list(batches(len(data.images) + len(negatives), cfg.batch_size, rng)),
                    desc=f"epoch {epoch + 1}/{cfg.epochs}")
         for idx in bar:
