@@ -1,4 +1,5 @@
-"""Camera pose from tf (params as the fallback), its static transform, and the rviz row markers.
+"""Camera pose from tf (params as the fallback), its static transform, camera_info, and the rviz
+row markers.
 
 ``CameraPose`` resolves the camera mounting once at start, in a background thread: with
 ``~camera_pose`` ``auto`` or ``tf`` it looks up ``~base_frame`` -> the camera's optical frame
@@ -9,6 +10,11 @@ forward offset come from it (``croprow_ros1.control.ground.mounting_from_transfo
 ``~publish_camera_tf``, broadcast as a static transform so that rviz's fixed frame and the
 markers exist. Either way one log line says which was used, and ``~camera_pose_used`` holds it (source,
 frames, height, tilt_deg, forward).
+
+``apply_camera_info`` is the one camera_info handler of the nodes that use the intrinsics
+(controller, row_state_machine): it hands K and the image size to the node core's setter, logs
+the scan-space intrinsics when they change and warns, throttled, on an unusable message (the
+previous intrinsics stay).
 
 ``RowMarkers`` turns a CropRow into a visualization_msgs/MarkerArray in ``~base_frame``: the
 detected row on the ground (green), the exit band (orange) and the filtered end-of-row line
@@ -144,6 +150,21 @@ class CameraPose:
         t.transform.rotation.z, t.transform.rotation.w = qz, qw
         self._static = tf2_ros.StaticTransformBroadcaster()
         self._static.sendTransform(t)
+
+
+def apply_camera_info(node: str, msg, set_camera_info, camera, warn_period: float) -> None:
+    """Give a sensor_msgs/CameraInfo to ``set_camera_info(K, width, height)`` (True when the
+    intrinsics changed; ValueError when unusable); ``camera()`` returns the scan-space
+    CameraIntrinsics now in force, for the log line."""
+    try:
+        changed = set_camera_info(msg.K, msg.width, msg.height)
+    except Exception as exc:  # a malformed message must not kill the subscriber thread
+        rospy.logwarn_throttle(warn_period, '%s: unusable camera_info ignored (%s)', node, exc)
+        return
+    if changed:
+        cam = camera()
+        rospy.loginfo('%s: camera_info %dx%d -> scan-space fx=%.1f fy=%.1f cx=%.1f cy=%.1f px',
+                      node, msg.width, msg.height, cam.fx, cam.fy, cam.cx, cam.cy)
 
 
 def _points(xy, z: float = 0.02):

@@ -35,7 +35,7 @@ from croprow_ros1.control import (
 from croprow_ros1.msg import CropRow
 from croprow_ros1.nodes import _live, _params
 from croprow_ros1.nodes._live import Health, InputStats, LiveParams
-from croprow_ros1.nodes.camera_pose import CameraPose, RowMarkers, pose_params
+from croprow_ros1.nodes.camera_pose import CameraPose, RowMarkers, apply_camera_info, pose_params
 from croprow_ros1.nodes.image_input import InputWatchdog, input_timeout_param
 from croprow_ros1.nodes.ros_image import msg_to_detection
 from croprow_ros1.params import derived, param
@@ -218,15 +218,8 @@ class ControllerNode:
         if self.info_watchdog is not None:
             self.info_watchdog.tick()
         self.pose.saw_frame(msg.header.frame_id)
-        try:
-            if self.core.set_camera_info(msg.K, msg.width, msg.height):
-                cam = self.core.camera
-                rospy.loginfo('controller: camera_info %dx%d -> scan-space fx=%.1f '
-                                    'fy=%.1f cx=%.1f cy=%.1f px', msg.width, msg.height, cam.fx,
-                                    cam.fy, cam.cx, cam.cy)
-        except Exception as exc:
-            rospy.logwarn_throttle(self.params.warn_period,
-                                         'controller: unusable camera_info ignored (%s)', exc)
+        apply_camera_info('controller', msg, self.core.set_camera_info, lambda: self.core.camera,
+                          self.params.warn_period)
 
     def on_row(self, msg):
         try:

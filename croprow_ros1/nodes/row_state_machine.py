@@ -35,7 +35,7 @@ from croprow_ros1.control.params import CameraIntrinsics, CameraMounting, TurnPa
 from croprow_ros1.msg import CropRow, RowState
 from croprow_ros1.nodes import _live, _params
 from croprow_ros1.nodes._live import Health, InputStats, LiveParams
-from croprow_ros1.nodes.camera_pose import CameraPose, pose_params
+from croprow_ros1.nodes.camera_pose import CameraPose, apply_camera_info, pose_params
 from croprow_ros1.nodes.ros_image import msg_to_detection
 from croprow_ros1.params import derived, param
 
@@ -308,15 +308,8 @@ class RowStateMachineNode:
 
     def on_camera_info(self, msg):
         self.pose.saw_frame(msg.header.frame_id)
-        try:
-            if self.core.set_camera_info(msg.K, msg.width, msg.height):
-                cam = self.core.machine.camera
-                rospy.loginfo('row_state_machine: camera_info %dx%d -> scan-space fx=%.1f '
-                              'fy=%.1f cx=%.1f cy=%.1f px', msg.width, msg.height, cam.fx,
-                              cam.fy, cam.cx, cam.cy)
-        except Exception as exc:
-            rospy.logwarn_throttle(self.params.warn_period,
-                                   'row_state_machine: unusable camera_info ignored (%s)', exc)
+        apply_camera_info('row_state_machine', msg, self.core.set_camera_info,
+                          lambda: self.core.machine.camera, self.params.warn_period)
 
     def reconfigure(self, params: RowStateMachineParams) -> None:
         self.params = params

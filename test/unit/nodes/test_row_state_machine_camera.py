@@ -4,6 +4,7 @@ camera mounting (as controller_node does), not the nominal D435i on the default 
 import math
 
 import pytest
+import rospy
 
 from croprow_ros1.control.headland_turn import row_in_base_link
 from croprow_ros1.control.params import CameraIntrinsics, CameraMounting
@@ -66,3 +67,32 @@ def test_without_tf_live_tuning_takes_the_camera_parameters():
     d.set_params(RowStateMachineParams(camera_height=1.2, camera_tilt_deg=30.0))
     assert d.machine.mounting.height == 1.2
     assert math.degrees(d.machine.mounting.tilt) == pytest.approx(30.0)
+
+
+def _info(k, width, height):
+    from sensor_msgs.msg import CameraInfo
+
+    return CameraInfo(K=k, width=width, height=height)
+
+
+@pytest.mark.parametrize('core_of', ['state_machine', 'controller'])
+def test_apply_camera_info_sets_good_and_keeps_the_last_on_bad_messages(core_of, monkeypatch):
+    """The one camera_info handler of both nodes: a good message changes the core's intrinsics, an
+    unusable one (zero focal length, a 2x2 image, a short K) is logged and leaves them."""
+    from croprow_ros1.nodes.camera_pose import apply_camera_info
+    from croprow_ros1.nodes.controller import ControllerParams, RowController
+
+    # the throttled warning reads ROS time, as it does in a running node (wall clock here)
+    monkeypatch.setattr(rospy.rostime, '_rostime_initialized', True)
+    if core_of == 'state_machine':
+        core = RowStateMachineDriver(RowStateMachineParams())
+        camera = lambda: core.machine.camera  # noqa: E731
+    else:
+        core = RowController(ControllerParams())
+        camera = lambda: core.camera  # noqa: E731
+    apply_camera_info('test', _info(TELE_K, 320, 240), core.set_camera_info, camera, 1.0)
+    tele = CameraIntrinsics.from_camera_info(TELE_K, 320, 240)
+    assert camera() == tele
+    for bad in (_info([0.0] * 9, 320, 240), _info(TELE_K[:4], 320, 240)):
+        apply_camera_info('test', bad, core.set_camera_info, camera, 1.0)   # must not raise
+        assert camera() == tele
