@@ -103,9 +103,15 @@ def prepare_mask(mask: np.ndarray) -> np.ndarray:
     """Return a 512x512 float32 mask in [0, 1] from any binary, 0-255 or probability mask.
 
     NaN and -inf become 0, +inf 1; 3-channel masks are averaged; other sizes are resized (nearest for
-    integer masks, bilinear for probabilities). Raises ValueError on an unusable array.
+    integer masks, bilinear for probabilities). A mask that already is one is returned as it is,
+    not copied (the scan only reads it). Raises ValueError on an unusable array.
     """
     m = np.asarray(mask)
+    if m.dtype == np.float32 and m.shape == (SCAN_SIZE, SCAN_SIZE) and m.flags.c_contiguous:
+        # Already prepared (the segmenter's output, or a mask prepared once and handed on): no
+        # copy, two reductions instead of three passes. A NaN fails both comparisons.
+        if m.min() >= 0.0 and m.max() <= 1.0:
+            return m
     if m.size == 0:
         raise ValueError("mask is empty")
     if m.ndim == 3 and m.shape[2] in (1, 3, 4):
@@ -139,17 +145,36 @@ _ROW_IDX = np.arange(SCAN_SIZE, dtype=np.int32)
 _ROW_BASE = _ROW_IDX * SCAN_SIZE
 
 
+def _line_offsets() -> np.ndarray:
+    """Flat-index table of the scan's segments: row d + H - 1 holds, for a segment whose bottom lies
+    d px right of its top, y * W + round(d * y / (H - 1)) for each image row y (integer rounding,
+    half up). One gather of its rows replaces the per-candidate arithmetic (2 MB, built once)."""
+    n = SCAN_SIZE - 1
+    d = np.arange(-n, n + 1, dtype=np.int64)[:, None]
+    off = np.floor_divide(2 * d * _ROW_IDX[None, :] + n, 2 * n) + _ROW_BASE[None, :]
+    return off.astype(np.int32)
+
+
+_LINE_OFFSETS = _line_offsets()
+
+
 def _line_sums(mask: np.ndarray, ax: int, px: np.ndarray) -> np.ndarray:
     """Sum of mask pixels on each segment (ax, 0) -> (px_i, H-1), one sample per image row.
 
     Integer arithmetic: x(y) = ax + round((px - ax) * y / (H - 1)).
     """
     n = SCAN_SIZE - 1
-    dx = (px.astype(np.int32) - int(ax))[:, None] * _ROW_IDX[None, :]
-    xs = int(ax) + np.floor_divide(2 * dx + n, 2 * n)
+    ax = int(ax)
+    px = px.astype(np.int64)
+    flat = mask.ravel()
+    if 0 <= ax <= n and px.size and 0 <= px.min() and px.max() <= n:
+        # both ends in the image: every sample lies between them, no clipping (the fast path)
+        return flat[ax:].take(_LINE_OFFSETS[px - ax + n]).sum(axis=1)
+    dx = (px - ax)[:, None] * _ROW_IDX[None, :]
+    xs = ax + np.floor_divide(2 * dx + n, 2 * n)
     np.clip(xs, 0, n, out=xs)
     xs += _ROW_BASE
-    return mask.ravel().take(xs).sum(axis=1)
+    return flat.take(xs).sum(axis=1)
 
 
 def _plateau_argmax(values: np.ndarray) -> float:
@@ -222,15 +247,25 @@ def _refine(mask: np.ndarray, ax: float, bx: float, half_width: float) -> tuple[
         centre = ax + (bx - ax) * _ROWS / (SCAN_SIZE - 1)
         cols = np.rint(centre)[:, None] + offsets[None, :]
         inside = (cols >= 0) & (cols < SCAN_SIZE)
-        idx = np.clip(cols, 0, SCAN_SIZE - 1).astype(np.intp)
-        w = mask[np.arange(SCAN_SIZE)[:, None], idx] * inside
+        idx = np.clip(cols, 0, SCAN_SIZE - 1).astype(np.int32)
+        idx += _ROW_BASE[:, None]
+        w = mask.ravel().take(idx) * inside
         row_w = w.sum(axis=1)
         keep = row_w > 1e-3
         if keep.sum() < SCAN_SIZE // 8:
             return None
+        wk = row_w[keep].astype(np.float64)
         x_c = (w * cols).sum(axis=1)[keep] / row_w[keep]
-        y = _ROWS[keep]
-        a, b = np.polyfit(y, x_c, 1, w=np.sqrt(row_w[keep]))
+        y = _ROWS[keep].astype(np.float64)
+        # weighted least squares x = a*y + b, each row weighted by its mask mass (closed form)
+        sw = wk.sum()
+        ym, xm = (wk * y).sum() / sw, (wk * x_c).sum() / sw
+        dy = y - ym
+        syy = (wk * dy * dy).sum()
+        if syy <= 0.0:
+            return None
+        a = float((wk * dy * (x_c - xm)).sum() / syy)
+        b = xm - a * ym
         ax, bx = float(b), float(a * (SCAN_SIZE - 1) + b)
     return ax, bx
 
@@ -245,7 +280,9 @@ def row_support(mask: np.ndarray, top: float, bottom: float, y0: int = 0,
     xs = np.rint(top + (bottom - top) * _ROWS[y0:y1] / (SCAN_SIZE - 1)).astype(np.int64)
     cols = xs[:, None] + np.arange(-SUPPORT_HALF_WIDTH, SUPPORT_HALF_WIDTH + 1)[None, :]
     inside = (cols >= 0) & (cols < SCAN_SIZE)
-    vals = mask[ys[:, None], np.clip(cols, 0, SCAN_SIZE - 1)] * inside
+    np.clip(cols, 0, SCAN_SIZE - 1, out=cols)
+    cols += _ROW_BASE[y0:y1, None]
+    vals = mask.ravel().take(cols) * inside
     return float((vals.max(axis=1) >= SUPPORT_LEVEL).mean())
 
 
@@ -307,13 +344,19 @@ WIDE_MIN_SUPPORT = 0.6
 
 
 def _grid_sums(m: np.ndarray, tops: np.ndarray, bottoms: np.ndarray, rows: np.ndarray) -> np.ndarray:
-    """Line sums (tops x bottoms) over ``rows``, scaled to the full height."""
+    """Line sums (tops x bottoms) over ``rows``, scaled to the full height. Samples beyond the
+    image's sides count 0 (a zero-padded copy of the rows, one flat gather)."""
     t = (rows / (SCAN_SIZE - 1)).astype(np.float32)
-    xs = tops[:, None, None] * (1 - t)[None, None, :] + bottoms[None, :, None] * t[None, None, :]
-    xi = np.rint(xs).astype(np.int64)
-    inside = (xi >= 0) & (xi < SCAN_SIZE)
-    np.clip(xi, 0, SCAN_SIZE - 1, out=xi)
-    return (m[rows[None, None, :], xi] * inside).sum(axis=2) * (SCAN_SIZE / len(rows))
+    xs = bottoms[None, :, None] * t[None, None, :] + tops[:, None, None] * (1 - t)[None, None, :]
+    np.rint(xs, out=xs)
+    pad = SCAN_SIZE
+    np.clip(xs, -pad, SCAN_SIZE - 1 + pad, out=xs)   # beyond the padding: a zero sample still
+    xi = xs.astype(np.int32)
+    width = SCAN_SIZE + 2 * pad
+    padded = np.zeros((len(rows), width), np.float32)
+    padded[:, pad:pad + SCAN_SIZE] = m[rows]
+    xi += (np.arange(len(rows), dtype=np.int32) * width + pad)[None, None, :]
+    return padded.ravel().take(xi).sum(axis=2) * (SCAN_SIZE / len(rows))
 
 
 def wide_scan(m: np.ndarray, p: ScanParams) -> tuple[float, float, float, float] | None:

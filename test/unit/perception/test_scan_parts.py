@@ -28,13 +28,31 @@ def _row(x_top, x_bottom, width=5, y0=0, y1=H, value=1.0, mask=None):
 def test_line_sums_sample_one_pixel_per_row_along_the_segment():
     rng = np.random.default_rng(3)
     m = rng.random((H, H)).astype(np.float32)
-    for ax in (0, 37, 256, 511):
+    for ax in (-30, 0, 37, 256, 511, 540):   # an anchor beyond the sides: the clipped path
         px = np.array([0, 5, 200, 256, 300, 511], np.int32)
         got = sc._line_sums(m, ax, px)
         for p, g in zip(px, got):
             ys = np.arange(H)
             xs = ax + np.floor((p - ax) * ys / (H - 1) + 0.5).astype(int)   # round half up
             assert g == pytest.approx(float(m[ys, np.clip(xs, 0, H - 1)].sum()), rel=1e-5)
+
+
+def test_grid_sums_sample_each_summed_row_once_and_count_zero_beyond_the_sides():
+    """The wide search's line sums: for each (top, bottom) the mask at round(x(y)) on the summed
+    rows, 0 where x(y) lies beyond the image, scaled to the full height."""
+    rng = np.random.default_rng(4)
+    m = rng.random((H, H)).astype(np.float32)
+    tops = np.array([-1600.0, -700.0, -256.0, -3.0, 0.0, 255.5, 511.0, 700.0, 2200.0], np.float32)
+    bottoms = np.array([0.0, 17.0, 256.0, 511.0], np.float32)
+    rows = np.arange(0, H, 8, dtype=np.int32)
+    got = sc._grid_sums(m, tops, bottoms, rows)
+    t = (rows / (H - 1)).astype(np.float32)
+    for i, top in enumerate(tops):
+        for j, bottom in enumerate(bottoms):
+            xs = np.rint(top * (1 - t) + bottom * t).astype(int)
+            inside = (xs >= 0) & (xs < H)
+            want = float(m[rows[inside], xs[inside]].sum()) * H / len(rows)
+            assert got[i, j] == pytest.approx(want, rel=1e-5, abs=1e-4)
 
 
 def test_line_sums_of_a_drawn_line_count_every_row_once():
