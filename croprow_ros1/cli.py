@@ -307,7 +307,8 @@ def _cmd_bench(a) -> int:
                                      backend=a.backend)
         print(f"segmentation {res['segmentation_fps']:.1f} frames/s, scan {res['scan_ms']:.3f} ms, "
               f"total {res['total_fps']:.1f} frames/s (read + resize + infer + scan, "
-              f"{res['threads']} threads, nproc {res['nproc']})")
+              f"{res['threads']} threads, nproc {res['nproc']}; CPU {res['total_cpu_ms']:.1f} ms/frame, "
+              f"load average {res['load_average'][0]:.1f} -> {res['load_average'][1]:.1f})")
     if a.json:
         Path(a.json).parent.mkdir(parents=True, exist_ok=True)
         Path(a.json).write_text(json.dumps(res, indent=1))

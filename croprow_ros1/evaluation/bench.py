@@ -40,7 +40,10 @@ def eor_accuracy(n: int = 300, seed: int = 0) -> dict:
                 "max_px": float(np.max(v))} for k, v in errors.items()}
 
 
-def _timed(fn, items, n: int, warmup: int = 10) -> np.ndarray:
+WARMUP = 10  # untimed calls before each timed loop (ORT's first runs allocate)
+
+
+def _timed(fn, items, n: int, warmup: int = WARMUP) -> np.ndarray:
     for i in range(warmup):
         fn(items[i % len(items)])
     ts = np.empty(n)
@@ -62,7 +65,10 @@ def bench_scan(n: int = 500, params: ScanParams | None = None) -> dict:
 
 def bench_perception(images: str | Path, n: int = 200, model=None, threads: int = 2,
                      backend: str = "onnx") -> dict:
-    """Frames/s of segmentation, of the scan, and of read + resize + infer + scan (steady state)."""
+    """Frames/s of segmentation, of the scan, and of read + resize + infer + scan (steady state).
+
+    Wall-clock figures depend on what else runs: the 1-minute load average before and after the
+    whole-pipeline loop and its CPU time per frame (all threads) come with them."""
     paths = list_images(images)
     if not paths:
         raise FileNotFoundError(f"no images in {images}")
@@ -77,8 +83,12 @@ def bench_perception(images: str | Path, n: int = 200, model=None, threads: int 
     def whole(path):
         triangle_scan(seg(read_color(path)), scan)
 
+    load0 = os.getloadavg()[0]
+    cpu0 = time.process_time()
     t_total = _timed(whole, paths, n)
-    return {"segmentation_fps": float(1.0 / np.median(t_seg)), "scan_ms": float(np.median(t_scan) * 1e3),
+    cpu_ms = (time.process_time() - cpu0) / (n + WARMUP) * 1e3  # all threads; warm-up included
+    return {"load_average": [load0, os.getloadavg()[0]], "total_cpu_ms": float(cpu_ms),
+            "segmentation_fps": float(1.0 / np.median(t_seg)), "scan_ms": float(np.median(t_scan) * 1e3),
             "total_fps": float(1.0 / np.median(t_total)), "total_ms": float(np.median(t_total) * 1e3),
             "n": n, "threads": threads, "backend": backend, "input_size": seg.input_size,
             "model": str(seg.path), "nproc": os.cpu_count()}
