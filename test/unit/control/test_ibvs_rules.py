@@ -1,8 +1,8 @@
 """control/ibvs.py, the Python face of the ViSP IBVS, by its rules: what the controller says
 about the last call (``diagnostics``, which the controller node turns into its "last problem"
-on /diagnostics), its zero twist for rows that are no rows, parameters built without a module
-at hand, and the build hint when the C++ module is missing. The law itself is checked against
-numpy in test_ibvs.py."""
+on /diagnostics: test/unit/nodes/test_controller_ibvs_problem.py), its zero twist for rows
+that are no rows, parameters built without a module at hand, and the build hint when the C++
+module is missing. The law itself is checked against numpy in test_ibvs.py."""
 
 import math
 import sys
@@ -10,7 +10,6 @@ import sys
 import pytest
 
 from croprow_ros1.control import IbvsParams
-from croprow_ros1.nodes.controller import ControllerParams, RowController
 from croprow_ros1.perception.detection import RowDetection
 
 ROW = RowDetection.from_points(280.0, 0.0, 330.0, 511.0, confidence=0.6)
@@ -57,19 +56,6 @@ def test_non_numeric_points_are_said_and_give_zero(ctrl, pts):
     assert ctrl.diagnostics == {"valid": False, "reason": "non-numeric input"}
     # numeric strings are numbers: the same twist as the floats
     assert ctrl.compute_points("280", "0", "330", "511") == ctrl.compute(ROW)
-
-
-def test_degenerate_row_reason_reaches_the_nodes_last_problem(visp):
-    core = RowController(ControllerParams(law="ibvs", wait_for_camera_info=False,
-                                          publish_on_invalid=True))
-    assert core.compute(ROW).omega < 0.0 and core.last_problem == ""
-    det = RowDetection.from_points(280.0, 0.0, 330.0, 511.0, confidence=0.6)
-    det.bottom_x = math.nan
-    assert tuple(core.compute(det)) == (0.0, 0.0)
-    assert core.last_problem == "non-finite row"
-    flat = RowDetection.from_points(100.0, 300.0, 400.0, 300.0, confidence=0.6)  # horizontal
-    assert tuple(core.compute(flat)) == (0.0, 0.0)
-    assert core.last_problem and core.last_problem != "non-finite row"  # the C++ reason
 
 
 def test_cpp_params_without_a_module_given(visp):
