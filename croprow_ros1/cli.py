@@ -383,6 +383,17 @@ def _cmd_export(a) -> int:
     return 0
 
 
+def _cmd_quantize(a) -> int:
+    from .segmentation.quantize import quantize_model
+
+    rec = quantize_model(a.model, a.images, a.out, n=a.n)
+    print(f"quantized {a.model} -> {a.out} ({Path(a.model).stat().st_size / 1e6:.2f} -> "
+          f"{Path(a.out).stat().st_size / 1e6:.2f} MB), calibrated on {rec['frames']} frames; "
+          f"probability difference to the float model on them: max {rec['max_prob_diff']:.3f}, "
+          f"mean {rec['mean_prob_diff']:.4f}")
+    return 0
+
+
 def _cmd_pseudo(a) -> int:
     from .segmentation.pseudo import make_pseudo_labels
 
@@ -658,6 +669,14 @@ def build_parser() -> argparse.ArgumentParser:
     e.add_argument("--model", required=True, help="model.pt written by train")
     e.add_argument("--out", required=True, help="X.onnx")
     e.set_defaults(func=_cmd_export)
+
+    q = sub.add_parser("quantize", help="int8 version of an exported ONNX model (static "
+                                        "quantisation calibrated on training frames)")
+    q.add_argument("--model", required=True, help="float X.onnx written by export / train")
+    q.add_argument("--images", required=True, help="calibration frames (training images)")
+    q.add_argument("--out", required=True, help="int8 Y.onnx")
+    q.add_argument("--n", type=int, default=64, help="calibration frames, spread over the folder")
+    q.set_defaults(func=_cmd_quantize)
     return ap
 
 

@@ -1,0 +1,65 @@
+"""`croprow quantize`: the int8 model is a drop-in for the float one (same contract, metadata and
+preprocessing) and finds the same rows on real CRDLD frames."""
+
+import json
+
+import onnx
+import pytest
+from conftest import FIXTURES
+
+from croprow_ros1.cli import main
+from croprow_ros1.perception.imageio import list_images, read_color
+from croprow_ros1.perception.pipeline import PerceptionConfig
+from croprow_ros1.perception.scan import triangle_scan
+from croprow_ros1.segmentation.infer import OnnxSegmenter, default_model
+from croprow_ros1.segmentation.metadata import CONFIG_KEY
+from croprow_ros1.segmentation.quantize import QUANT_KEY
+
+IMAGES = FIXTURES / "crdld" / "image"
+
+
+@pytest.fixture(scope="module")
+def int8(tmp_path_factory):
+    out = tmp_path_factory.mktemp("q") / "model_int8.onnx"
+    assert main(["quantize", "--model", str(default_model()), "--images", str(IMAGES),
+                 "--out", str(out), "--n", "8"]) == 0
+    return out
+
+
+def test_int8_model_keeps_the_contract_and_the_metadata(int8):
+    f, q = OnnxSegmenter(default_model(), threads=1), OnnxSegmenter(int8, threads=1)
+    assert (q.input_size, q.output_size, q.norm, q.config) == (f.input_size, f.output_size, f.norm,
+                                                              f.config)
+    assert q.norm == "image"          # the shipped model's per-image colour standardisation
+    props = {p.key: p.value for p in onnx.load(str(int8)).metadata_props}
+    assert CONFIG_KEY in props
+    rec = json.loads(props[QUANT_KEY])
+    assert rec["frames"] == 8 and rec["source"] == default_model().name
+    assert 0.0 < rec["mean_prob_diff"] < rec["max_prob_diff"] < 0.25
+    assert int8.stat().st_size < 0.4 * default_model().stat().st_size
+
+
+def test_int8_model_finds_the_same_rows(int8):
+    scan = PerceptionConfig().scan
+    f, q = OnnxSegmenter(default_model(), threads=1), OnnxSegmenter(int8, threads=1)
+    paths = list_images(IMAGES)
+    assert len(paths) >= 8
+    for p in paths:
+        img = read_color(p)
+        a, b = triangle_scan(f(img), scan), triangle_scan(q(img), scan)
+        assert a.valid and b.valid, p.name
+        assert abs(a.bottom_x - b.bottom_x) <= 3.0 and abs(a.anchor_x - b.anchor_x) <= 3.0, p.name
+        assert abs(a.confidence - b.confidence) <= 0.1, p.name
+
+
+def test_quantize_refuses_to_overwrite_its_source_and_empty_calibration(tmp_path, capsys):
+    before = default_model().read_bytes()
+    assert main(["quantize", "--model", str(default_model()), "--images", str(IMAGES),
+                 "--out", str(default_model())]) == 2
+    assert "--out must differ" in capsys.readouterr().err
+    assert default_model().read_bytes() == before
+    (tmp_path / "empty").mkdir()
+    assert main(["quantize", "--model", str(default_model()), "--images", str(tmp_path / "empty"),
+                 "--out", str(tmp_path / "q.onnx")]) == 2
+    assert "no calibration images" in capsys.readouterr().err
+    assert not (tmp_path / "q.onnx").exists()
