@@ -4,7 +4,7 @@
 # edit those, not this file.
 
 # model file (.onnx for onnx, model.pt for torch) or a folder with them; '' = the shipped
-# models/unet16/model.onnx. [path]
+# models/unet16/model_int8.onnx. [path]
 model: ""
 
 # inference backend: 'onnx' (ONNX Runtime, CPU) or 'torch' (needs torch and model.pt).

@@ -370,8 +370,16 @@ def _cmd_train(a) -> int:
     out = Path(a.out)
     if (out / "model.pt").exists() and not a.no_export:
         from .segmentation.export import export_onnx
+        from .segmentation.infer import INT8_ONNX
+        from .segmentation.quantize import quantize_model
+
         onnx_path = export_onnx(out / "model.pt", out / "model.onnx")
         print(f"exported {onnx_path}")
+        # the shipped file: the int8 model, calibrated on the first training set's frames
+        calib = Path(a.data[0]) / "image"
+        rec = quantize_model(onnx_path, calib, out / INT8_ONNX)
+        print(f"quantized {out / INT8_ONNX} on {rec['frames']} frames of {calib} (probability "
+              f"difference max {rec['max_prob_diff']:.3f}, mean {rec['mean_prob_diff']:.4f})")
     print(f"best val {result['select']} {result['best']:.4f}")
     return 0
 
@@ -598,7 +606,8 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("--aug-resolution", type=float,
                    help="probability of a lower sensor resolution, 30-90 %% of the side (default 0.25)")
     t.add_argument("--resume", action="store_true", help="continue from OUT/checkpoint.pt")
-    t.add_argument("--no-export", action="store_true", help="skip the ONNX export at the end")
+    t.add_argument("--no-export", action="store_true",
+                   help="skip the ONNX export and its int8 version at the end")
     t.set_defaults(func=_cmd_train)
 
     q = sub.add_parser("pseudo-label", help="pseudo-label unlabelled images with a model (self-training)")

@@ -15,8 +15,9 @@ import os
 from pathlib import Path
 
 PACKAGE = "croprow_ros1"
-#: The model the project ships, relative to the share directory.
-DEFAULT_MODEL_RELPATH = Path("models") / "unet16" / "model.onnx"
+#: The model the project ships, relative to the share directory: the int8 version of the trained
+#: network (``croprow quantize``; the float one, model.onnx, lies beside it).
+DEFAULT_MODEL_RELPATH = Path("models") / "unet16" / "model_int8.onnx"
 SOURCE_ROOT = Path(__file__).resolve().parents[1]
 
 
@@ -60,5 +61,5 @@ def find_data(relpath: str | Path) -> Path:
 
 
 def default_model() -> Path:
-    """The shipped ONNX model (share/croprow_ros1/models/unet16/model.onnx or the checkout's)."""
+    """The shipped ONNX model (share/croprow_ros1/models/unet16/model_int8.onnx or the checkout's)."""
     return find_data(DEFAULT_MODEL_RELPATH)

@@ -23,7 +23,7 @@
   <!-- steering law: ibvs (ViSP visual servoing) or p (the paper's P law; plaw is read as p) -->
   <arg name="law" default="ibvs"/>
   <!-- segmentation model (.onnx for backend onnx, model.pt or a folder for torch) -->
-  <arg name="model" default="$(find croprow_ros1)/models/unet16/model.onnx"/>
+  <arg name="model" default="$(find croprow_ros1)/models/unet16/model_int8.onnx"/>
   <arg name="backend" default="onnx"/>
   <!-- inference threads [threads] -->
   <arg name="threads" default="2"/>

@@ -11,7 +11,7 @@
   <!-- exg (excess-green baseline on the image), unet (U-Net in-process + triangle scan on the
        image) or mask (triangle scan on the mask of segmentation_node) -->
   <arg name="detector" default="exg"/>
-  <!-- unet: model file (.onnx) or folder; "" = the shipped models/unet16/model.onnx -->
+  <!-- unet: model file (.onnx) or folder; "" = the shipped models/unet16/model_int8.onnx -->
   <arg name="model" default=""/>
   <!-- parameter file; every key is documented in it -->
   <arg name="config" default="$(find croprow_ros1)/config/row_detector.yaml"/>

@@ -18,7 +18,7 @@
   <arg name="real_time_factor" default="1.0"/>
   <!-- steering law: ibvs (ViSP) or p (the paper's P law) -->
   <arg name="law" default="ibvs"/>
-  <arg name="model" default="$(find croprow_ros1)/models/unet16/model.onnx"/>
+  <arg name="model" default="$(find croprow_ros1)/models/unet16/model_int8.onnx"/>
   <arg name="threads" default="2"/>
   <arg name="state_machine_config" default="$(find croprow_ros1)/config/row_state_machine.yaml"/>
   <!-- field plan of row_state_machine (its ~field_rows, ~row_step, ~row_spacing,

@@ -32,7 +32,7 @@ class SegmentationParams:
     """Private (~) parameters of segmentation_node (ranges, units: the library fields')."""
 
     model: str = param('', "model file (.onnx for onnx, model.pt for torch) or a folder with "
-                           "them; '' = the shipped models/unet16/model.onnx", 'path')
+                           "them; '' = the shipped models/unet16/model_int8.onnx", 'path')
     backend: str = derived(PerceptionConfig, 'backend')
     threads: int = derived(PerceptionConfig, 'threads')
     queue_size: int = _params.queue_size(1)

@@ -13,6 +13,9 @@ import numpy as np
 
 from .preprocess import postprocess, preprocess
 
+#: The int8 model's file name in a model folder (``croprow quantize``, written by `croprow train`).
+INT8_ONNX = "model_int8.onnx"
+
 
 def default_model() -> Path:
     """The model the project ships (trained by `croprow train`, see models/unet16/MODEL_CARD.md),
@@ -174,11 +177,15 @@ class TorchSegmenter:
 def load_segmenter(path: str | Path | None = None, backend: str = "onnx", threads: int = 2):
     """Open a segmentation model: ``onnx`` reads X.onnx, ``torch`` reads model.pt.
 
-    ``path`` may also be a model folder (models/NAME) holding model.onnx and model.pt.
+    ``path`` may also be a model folder (models/NAME, a `croprow train` output) holding
+    model_int8.onnx (``onnx`` takes it where it exists), model.onnx and model.pt.
     """
     if backend not in ("onnx", "torch"):
         raise ValueError(f"backend must be 'onnx' or 'torch', got {backend!r}")
     p = Path(path) if path is not None else default_model().parent
     if p.is_dir():
-        p = p / ("model.onnx" if backend == "onnx" else "model.pt")
+        if backend == "torch":
+            p = p / "model.pt"
+        else:
+            p = p / INT8_ONNX if (p / INT8_ONNX).is_file() else p / "model.onnx"
     return OnnxSegmenter(p, threads) if backend == "onnx" else TorchSegmenter(p, threads)

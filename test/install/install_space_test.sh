@@ -85,7 +85,7 @@ for mode in $MODES; do
   rc=\$?
   cat "$LOG/check_\$mode.log" | tail -n 2
   kill -INT \$launch; wait \$launch
-  grep -q "share/croprow_ros1/models/unet16/model.onnx" "$LOG/roslaunch_\$mode.log" || rc=1
+  grep -q "share/croprow_ros1/models/unet16/model_int8.onnx" "$LOG/roslaunch_\$mode.log" || rc=1
   ok installed_pipeline_\$mode \$rc
 done
 INSIDE
