@@ -28,16 +28,22 @@ GOLDEN = HERE / 'golden_rows.yaml'
 
 
 def compute() -> dict:
-    """{'exg': {image: [heading_error_deg, bottom_x]}, 'pipeline': {...}} (null for an invalid row)."""
+    """{'exg': {image: [heading_error_deg, bottom_x]}, 'pipeline': {...}, 'pipeline_jpeg': {...}}
+    (null for an invalid row)."""
     exg = RowDetector(RowDetectorParams(detector='exg', track=False))
     seg = Segmentation(SegmentationParams(threads=1))
     mask = RowDetector(RowDetectorParams(detector='mask', track=False))
-    out = {'exg': {}, 'pipeline': {}}
+    out = {'exg': {}, 'pipeline': {}, 'pipeline_jpeg': {}}
     for path in sorted(IMAGES.glob('*.jpg')):
-        msg = numpy_to_image(cv2.imread(str(path)), 'bgr8')
+        bgr = cv2.imread(str(path))
+        msg = numpy_to_image(bgr, 'bgr8')
+        # the frames as play_fixture_bag.py --compressed jpeg carries them (cv2's default quality)
+        jpeg = numpy_to_image(cv2.imdecode(cv2.imencode('.jpg', bgr)[1], cv2.IMREAD_COLOR), 'bgr8')
         for key, det in (('exg', exg.process(msg, False)[0]),
                          ('pipeline', mask.process(numpy_to_image(seg.process(msg), 'mono8'),
-                                                   False)[0])):
+                                                   False)[0]),
+                         ('pipeline_jpeg', mask.process(numpy_to_image(seg.process(jpeg), 'mono8'),
+                                                        False)[0])):
             out[key][path.name] = ([round(det.heading_error_deg, 3), round(det.bottom_x, 2)]
                                    if det.valid else None)
     return out
@@ -50,7 +56,8 @@ def main(argv=None) -> int:
     golden = compute()
     text = ('# Golden rows per fixture image: [heading_error_deg, bottom_x (scan px)], from\n'
             '# test/rostest/golden_rows.py (the node cores offline). exg: row_detector_bag.test;\n'
-            '# pipeline: pipeline_bag.test (segmentation -> mono8 mask -> row_detector mask).\n'
+            '# pipeline: pipeline_bag.test (segmentation -> mono8 mask -> row_detector mask);\n'
+            '# pipeline_jpeg: the same from the JPEG frames of pipeline_compressed_bag.test.\n'
             + yaml.safe_dump(golden, sort_keys=True, default_flow_style=None))
     if args.write:
         GOLDEN.write_text(text)

@@ -3,7 +3,6 @@ preprocessing) and finds the same rows on real CRDLD frames."""
 
 import json
 
-import onnx
 import pytest
 from conftest import FIXTURES
 
@@ -14,6 +13,8 @@ from croprow_ros1.perception.scan import triangle_scan
 from croprow_ros1.segmentation.infer import OnnxSegmenter, default_model
 from croprow_ros1.segmentation.metadata import CONFIG_KEY
 from croprow_ros1.segmentation.quantize import QUANT_KEY
+
+onnx = pytest.importorskip("onnx")  # quantisation is an offline tool (training extras, Python 3.11)
 
 IMAGES = FIXTURES / "crdld" / "image"
 FLOAT = default_model().with_name("model.onnx")   # the trained network the int8 file comes from
