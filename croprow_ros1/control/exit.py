@@ -171,6 +171,28 @@ def row_segment_on_ground(det, mount: CameraMounting, cam: CameraIntrinsics,
     return near, far
 
 
+#: a row's end measured farther ahead than this [m] is not used (a pixel near the horizon)
+MAX_END_AHEAD = 12.0
+
+
+def row_end_ahead(det, mount: CameraMounting, cam: CameraIntrinsics) -> float | None:
+    """How far ahead of base_link [m] the row ends, on the ground: the filtered end of row
+    (``eor_filtered``, an image row in scan space) through the camera geometry (the camera
+    pitches about its x axis: the distance ahead depends on the image row alone). None when
+    there is no finite end of row or its image row lies beyond ``MAX_END_AHEAD`` (at or above
+    the horizon)."""
+    try:
+        y = float(det.eor_filtered)
+    except (AttributeError, TypeError, ValueError):
+        return None
+    if not math.isfinite(y):
+        return None
+    g = pixel_to_ground(cam.cx, y, mount, cam)
+    if g is None or not (0.0 < g[0] <= MAX_END_AHEAD):
+        return None
+    return float(g[0])
+
+
 def _segment_points(segments, samples: int):
     pts, ux, uy = [], 0.0, 0.0
     for (x0, y0), (x1, y1) in segments:

@@ -84,6 +84,7 @@ from .exit import (
     RowLineExit,
     circular_mean,
     fit_row_curve,
+    row_end_ahead,
     row_segment_on_ground,
 )
 from .headland_turn import LineHold, TurnPlan, TurnTracker, plan_turn, row_in_base_link
@@ -194,6 +195,7 @@ class RowStateMachine:
         self._exit_elapsed = 0.0
         self._exit_resumed = math.nan
         self._exit_distance = 0.0
+        self._end_ahead = math.nan        # [m] the row's end ahead of base_link at the exit start
         self._last_cmd: tuple[float, float] | None = None  # (time, v) of the last EXITING tick
         self._odom: tuple[float, float, float] | None = None  # (time, x, y)
         self._odom_pose: tuple[float, float, float, float] | None = None  # (time, x, y, yaw)
@@ -264,7 +266,7 @@ class RowStateMachine:
         elif self._state == RowState.FOLLOWING:
             if (self._eor_streak >= p.exit_confirm_frames and self._last_good_shifts >= 1
                     and self._now - self._last_good <= p.end_hold):
-                self._start_exit()
+                self._start_exit(det)
         elif self._state == RowState.EXITING:
             if self._abort_streak >= p.abort_frames:
                 self._pause_exit()
@@ -418,6 +420,16 @@ class RowStateMachine:
         return self._exit_distance
 
     @property
+    def exit_target(self) -> float:
+        """Path length [m] the current (or last) exit drives: the row's end ahead at the exit's
+        start (on the ground) plus ``exit.past_end``; ``exit.distance`` when ``past_end`` is 0
+        or the end was not measured on the ground."""
+        ep = self.params.exit
+        if ep.past_end > 0.0 and math.isfinite(self._end_ahead):
+            return self._end_ahead + ep.past_end
+        return ep.distance
+
+    @property
     def exit_start_command(self) -> Twist | None:
         """(v, omega_EOR) of the current or last exit manoeuvre."""
         return None if self._exit is None else Twist(self._exit.v, self._exit.omega_eor)
@@ -531,8 +543,10 @@ class RowStateMachine:
         self._eor_streak = 0
         self._go(RowState.FOLLOWING, reason)
 
-    def _start_exit(self) -> None:
+    def _start_exit(self, det=None) -> None:
         v, omega = self._follow
+        end = row_end_ahead(det, self.mounting, self.camera)
+        self._end_ahead = math.nan if end is None else end
         window = self.params.eor_omega_window
         if window > 0.0:
             recent = [w for t, w in self._follow_hist if t >= self._now - window]
@@ -574,6 +588,9 @@ class RowStateMachine:
         else:
             self._exit = ExitManoeuvre(v, omega, self.params.exit, self.params.limits)
             reason = f"end of row (omega_EOR={omega:+.3f} rad/s, {self._eor_streak} frames)"
+        if self.params.exit.past_end > 0.0 and math.isfinite(self._end_ahead):
+            reason += (f"; the row's end {self._end_ahead:.2f} m ahead on the ground, exit "
+                       f"{self.exit_target:.2f} m")
         self._exit_elapsed = 0.0
         self._exit_resumed = self._now
         self._exit_distance = 0.0
@@ -661,7 +678,7 @@ class RowStateMachine:
     def _watchdog(self) -> None:
         p, now, state = self.params, self._now, self._state
         if state == RowState.EXITING:
-            if self._exit_distance >= p.exit.distance:
+            if self._exit_distance >= self.exit_target:
                 self._pause_exit()
                 self._end_exit(f"exit done: {self._exit_distance:.2f} m")
                 return
@@ -719,7 +736,11 @@ class RowStateMachine:
         along = (pose[0] - sx) * ux + (pose[1] - sy) * uy
         # the row frame: on the row line through the exit's start, level with the robot now
         origin = (sx + along * ux, sy + along * uy, psi)
-        plan = plan_turn(origin, step, tp.row_end_ahead - along, tp)
+        # with the exit measured from the row's end (exit.past_end), the row ends lie where it
+        # measured this row's end; else at the nominal row_end_ahead
+        end = (self._end_ahead if self.params.exit.past_end > 0.0
+               and math.isfinite(self._end_ahead) else tp.row_end_ahead)
+        plan = plan_turn(origin, step, end - along, tp)
         self.plan = plan
         if not plan.ok:
             self._go(RowState.HALTED, f"{reason}; no headland turn: {plan.reason}")

@@ -16,7 +16,14 @@ import numpy as np
 
 from ..control import LAWS
 from ..control.geometry import ground_distance_of_row
-from ..control.params import CameraIntrinsics, IbvsParams, PLawParams, RobotLimits, StateMachineParams
+from ..control.params import (
+    CameraIntrinsics,
+    ExitParams,
+    IbvsParams,
+    PLawParams,
+    RobotLimits,
+    StateMachineParams,
+)
 from ..control.plaw import PaperPController
 from ..control.state_machine import RowState, RowStateMachine
 from ..evaluation.metric import P_MAX_FIXED, THETA_MAX_FIXED
@@ -28,6 +35,12 @@ from .robot import Robot
 from .scenario import Scenario
 
 PERCEPTIONS = ("unet", "oracle")
+#: the simulator's exit: measured from the row's end on the ground (``ExitParams.past_end``:
+#: base_link 1 m beyond the end of row read at the exit's start; the default camera drives
+#: about the 3 m of ``distance``, a camera that sees farther as far past the end, where
+#: ``distance`` had halted the high camera's robot at the row's end). The library's and the
+#: nodes' default is ``past_end`` 0 (``distance``).
+SIM_EXIT = ExitParams(past_end=1.0)
 #: a trial whose robot never left WAITING (no row acquired) for this long is over [s]
 ACQUIRE_TIMEOUT = 10.0
 
@@ -120,7 +133,7 @@ def run_trial(scenario: Scenario, seed: int, perception, kind: str = "unet", law
     limits = RobotLimits(max_v=rc.max_v, max_omega=rc.max_omega)
     ctrl = make_controller(law, rc.v, cam, limits)
     rate = scenario.camera.rate_hz
-    smp = sm_params or StateMachineParams(rate_hz=max(10.0, rate), limits=limits)
+    smp = sm_params or StateMachineParams(rate_hz=max(10.0, rate), limits=limits, exit=SIM_EXIT)
     sm = RowStateMachine(smp, controller=ctrl, mounting=cam.mounting, camera=cam.scan_intrinsics)
     perception.reset()
     dt = 1.0 / rate
