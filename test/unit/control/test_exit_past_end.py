@@ -1,6 +1,8 @@
 """The exit measured from the row's end on the ground (ExitParams.past_end): a camera that sees
 farther starts the exit farther before the row's end and drives as far past it."""
 
+from __future__ import annotations
+
 import math
 
 import pytest
