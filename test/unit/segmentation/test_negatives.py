@@ -1,9 +1,11 @@
 """Hard negatives of the training (``segmentation.train.negative_images``): images without a row to
-follow, trained on with empty labels."""
+follow, trained on with empty labels (needs torch: training extras, Python 3.11)."""
 from types import SimpleNamespace
 
 import numpy as np
 import pytest
+
+pytest.importorskip("torch")
 
 from croprow_ros1.segmentation.train import NEGATIVE_BLUR_SIGMA, negative_images
 
