@@ -9,9 +9,7 @@ frame, measurement noise ``measurement_px``). Each frame:
 1. the frame's own row is accepted when both of its ends lie within ``gate_px`` of the track;
 2. otherwise the mask is searched again near the tracked line (both ends within
    ``search_px``); the strongest line there is the measurement when its line score reaches
-   ``min_score_ratio`` of the frame's row (the same row is still there, only less central) or
-   of its own line score when the frame's scan last found it (a row with gaps beside a dense
-   neighbour), or,
+   ``min_score_ratio`` of the frame's row (the same row is still there, only less central) or,
    when the frame's scan found no row (its anchor band held another row's part, e.g. a
    neighbour bending towards the centre beyond the row's end, and that one's line had no
    contrast), of the track's last line score, with the line contrast the scan asks of its own
@@ -107,7 +105,6 @@ class RowTracker:
         self.elsewhere = 0
         self.age = 0
         self.score = 0.0                       # line sum of the last measurement
-        self.confirmed = 0.0                   # line sum when the frame's own scan last saw it
 
     @property
     def active(self) -> bool:
@@ -118,7 +115,7 @@ class RowTracker:
         self.var = np.full(2, self.params.measurement_px ** 2)
         self.misses = self.elsewhere = 0
         self.age = 1
-        self.score = self.confirmed = float(det.line_score)
+        self.score = float(det.line_score)
 
     def _within(self, top: float, bottom: float, gate: float) -> bool:
         return abs(top - self.state[0]) <= gate and abs(bottom - self.state[1]) <= gate
@@ -140,9 +137,8 @@ class RowTracker:
 
     def _refind(self, mask: np.ndarray, det: RowDetection) -> tuple | None:
         """The tracked row searched again near the track: (top, bottom, confidence, line sum)
-        or None. Beside a row elsewhere it needs ``min_score_ratio`` of that row's line sum or
-        of its own line sum when the frame's scan last found it (the smaller), in a frame whose
-        scan found no row that share of the track's last line sum, and either way
+        or None. Beside a row elsewhere it needs ``min_score_ratio`` of that row's line sum, in
+        a frame whose scan found no row that share of the track's last line sum, and either way
         the scan's own validity (line contrast >= ``ScanParams.min_confidence``): the row being
         followed is still there, as strong, only the scan's anchor missed it. (A line of no
         contrast dragged along by the search held a track for seconds while the frame's scan
@@ -150,15 +146,7 @@ class RowTracker:
         p = self.params
         top, bottom, score = search_line(mask, self.state[0], self.state[1], p.search_px,
                                          p.search_step_px)
-        # beside a row elsewhere: as strong as that row, or as strong as the followed row was
-        # when the frame's own scan last saw it (a row with gaps is weaker than a dense
-        # neighbour: 30 % gaps, the scan's anchor on the neighbour for one frame, the tracked
-        # row there at 207 against its own 183 and the neighbour's 381 had moved the track onto
-        # the neighbour and the robot after it)
-        if det.valid:
-            ref = min(det.line_score, self.confirmed) if self.confirmed > 0 else det.line_score
-        else:
-            ref = self.score
+        ref = det.line_score if det.valid else self.score
         if not (ref > 0 and score >= p.min_score_ratio * ref):
             return None
         if p.refine_px > 0:
@@ -188,8 +176,7 @@ class RowTracker:
             return replace(det, tracked=True, **raw)
         self.var = self.var + p.process_px ** 2  # predict: the row may have moved
         meas = None
-        confirmed = det.valid and self._within(det.anchor_x, det.bottom_x, p.gate_px)
-        if confirmed:
+        if det.valid and self._within(det.anchor_x, det.bottom_x, p.gate_px):
             meas = (det.anchor_x, det.bottom_x, det.confidence, det.line_score)
         elif ending and self._within(det.raw_anchor_x, det.raw_bottom_x, p.gate_px):
             meas = (det.raw_anchor_x, det.raw_bottom_x, det.confidence, det.line_score)
@@ -212,8 +199,6 @@ class RowTracker:
                            confidence=det.confidence, tracked=False, **raw)
         self._correct(meas[0], meas[1])
         self.score = float(meas[3])
-        if confirmed:
-            self.confirmed = self.score
         top, bottom = float(self.state[0]), float(self.state[1])
         out = RowDetection.from_points(top, 0.0, bottom, float(det.height - 1), width=det.width,
                                        height=det.height, shifts=det.shifts, eor_raw=det.eor_raw,
