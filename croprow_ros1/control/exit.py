@@ -265,6 +265,24 @@ def fit_row_curve(segments, samples: int = 5) -> RowCurve | None:
     return RowCurve(line, float(a), float(b), float(c), float(s.min()), float(s.max()))
 
 
+def direction_curvature(segments, line: RowLine) -> float:
+    """How the rows' own direction turns along ``line`` [1/m]: the least-squares slope of each
+    ground segment's direction (near -> far, against the line's heading) over its near point's
+    distance along the line; 0 for fewer than 3 segments or a spread under 0.5 m. A bent row turns
+    the segments with it; a robot converging onto a row turns its own path, not the row it sees
+    (each segment is the row seen from the robot, placed by the odometry pose of its frame)."""
+    ux, uy = math.cos(line.heading), math.sin(line.heading)
+    s, d = [], []
+    for (x0, y0), (x1, y1) in segments:
+        if not all(math.isfinite(v) for v in (x0, y0, x1, y1)) or (x0, y0) == (x1, y1):
+            continue
+        s.append((x0 - line.x) * ux + (y0 - line.y) * uy)
+        d.append(wrap(math.atan2(y1 - y0, x1 - x0) - line.heading))
+    if len(s) < 3 or max(s) - min(s) < 0.5:
+        return 0.0
+    return float(np.polyfit(np.asarray(s), np.asarray(d), 1)[0])
+
+
 class RowLineExit:
     """Exit along the row line estimated at its start (mode ``line``, the default).
 

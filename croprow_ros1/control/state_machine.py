@@ -83,6 +83,7 @@ from .exit import (
     RowLine,
     RowLineExit,
     circular_mean,
+    direction_curvature,
     fit_row_curve,
     row_end_ahead,
     row_segment_on_ground,
@@ -95,24 +96,9 @@ from .twist import ZERO, Twist, safe_twist
 FALLBACK_SHIFTS = 3
 
 
-#: line exit on a bend: the odometry path of the last BEND_PATH_DISTANCE metres must bend the
-#: same way by at least BEND_PATH_AGREEMENT of the row's fitted bend
-BEND_PATH_DISTANCE = 3.0
-BEND_PATH_AGREEMENT = 0.5
-
-
-def _path_curvature(poses, distance: float) -> float:
-    """Curvature [1/m] of an odometry path (x, y, yaw samples, oldest first) over its last
-    ``distance`` metres: the slope of yaw against the path length; 0 over less than half that."""
-    if len(poses) < 3:
-        return 0.0
-    p = np.asarray(poses, float)
-    s = np.concatenate([[0.0], np.cumsum(np.hypot(np.diff(p[:, 0]), np.diff(p[:, 1])))])
-    keep = s >= s[-1] - distance
-    if s[-1] - s[keep][0] < 0.5 * distance or keep.sum() < 3:
-        return 0.0
-    yaw = np.unwrap(p[keep, 2])
-    return float(np.polyfit(s[keep], yaw, 1)[0])
+#: line exit on a bend: the rows seen (their ground segments' own directions) must turn the same
+#: way by at least BEND_AGREEMENT of the row's fitted bend
+BEND_AGREEMENT = 0.5
 
 
 class RowState(str, enum.Enum):  # enum.StrEnum is 3.11+; the runtime supports Python 3.8
@@ -635,12 +621,16 @@ class RowStateMachine:
         # farthest row point seen (the row's measured end)
         s0 = curve.along(pose[0], pose[1])
         x, y, h, kappa = curve.point(s0)
-        # a bend is the row's when the robot, following it, turned with it: the odometry
-        # path's curvature over the last metres agrees (the U-Net's errors in the last metres
-        # before a straight row's end bend a parabola too, the robot's path does not)
-        path = _path_curvature([q for q, _ in hist], BEND_PATH_DISTANCE)
+        # a bend is the row's when the rows seen turned with it: the segments' own directions
+        # over the window (``direction_curvature``) turn the same way by at least
+        # BEND_AGREEMENT of it (the U-Net's errors in the last metres before a straight row's
+        # end bend a parabola through the segments' points too). The robot's odometry path
+        # was the test before: a robot still converging onto its row after a large start turns
+        # its path either way (a 35 m right bend taken as straight: 11.4 cm off after the
+        # halt; a straight row taken for a 78 m bend: 2.5 cm)
+        turn = direction_curvature(segs, curve.line)
         bent = (ep.line_max_radius > 0 and abs(kappa) * ep.line_max_radius >= 1.0
-                and path * kappa > 0 and abs(path) >= BEND_PATH_AGREEMENT * abs(kappa))
+                and turn * kappa > 0 and abs(turn) >= BEND_AGREEMENT * abs(kappa))
         if not bent:
             ln = curve.line
             line = RowLine(ln.x + s0 * math.cos(ln.heading), ln.y + s0 * math.sin(ln.heading),

@@ -154,19 +154,27 @@ def test_curved_row_exit_ends_on_the_rows_tangent(R):
     assert abs(math.degrees(herr0)) > 2.0 and abs(e0) > 0.05
 
 
-def test_bend_the_robot_did_not_drive_is_no_bend():
-    # the rows seen bend (R = 60 m: e.g. a network's errors before a straight row's end) while
-    # the robot drove straight on: the odometry path does not agree, the exit line is straight
+def test_bend_the_rows_seen_do_not_turn_with_is_no_bend():
+    # the rows' positions bend (R = 60 m: a network's lateral errors growing before a straight
+    # row's end) while each row seen points straight ahead, as the robot drives: the segments'
+    # own directions do not turn, the exit line is straight (the agreement test was the
+    # robot's odometry path until it failed on a robot still converging onto a bent row)
     p = StateMachineParams(rate_hz=20.0, exit_confirm_frames=1)
     sm = RowStateMachine(p, controller=lambda det: Twist(0.5, 0.0), mounting=MOUNT, camera=CAM)
+
+    def seen_shifted(x):
+        ax, ay, bx, by = row_line_pixels((x, 0.0, 0.0), x * x / 120.0, MOUNT, CAM, 0.0,
+                                         CAM.height - 1.0)
+        return RowDetection.from_points(ax, ay, bx, by, confidence=1.0)
+
     t, x = 0.0, 0.0
     while x < 3.0:
         sm.on_odom(x, 0.0, t, yaw=0.0)
-        sm.on_row(seen_on_arc((x, 0.0, 0.0), 60.0), t)
+        sm.on_row(seen_shifted(x), t)
         sm.command(t)
         x += 0.025
         t += 0.05
-    det = seen_on_arc((x, 0.0, 0.0), 60.0)
+    det = seen_shifted(x)
     det.shifts, det.eor_detected, det.eor_filtered = 2, True, 250.0
     sm.on_odom(x, 0.0, t, yaw=0.0)
     sm.on_row(det, t)
