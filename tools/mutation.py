@@ -88,9 +88,13 @@ MODULES = {
                        'test/unit/nodes/test_row_state_machine_node.py']),
     'tracking': ('croprow_ros1/perception/tracking.py',
                  ['test/unit/perception/test_tracking.py',
+                  'test/unit/perception/test_tracking_rules.py',
                   'test/unit/nodes/test_row_detector_node.py']),
+    # test_curved.py is left out: its rendered fields take ~1 min per run (minutes per mutant);
+    # test_curved_rules.py holds the module's rules on drawn masks
     'curved': ('croprow_ros1/perception/curved.py',
-               ['test/unit/perception/test_curved.py', 'test/unit/perception/test_tracking.py',
+               ['test/unit/perception/test_curved_rules.py',
+                'test/unit/perception/test_tracking.py',
                 'test/unit/nodes/test_row_detector_node.py']),
     'state_machine': ('croprow_ros1/control/state_machine.py',
                       ['test/unit/control/test_state_machine.py',
@@ -102,6 +106,7 @@ MODULES = {
                        'test/unit/control/test_exit_line.py',
                        'test/unit/control/test_exit_curve.py',
                        'test/unit/control/test_exit_rules.py',
+                       'test/unit/control/test_state_machine_bend.py',
                        'test/unit/nodes/test_row_state_machine_node.py']),
     'ros_image': ('croprow_ros1/nodes/ros_image.py', ['test/unit/nodes/test_ros_image.py',
                                                       'test/unit/nodes/test_compressed_image.py']),
