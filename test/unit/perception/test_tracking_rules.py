@@ -13,7 +13,7 @@ import pytest
 
 from croprow_ros1.perception.detection import RowDetection
 from croprow_ros1.perception.scan import SHIFTS_ALL_FAILED, ScanParams
-from croprow_ros1.perception.tracking import RowTracker, TrackParams, search_line
+from croprow_ros1.perception.tracking import RowTracker, TrackParams, search_line, sequence_stats
 
 H = 512
 
@@ -77,7 +77,7 @@ def test_a_frame_without_the_tracked_row_reports_no_row_with_its_own_fields():
                    eor_raw=260.0, width=H, height=H)
     other.eor_filtered = 255.0
     out = tr.update(None, other)
-    assert not out.valid and not out.tracked
+    assert not out.valid and out.tracked is False
     assert math.isnan(out.anchor_x) and math.isnan(out.bottom_x)
     assert (out.shifts, out.width, out.height, out.anchor_score) == (2, H, H, 55.0)
     assert (out.eor_raw, out.eor_filtered, out.eor_detected) == (260.0, 255.0, False)
@@ -96,7 +96,7 @@ def test_without_a_track_an_invalid_frame_stays_invalid_with_its_raw_line():
     none.raw_anchor_x, none.raw_bottom_x = 100.0, 130.0
     tr = RowTracker()
     out = tr.update(None, none)
-    assert not out.valid and not out.tracked and not tr.active
+    assert not out.valid and out.tracked is False and not tr.active
     assert (out.raw_valid, out.raw_anchor_x, out.raw_bottom_x) == (False, 100.0, 130.0)
 
 
@@ -260,3 +260,78 @@ def test_search_line_counts_nothing_outside_the_image():
                      if 0 <= round(top + (bottom - top) * y / (H - 1)) < H)
         assert score == pytest.approx(inside * H / 128, abs=1e-3)
         assert 0 < inside < 40
+
+
+# -- counts after a corrected frame, the output's flags and sizes ------------------------------
+
+def test_counts_start_over_after_each_frame_of_the_row():
+    tr = RowTracker(TrackParams(max_coast=2, switch_after=2))
+    tr.update(None, det_at(240.0, 190.0))
+    tr.update(None, det_at(241.0, 191.0))   # corrected: no misses, nothing elsewhere
+    assert (tr.misses, tr.elsewhere) == (0, 0)
+    assert not tr.update(None, det_at(420.0, 440.0)).valid  # 1 elsewhere: no switch yet
+    tr.update(None, det_at(242.0, 191.0))   # the row again
+    assert (tr.misses, tr.elsewhere) == (0, 0)
+    for _ in range(2):
+        tr.update(None, RowDetection.invalid())
+        assert tr.active                    # 2 frames of coast
+    tr.update(None, RowDetection.invalid())
+    assert not tr.active
+
+
+@pytest.mark.parametrize("shifts", [0, 1, 2])
+def test_a_raw_line_of_a_frame_without_a_row_is_no_row_unless_the_fallback(shifts):
+    tr = RowTracker(TrackParams(switch_after=3))
+    tr.update(None, det_at(240.0, 190.0))
+    d = RowDetection.invalid(shifts=shifts)
+    d.raw_anchor_x, d.raw_bottom_x = 241.0, 190.0  # inside the gate, but not the fallback line
+    assert not tr.update(None, d).valid
+
+
+def test_the_tracked_flag_is_the_trackers_and_the_sizes_the_frames():
+    tr = RowTracker(TrackParams(switch_after=2))
+    first = det_at(300.0, 250.0, width=640, height=480, tracked=True)
+    out = tr.update(None, first)
+    assert out.tracked is True and (out.width, out.height) == (640, 480)
+    assert (out.raw_valid, out.raw_anchor_x, out.raw_bottom_x) == (True, 300.0, 250.0)
+    nxt = RowDetection.from_points(302.0, 0.0, 251.0, 479.0, width=640, height=480,
+                                   confidence=0.8, line_score=300.0)
+    out = tr.update(None, nxt)
+    assert out.tracked is True and (out.width, out.height, out.bottom_y) == (640, 480, 479.0)
+    far = RowDetection.from_points(600.0, 0.0, 620.0, 479.0, width=640, height=480,
+                                   confidence=0.8, line_score=300.0, tracked=True)
+    out = tr.update(None, far)
+    assert out.tracked is False and not out.valid and (out.width, out.height) == (640, 480)
+    out = tr.update(None, far)  # the switch: the new track's first frame
+    assert out.tracked is True and out.valid
+    assert (out.raw_valid, out.raw_anchor_x, out.raw_bottom_x) == (True, 600.0, 620.0)
+    # no track, no row: not tracked whatever the input said
+    lost = RowDetection.invalid()
+    lost.tracked = True
+    assert RowTracker().update(None, lost).tracked is False
+
+
+def test_a_stub_too_short_to_refit_keeps_the_search_line():
+    # the tracked row only on the image's lowest 40 rows: too few for the refit (None), the
+    # re-search's grid line is used as it is (or no row) but never a failure
+    m = row_mask(236.0, 186.0)
+    m[: H - 40] = 0.0
+    tr = RowTracker(TrackParams(switch_after=3, min_score_ratio=0.1),
+                    scan=ScanParams(min_confidence=0.0))
+    tr.update(m, det_at(236.0, 186.0, line_score=1000.0))
+    out = tr.update(m, det_at(420.0, 440.0, line_score=10.0))
+    assert out.valid and out.tracked and abs(out.bottom_x - 186.0) < 4.0
+
+
+def test_search_line_reads_the_image_edge_columns():
+    for col in (0, H - 1):
+        m = np.zeros((H, H), np.float32)
+        m[:, col] = 1.0
+        _, _, score = search_line(m, float(col), float(col), 0.0, 1.0)
+        assert score == pytest.approx(H)
+
+
+def test_sequence_stats_jumps_are_steps_over_the_bound():
+    assert sequence_stats([0.0, 100.0, 200.0])["jumps"] == 0        # exactly 100: no jump
+    assert sequence_stats([0.0, 100.5, 201.0])["jumps"] == 2
+    assert sequence_stats([0.0, 50.0], jump_px=49.0)["jumps"] == 1
