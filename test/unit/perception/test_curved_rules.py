@@ -203,3 +203,107 @@ def test_an_acquisition_with_the_rows_end_in_view(end, shifts):
     assert (out.shifts, out.eor_raw) == (1, 123.0)
     weak = scan_row(300.0, 256.0, 0.1, shifts=1, eor_raw=math.nan)
     assert with_near_field(m, weak, P, tracking=False).eor_raw == reach
+
+
+# -- the trace's rules at their bounds ---------------------------------------------------------
+
+def full_row(top=300.0, bottom=256.0, **kw):
+    m = rows([(top, bottom)], **kw)
+    x0 = top + (bottom - top) * 256 / (H - 1)
+    return m, x0, (bottom - top) / (H - 1)
+
+
+def test_trace_levels():
+    # the row pixels at ``level`` (0: the mask at 0.5)
+    m, x0, slope = full_row(value=0.6, blur=0)
+    assert row_continues(m, x0, 256, slope, 51)                 # default level 0.5
+    assert not row_continues(m, x0, 256, slope, 51, level=0.8)  # 0.6 is no row at 0.8
+    assert trace_row(m, x0, 256, slope, 51, level=0.8) == 256.0
+    faint, x0, slope = full_row(value=0.3, blur=0)
+    assert not row_continues(faint, x0, 256, slope, 51, level=0.0)  # 0: the mask at 0.5
+    half, x0, slope = full_row(value=0.5, blur=0)
+    assert row_continues(half, x0, 256, slope, 51, level=0.0)       # 0.5 is a row pixel
+
+
+def test_trace_gap_bound_and_a_slanted_row_across_a_gap():
+    m, x0, slope = full_row()
+    m[213:253] = 0.0  # the samples 252 ... 216 (40 rows above the start) empty, 212 not
+    assert row_continues(m, x0, 256, slope, 51)
+    m[209:213] = 0.0  # 44 rows: no row
+    assert not row_continues(m, x0, 256, slope, 51)
+    # a slanted row (0.5 px per row) across a 30-row gap: the prediction follows its slope
+    s, x0, slope = full_row(top=100.0, bottom=355.5)
+    s[200:232] = 0.0
+    assert row_continues(s, x0, 256, slope, 51)
+
+
+def test_trace_follows_a_bend_on_its_own_direction():
+    m = np.zeros((H, H), np.float32)
+    ys = np.arange(H)
+    xs = 256 + 0.0006 * (H - 1 - ys) ** 2  # bends 157 px to the right at the top
+    cv2.polylines(m, [np.column_stack([xs, ys]).astype(np.int32)], False, 1.0, 6)
+    assert row_continues(m, float(xs[256]), 256, -2 * 0.0006 * (H - 1 - 256), 51)
+
+
+def test_trace_keeps_the_row_nearest_its_prediction():
+    # a branch leaving the row's left side up to y = 100, 60 px away at its end: the trace
+    # stays on the row (nearest the prediction) and reaches the top band
+    m, x0, slope = full_row(width=4, blur=0)
+    cv2.line(m, (round(x0 - 9), 256), (round(300.0 + slope * 100 - 60), 100), 1.0, 4)
+    assert row_continues(m, x0, 256, slope, 51)
+
+
+@pytest.mark.parametrize("end, goes_on", [(45, True), (54, True), (58, False)])
+def test_a_row_must_reach_within_two_trace_steps_of_the_top_band(end, goes_on):
+    # y_top: the top band's middle (51); the trace samples 256, 252, ..., 52, 51
+    m, x0, slope = full_row()
+    m[:end] = 0.0
+    assert row_continues(m, x0, 256, slope, P.band_height // 2) is goes_on
+    assert (near_field_scan(m, P) is not None) is goes_on
+    det = with_near_field(m, RowDetection.invalid(), P, tracking=False)
+    assert det.valid
+    if goes_on:  # not the row's end in view: shifts 0
+        assert det.shifts == 0 and math.isnan(det.eor_raw)
+    else:        # the end in view (reach 60): one band shifted, the end at its reach
+        assert det.shifts == 1 and det.eor_raw == 60.0
+
+
+def test_thin_row_is_fitted_to_the_pixel():
+    m = rows([(301.0, 257.0)], width=1, blur=0)
+    top, bottom, *_ = near_field_scan(m, P)
+    assert (top, bottom) == (301.0, 257.0)
+
+
+def test_confidence_without_the_support_term():
+    m = rows([(300.0, 256.0)])
+    m[300:330] = 0.0
+    m[400:410] = 0.0
+    assert near_field_scan(m, replace(P, full_support=0.0))[3] == pytest.approx(1.0)
+    # with_near_field passes its scan parameters on
+    full = replace(P, full_support=1.0)
+    out = with_near_field(m, RowDetection.invalid(), full)
+    assert out.confidence == pytest.approx(row_support(m, out.anchor_x, out.bottom_x, H // 2, H))
+
+
+def test_a_following_row_with_its_end_in_view_stays_the_scans_by_default():
+    m = rows([(300.0, 256.0)])
+    m[:150] = 0.0
+    none = RowDetection.invalid(shifts=3)
+    assert with_near_field(m, none, P) is none  # tracking=True by default
+
+
+def test_more_central_counts_from_the_image_centre():
+    # the near-field row 74 px off W/2 (bottom 330), the scan's weak row elsewhere 76 px off
+    # (bottom 180): the near-field row is nearer W/2 and replaces it
+    m = rows([(370.0, 330.0)])
+    out = with_near_field(m, scan_row(200.0, 180.0, 0.2), P)
+    assert out.bottom_x == pytest.approx(330.0, abs=1.0)
+
+
+def test_the_scans_own_end_of_row_of_either_shift_is_kept():
+    m = rows([(300.0, 256.0)])
+    m[:150] = 0.0
+    for shifts in (1, 2):
+        weak = scan_row(300.0, 256.0, 0.1, shifts=shifts, eor_raw=123.0)
+        out = with_near_field(m, weak, P, tracking=False)
+        assert (out.shifts, out.eor_raw) == (shifts, 123.0)
