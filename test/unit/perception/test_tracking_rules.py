@@ -160,7 +160,8 @@ def test_the_end_of_row_frame_carries_the_row_then_the_track_ends():
     tr.update(None, det_at(240.0, 190.0))
     gone = RowDetection.invalid()
     gone.eor_detected = True
-    assert not tr.update(None, gone).valid and not tr.active
+    out = tr.update(None, gone)
+    assert not out.valid and out.eor_detected and not tr.active  # the machine acts on it
 
 
 # -- the re-search near the track --------------------------------------------------------------
