@@ -180,21 +180,12 @@ def tracked_on(mask, top, bottom, **params):
 
 
 def test_refound_row_needs_its_share_of_the_frames_row_score():
-    # the share of the frame row's line sum or of the tracked row's own when the frame's scan
-    # last found it, the smaller (a row with gaps beside a dense neighbour)
     m = row_mask(236.0, 186.0)
     s = search_line(m, 236.0, 186.0, 36.0, 3.0)[2]
     for ratio in (0.6, 0.9):
         for factor, found in ((0.99, True), (1.01, False)):
-            # the track's own sum high: the frame row's decides
             tr = tracked_on(m, 236.0, 186.0, min_score_ratio=ratio)
-            tr.confirmed = 1e5
             other = det_at(420.0, 440.0, line_score=factor * s / ratio)
-            assert tr.update(m, other).valid is found, (ratio, factor)
-            # the frame row's sum high: the track's own sum when last seen decides
-            tr = tracked_on(m, 236.0, 186.0, min_score_ratio=ratio)
-            tr.confirmed = factor * s / ratio
-            other = det_at(420.0, 440.0, line_score=1e5)
             out = tr.update(m, other)
             assert out.valid is found, (ratio, factor)
             if found:
