@@ -15,9 +15,11 @@ import os
 from pathlib import Path
 
 PACKAGE = "croprow_ros1"
+#: The int8 model's file name in a model folder (``croprow quantize``, written by `croprow train`).
+INT8_ONNX = "model_int8.onnx"
 #: The model the project ships, relative to the share directory: the int8 version of the trained
-#: network (``croprow quantize``; the float one, model.onnx, lies beside it).
-DEFAULT_MODEL_RELPATH = Path("models") / "unet16" / "model_int8.onnx"
+#: network (the float one, model.onnx, lies beside it).
+DEFAULT_MODEL_RELPATH = Path("models") / "unet16" / INT8_ONNX
 SOURCE_ROOT = Path(__file__).resolve().parents[1]
 
 

@@ -11,10 +11,9 @@ from pathlib import Path
 
 import numpy as np
 
-from .preprocess import postprocess, preprocess
+from croprow_ros1.paths import INT8_ONNX  # re-exported: the int8 file name of a model folder
 
-#: The int8 model's file name in a model folder (``croprow quantize``, written by `croprow train`).
-INT8_ONNX = "model_int8.onnx"
+from .preprocess import postprocess, preprocess
 
 
 def default_model() -> Path:
