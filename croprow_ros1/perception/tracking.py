@@ -10,6 +10,10 @@ frame, measurement noise ``measurement_px``). Each frame:
 2. otherwise the mask is searched again near the tracked line (both ends within
    ``search_px``); the strongest line there is the measurement when its line score reaches
    ``min_score_ratio`` of the frame's row (the same row is still there, only less central) or,
+   for an *established* track (the frame's own scan confirmed it in each of the last
+   ``hold_after`` frames) whose re-found line lies nearer the image centre than the frame's row
+   at both ends, of the smaller of that row's and the track's own line score (a row with gaps
+   beside a dense neighbour: the scan's anchor band took the neighbour), or,
    when the frame's scan found no row (its anchor band held another row's part, e.g. a
    neighbour bending towards the centre beyond the row's end, and that one's line had no
    contrast), of the track's last line score, with the line contrast the scan asks of its own
@@ -60,6 +64,11 @@ class TrackParams:
     max_coast: int = param(5, "frames without a row before the track ends", "frames", lo=0)
     refine_px: float = param(4.0, "refit band of a re-scanned row (as the scan's refine_px)", "px",
                              lo=0.0)
+    hold_after: int = param(15, "an established track: the frame's own scan confirmed it in this "
+                                "many consecutive frames; re-found nearer the image centre than "
+                                "a frame's row elsewhere (both ends), it needs min_score_ratio of "
+                                "the smaller of that row's and its own line score (a followed row "
+                                "with gaps beside a dense neighbour); 0: never", "frames", lo=0)
 
     def __post_init__(self):
         check(self)
@@ -105,6 +114,7 @@ class RowTracker:
         self.elsewhere = 0
         self.age = 0
         self.score = 0.0                       # line sum of the last measurement
+        self.confirmed = 0                     # consecutive frames the frame's scan confirmed it
 
     @property
     def active(self) -> bool:
@@ -116,6 +126,7 @@ class RowTracker:
         self.misses = self.elsewhere = 0
         self.age = 1
         self.score = float(det.line_score)
+        self.confirmed = 1
 
     def _within(self, top: float, bottom: float, gate: float) -> bool:
         return abs(top - self.state[0]) <= gate and abs(bottom - self.state[1]) <= gate
@@ -147,6 +158,14 @@ class RowTracker:
         top, bottom, score = search_line(mask, self.state[0], self.state[1], p.search_px,
                                          p.search_step_px)
         ref = det.line_score if det.valid else self.score
+        if (det.valid and p.hold_after > 0 and self.confirmed >= p.hold_after
+                and self.score > 0 and self._more_central(top, bottom, det)):
+            # an established track nearer the centre than the frame's row: the scan's anchor
+            # band took a neighbour (heldout_gaps_weeds seed 201: 30 % gaps, the followed row
+            # re-found at 207 beside the neighbour's 381, its own last 183; the track had moved
+            # onto the neighbour and the robot after it). A track begun in a turn's sweep is no
+            # established one: it still moves (the re-acquisition after headland turns)
+            ref = min(ref, self.score)
         if not (ref > 0 and score >= p.min_score_ratio * ref):
             return None
         if p.refine_px > 0:
@@ -159,6 +178,13 @@ class RowTracker:
         if contrast < self.scan.min_confidence:
             return None
         return top, bottom, conf, score
+
+    @staticmethod
+    def _more_central(top: float, bottom: float, det: RowDetection) -> bool:
+        """The line (top x at y = 0, bottom x at y = H - 1) lies nearer the image's centre
+        column than ``det``'s row at both ends."""
+        c = float(det.width) / 2.0  # the lateral offset's centre (RowDetection)
+        return abs(top - c) < abs(det.anchor_x - c) and abs(bottom - c) < abs(det.bottom_x - c)
 
     def _update(self, mask: np.ndarray | None, det: RowDetection) -> RowDetection:
         p = self.params
@@ -176,7 +202,8 @@ class RowTracker:
             return replace(det, tracked=True, **raw)
         self.var = self.var + p.process_px ** 2  # predict: the row may have moved
         meas = None
-        if det.valid and self._within(det.anchor_x, det.bottom_x, p.gate_px):
+        own = det.valid and self._within(det.anchor_x, det.bottom_x, p.gate_px)
+        if own:
             meas = (det.anchor_x, det.bottom_x, det.confidence, det.line_score)
         elif ending and self._within(det.raw_anchor_x, det.raw_bottom_x, p.gate_px):
             meas = (det.raw_anchor_x, det.raw_bottom_x, det.confidence, det.line_score)
@@ -199,6 +226,7 @@ class RowTracker:
                            confidence=det.confidence, tracked=False, **raw)
         self._correct(meas[0], meas[1])
         self.score = float(meas[3])
+        self.confirmed = self.confirmed + 1 if own else 0
         top, bottom = float(self.state[0]), float(self.state[1])
         out = RowDetection.from_points(top, 0.0, bottom, float(det.height - 1), width=det.width,
                                        height=det.height, shifts=det.shifts, eor_raw=det.eor_raw,

@@ -80,6 +80,7 @@ class Frame:
     has_truth: bool
     cmd: tuple
     row: int = 0           # index of the nearest row (Field.central: the start row)
+    eor: bool = False      # the row's end in the exit band (the state machine's eor_in_band)
 
 
 @dataclass
@@ -118,7 +119,11 @@ def run_trial(scenario: Scenario, seed: int, perception, kind: str = "unet", law
               mode: str = "servo", sm_params: StateMachineParams | None = None,
               keep_images: int = 0, start: tuple | None = None) -> TrialResult:
     """One trial in a new field (seeded): ``servo`` stops when the exit starts (or the row's end
-    comes under the camera); ``exit`` runs until the robot has halted."""
+    comes under the camera) and keeps the frames up to where the state machine stopped
+    following the row: the frames of the exit's confirmation (the row's end in the exit band,
+    ``exit_confirm_frames`` in a row, in which the state machine holds the follow twist while
+    it confirms the end) belong to the exit, not to the servo; ``exit`` runs until the robot
+    has halted."""
     rng = np.random.default_rng(seed)
     fld = Field(scenario.field, seed=seed)
     cam = Camera(scenario.camera)
@@ -171,11 +176,13 @@ def run_trial(scenario: Scenario, seed: int, perception, kind: str = "unet", law
             dth = dp = math.nan
         state = sm.state.value
         res.frames.append(Frame(t, pose, s, lat, head, state, bool(det.valid), dth, dp,
-                                gt is not None, (cmd.v, cmd.omega), row))
+                                gt is not None, (cmd.v, cmd.omega), row, sm.eor_in_band(det)))
         if keep_images and len(res.images) < keep_images:
             res.images.append((img, mask, det, gt))
-        if mode == "servo" and (state == RowState.EXITING.value
-                                or s > L - _bottom_distance(cam)):
+        if mode == "servo" and state == RowState.EXITING.value:
+            _drop_exit_confirmation(res)
+            break
+        if mode == "servo" and s > L - _bottom_distance(cam):
             break
         if t >= ACQUIRE_TIMEOUT and all(fr.state == RowState.WAITING.value for fr in res.frames[-3:]) \
                 and not any(tr.target != RowState.WAITING for tr in sm.transitions):
@@ -188,6 +195,18 @@ def run_trial(scenario: Scenario, seed: int, perception, kind: str = "unet", law
     res.final_state = sm.state.value
     res.transitions = list(sm.transitions)
     return res
+
+
+def _drop_exit_confirmation(res: TrialResult) -> None:
+    """A servo trial that ended with the exit's start: drop its last frames with the row's end
+    in the exit band (the consecutive frames that confirmed the exit, the exit's first one
+    included): from the first of them the state machine confirms the row's end instead of
+    following the row (docs/sim.md "Experiments")."""
+    n = len(res.frames)
+    while n > 0 and res.frames[n - 1].eor:
+        n -= 1
+    del res.frames[n:]
+    del res.images[n:]
 
 
 def _feed_odom(sm, robot: Robot, t: float) -> None:
