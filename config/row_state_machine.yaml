@@ -87,6 +87,14 @@ exit_duration: 20.0
 # (dynamic_reconfigure). [m, (0, 50]]
 exit_distance: 3.0
 
+# exit distance from the row's end on the ground: when the end of row at the exit's start lies on
+# the ground (the filtered end of row on the row line through the camera geometry), the exit
+# drives that far plus this (the default camera: the end reads 1.9-2.1 m ahead, 3 m as `distance`;
+# a camera that sees farther starts the exit farther before the end and drives farther); without a
+# ground end (no end of row read, no camera geometry) `distance`; 0: always `distance`.
+# Live-tunable (dynamic_reconfigure). [m, [0, 20]]
+exit_past_end: 1.0
+
 # exit mode: line = track the row line estimated at the exit's start (the last good rows on the
 # ground, placed by odometry) on wheel odometry, hold = hold the robot's mean odometry yaw of the
 # last follow window (line falls back to it without a usable line estimate), decay = the paper's

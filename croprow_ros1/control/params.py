@@ -281,13 +281,15 @@ class ExitParams:
                                  "fresh, else v*t; 3 m: base_link starts ~1.9 m before the row's "
                                  "end, the Husky (0.99 m long) clears it by ~0.6 m)", "m",
                             lo=0.0, hi=50.0, lo_open=True, tunable=True)
-    past_end: float = param(0.0, "exit distance from the row's end on the ground: when the end "
+    past_end: float = param(1.0, "exit distance from the row's end on the ground: when the end "
                                  "of row at the exit's start lies on the ground (the filtered "
                                  "end of row on the row line through the camera geometry), the "
                                  "exit drives that far plus this (the default camera: the end "
                                  "reads 1.9-2.1 m ahead, 3 m as `distance`; a camera that sees "
                                  "farther starts the exit farther before the end and drives "
-                                 "farther); 0: always `distance`", "m", lo=0.0, hi=20.0)
+                                 "farther); without a ground end (no end of row read, no "
+                                 "camera geometry) `distance`; 0: always `distance`", "m",
+                            lo=0.0, hi=20.0, tunable=True)
 
     def __post_init__(self):
         check(self)

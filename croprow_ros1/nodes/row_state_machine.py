@@ -71,6 +71,7 @@ class RowStateMachineParams:
     exit_decay: float = derived(ExitParams, 'decay')
     exit_duration: float = derived(ExitParams, 'duration')
     exit_distance: float = derived(ExitParams, 'distance')
+    exit_past_end: float = derived(ExitParams, 'past_end')
     exit_mode: str = derived(ExitParams, 'mode')
     exit_heading_gain: float = derived(ExitParams, 'heading_gain')
     camera_height: float = derived(CameraMounting, 'height')

@@ -35,12 +35,11 @@ from .robot import Robot
 from .scenario import Scenario
 
 PERCEPTIONS = ("unet", "oracle")
-#: the simulator's exit: measured from the row's end on the ground (``ExitParams.past_end``:
-#: base_link 1 m beyond the end of row read at the exit's start; the default camera drives
-#: about the 3 m of ``distance``, a camera that sees farther as far past the end, where
-#: ``distance`` had halted the high camera's robot at the row's end). The library's and the
-#: nodes' default is ``past_end`` 0 (``distance``).
-SIM_EXIT = ExitParams(past_end=1.0)
+#: the simulator's exit: the library's and the nodes' (``ExitParams.past_end`` 1.0: base_link 1 m
+#: beyond the end of row read on the ground at the exit's start; the default camera drives about
+#: the 3 m of ``distance``, a camera that sees farther as far past the end, where ``distance``
+#: alone had halted the high camera's robot at the row's end)
+SIM_EXIT = ExitParams()
 #: a trial whose robot never left WAITING (no row acquired) for this long is over [s]
 ACQUIRE_TIMEOUT = 10.0
 

@@ -427,7 +427,7 @@ def test_false_end_of_row_aborts_back_to_following():
 
 
 def test_exit_is_bounded_by_distance_without_odometry():
-    sm = machine(exit=ExitParams(distance=1.0, duration=60.0))
+    sm = machine(exit=ExitParams(past_end=0.0, distance=1.0, duration=60.0))
     t = follow(sm)
     t, _ = run(sm, [eor()] * 3, t)
     t0 = t - DT
@@ -442,7 +442,7 @@ def test_exit_is_bounded_by_distance_without_odometry():
 
 
 def test_exit_distance_follows_the_wheel_odometry():
-    sm = machine(exit=ExitParams(distance=1.0, duration=60.0), odom_timeout=0.5)
+    sm = machine(exit=ExitParams(past_end=0.0, distance=1.0, duration=60.0), odom_timeout=0.5)
     t = follow(sm)
     t, _ = run(sm, [eor()] * 3, t)
     t0, x = t - DT, 0.0
@@ -455,7 +455,7 @@ def test_exit_distance_follows_the_wheel_odometry():
         t += DT
     assert sm.state == RowState.HALTED and t - DT - t0 == pytest.approx(1.0, abs=2 * DT)
     # odometry that stops coming is not trusted: v*t takes over
-    sm2 = machine(exit=ExitParams(distance=1.0, duration=60.0), odom_timeout=0.5)
+    sm2 = machine(exit=ExitParams(past_end=0.0, distance=1.0, duration=60.0), odom_timeout=0.5)
     t = follow(sm2)
     t, _ = run(sm2, [eor()] * 3, t)
     t0 = t - DT
@@ -468,7 +468,7 @@ def test_exit_distance_follows_the_wheel_odometry():
 
 
 def test_exit_times_out_at_duration_when_standing_still():
-    sm = machine(exit=ExitParams(distance=5.0, duration=1.0))
+    sm = machine(exit=ExitParams(past_end=0.0, distance=5.0, duration=1.0))
     t = follow(sm)
     t, _ = run(sm, [eor()] * 3, t)
     run(sm, [headland()] * 25, t)

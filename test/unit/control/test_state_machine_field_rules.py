@@ -37,7 +37,7 @@ class World(FieldWorld):
     def __init__(self, rows=2, mode="line", exit_distance=2.0, **turn):
         turn.setdefault("headland_depth", 4.0)
         self.sm = RowStateMachine(
-            StateMachineParams(exit=ExitParams(distance=exit_distance, mode=mode),
+            StateMachineParams(exit=ExitParams(past_end=0.0, distance=exit_distance, mode=mode),
                                turn=TurnParams(rows=rows, **turn)),
             controller=lambda det: FOLLOW)
         self.t, self.pose, self.cmd = 0.0, list(START), Twist(0.0, 0.0)
@@ -211,7 +211,7 @@ def test_the_turn_resumes_only_with_fresh_odometry():
 
 def test_acquiring_steers_by_the_follow_twist_slowed_to_the_acquire_speed():
     follow = Twist(0.5, 0.3)
-    sm_params = StateMachineParams(exit=ExitParams(distance=2.0),
+    sm_params = StateMachineParams(exit=ExitParams(past_end=0.0, distance=2.0),
                                    turn=TurnParams(rows=2, headland_depth=4.0))
     w = World(rows=2)
     w.sm = RowStateMachine(sm_params, controller=lambda det: follow)
@@ -238,7 +238,7 @@ def test_the_entry_reason_gives_the_mean_errors_at_base_link():
 def test_vision_lost_while_acquiring_needs_a_new_streak_to_steer_again():
     follow = Twist(0.5, 0.3)
     w = World(rows=2)
-    w.sm = RowStateMachine(StateMachineParams(exit=ExitParams(distance=2.0),
+    w.sm = RowStateMachine(StateMachineParams(exit=ExitParams(past_end=0.0, distance=2.0),
                                               turn=TurnParams(rows=2, headland_depth=4.0)),
                            controller=lambda det: follow)
     w.to_exit_end()
@@ -267,7 +267,7 @@ def test_vision_lost_while_acquiring_needs_a_new_streak_to_steer_again():
 
 @pytest.mark.parametrize("samples,law", [(2, "decay"), (3, "hold")])
 def test_the_hold_exit_needs_three_odometry_yaws_in_its_window(samples, law):
-    sm = RowStateMachine(StateMachineParams(exit=ExitParams(mode="hold", distance=2.0),
+    sm = RowStateMachine(StateMachineParams(exit=ExitParams(past_end=0.0, mode="hold", distance=2.0),
                                             exit_confirm_frames=1, eor_omega_window=0.0),
                          controller=lambda det: FOLLOW)
     t, dets = 0.0, [good()] * 20 + [good(bottom_x=256.0, top_x=256.0)]

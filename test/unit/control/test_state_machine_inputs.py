@@ -51,7 +51,7 @@ def test_update_passes_the_stamp_and_runs_the_watchdog_without_a_row():
 
 # ---- odometry ---------------------------------------------------------------------------------
 def _exiting(**kw):
-    sm = machine(exit_confirm_frames=1, exit=ExitParams(distance=2.0, mode="decay"),
+    sm = machine(exit_confirm_frames=1, exit=ExitParams(past_end=0.0, distance=2.0, mode="decay"),
                  row_timeout=5.0, **kw)
     t = 0.0
     for det in [good()] * 3 + [good(shifts=1), eor()]:
@@ -141,7 +141,7 @@ def test_the_target_row_test_normalises_by_the_half_width_and_checks_the_angle()
 # ---- the exit laws with the machine's parameters and limits -----------------------------------
 @pytest.mark.parametrize("mode", ["hold", "line", "decay"])
 def test_the_exit_twist_is_the_exit_law_with_the_machines_parameters(mode):
-    ep = ExitParams(mode=mode, heading_gain=0.7, hold_max_omega=0.2, decay=0.3, distance=50.0,
+    ep = ExitParams(past_end=0.0, mode=mode, heading_gain=0.7, hold_max_omega=0.2, decay=0.3, distance=50.0,
                     duration=30.0)
     limits = RobotLimits(max_v=0.4, max_omega=0.1)
     sm = RowStateMachine(StateMachineParams(exit=ep, limits=limits, exit_confirm_frames=1,
@@ -180,7 +180,7 @@ def test_the_exit_twist_is_the_exit_law_with_the_machines_parameters(mode):
 def test_the_hold_exit_holds_the_heading_of_the_last_half_second_of_following():
     # yaw 0.2 rad for most of the row, 0.0 over the last 0.5 s: the hold reference is 0.0 (the
     # mean over max(0.5 s, eor_omega_window)), the exit steers to it
-    ep = ExitParams(mode="hold", distance=50.0)
+    ep = ExitParams(past_end=0.0, mode="hold", distance=50.0)
     sm = RowStateMachine(StateMachineParams(exit=ep, exit_confirm_frames=1, row_timeout=5.0,
                                             eor_omega_window=0.0),
                          controller=lambda det: FOLLOW)

@@ -123,7 +123,7 @@ def test_eor_in_band_needs_the_flag_a_shifted_frame_and_a_finite_filter():
 
 # ---- the reasons of the transitions -------------------------------------------------------------
 def test_the_reasons_of_a_row_from_acquisition_to_its_halt():
-    sm = machine(exit=ExitParams(duration=1.0, distance=50.0), exit_confirm_frames=2)
+    sm = machine(exit=ExitParams(past_end=0.0, duration=1.0, distance=50.0), exit_confirm_frames=2)
     t = feed(sm, [good()] * 3)
     t = feed(sm, [good(shifts=1)] + [eor()] * 2, t)
     assert sm.state == RowState.EXITING
@@ -143,7 +143,7 @@ def test_the_reasons_of_a_row_from_acquisition_to_its_halt():
 
 
 def test_the_exit_ends_at_its_distance_with_the_distance_in_the_reason():
-    sm = machine(exit=ExitParams(duration=100.0, distance=0.5), exit_confirm_frames=1)
+    sm = machine(exit=ExitParams(past_end=0.0, duration=100.0, distance=0.5), exit_confirm_frames=1)
     t = feed(sm, [good()] * 3 + [good(shifts=1), eor()])
     assert sm.state == RowState.EXITING
     x = 0.0
@@ -350,7 +350,7 @@ def test_recovery_needs_exactly_recover_frames():
 
 
 def test_the_exit_clock_runs_to_exactly_its_duration():
-    sm = machine(exit=ExitParams(duration=0.5, distance=50.0), exit_confirm_frames=1,
+    sm = machine(exit=ExitParams(past_end=0.0, duration=0.5, distance=50.0), exit_confirm_frames=1,
                  row_timeout=2.0)
     t = feed(sm, [good()] * 3 + [good(shifts=1), eor()])
     t0 = t - DT                                      # the exit started at the eor frame

@@ -33,7 +33,7 @@ def follow(v=0.5, omega=-0.2):
 def test_node_parameters_build_the_library_parameters():
     from croprow_ros1.control import ExitParams, StateMachineParams
 
-    p = RowStateMachineParams(rate_hz=30.0, row_timeout=0.4, follow_timeout=0.6,
+    p = RowStateMachineParams(exit_past_end=0.0, rate_hz=30.0, row_timeout=0.4, follow_timeout=0.6,
                               invalid_grace=0.7, min_confidence=0.1, acquire_frames=4,
                               recover_frames=3, exit_confirm_frames=2, eor_omega_window=0.5,
                               exit_decay=0.02, exit_duration=15.0, max_age=0.2,
@@ -43,7 +43,7 @@ def test_node_parameters_build_the_library_parameters():
         rate_hz=30.0, row_timeout=0.4, follow_timeout=0.6, invalid_grace=0.7,
         min_confidence=0.1, acquire_frames=4, recover_frames=3, exit_confirm_frames=2,
         eor_omega_window=0.5, max_age=0.2, stop_share=0.4, full_share=0.7, abort_frames=2,
-        end_hold=0.8, exit=ExitParams(decay=0.02, duration=15.0, distance=2.5))
+        end_hold=0.8, exit=ExitParams(past_end=0.0, decay=0.02, duration=15.0, distance=2.5))
     assert RowStateMachineParams().machine_params() == StateMachineParams()
 
 
@@ -174,7 +174,7 @@ def test_freshness_is_judged_by_the_header_stamp():
 def test_odometry_bounds_the_exit():
     from nav_msgs.msg import Odometry
 
-    d = RowStateMachineDriver(RowStateMachineParams(exit_distance=1.0, exit_duration=60.0,
+    d = RowStateMachineDriver(RowStateMachineParams(exit_past_end=0.0, exit_distance=1.0, exit_duration=60.0,
                                                     row_timeout=5.0))
     run(d, 0.0, 1.0)
     eor = RowDetection.from_points(250.0, 204.0, 270.0, 511.0, confidence=0.7, shifts=2)
@@ -213,7 +213,7 @@ def test_field_plan_parameters_reach_the_turn():
 def test_headland_turn_from_odometry_and_the_detector_reset_signal():
     from nav_msgs.msg import Odometry
 
-    d = RowStateMachineDriver(RowStateMachineParams(field_rows=2, exit_distance=1.0,
+    d = RowStateMachineDriver(RowStateMachineParams(exit_past_end=0.0, field_rows=2, exit_distance=1.0,
                                                     row_timeout=5.0, headland_depth=4.0))
     odom = Odometry()
     odom.pose.pose.orientation.w = 1.0
