@@ -22,8 +22,9 @@ def wait_param(name, timeout=30.0):
     raise AssertionError(f'{name} not set within {timeout} s')
 
 
-def lookup_mounting(frame, timeout=10.0):
-    """CameraMounting and notes of the tf base_link -> ``frame``."""
+def lookup_mounting(frame, timeout=30.0):
+    """CameraMounting and notes of the tf base_link -> ``frame`` (30 s: five nodes start at once,
+    the simulator last; on a loaded 2-core machine it took over 10 s to broadcast)."""
     buf = tf2_ros.Buffer()
     tf2_ros.TransformListener(buf)
     tr = buf.lookup_transform('base_link', frame, rospy.Time(0),
