@@ -255,7 +255,7 @@ def _refine(mask: np.ndarray, ax: float, bx: float, half_width: float) -> tuple[
         if keep.sum() < SCAN_SIZE // 8:
             return None
         wk = row_w[keep].astype(np.float64)
-        x_c = (w * cols).sum(axis=1)[keep] / row_w[keep]
+        x_c = (w * cols).sum(axis=1)[keep] / wk
         y = _ROWS[keep].astype(np.float64)
         # weighted least squares x = a*y + b, each row weighted by its mask mass (closed form)
         sw = wk.sum()
