@@ -6,7 +6,7 @@
 # scan space is 512 x 512 px. The exit band (eor_band_*) is owned here: CropRow.eor_detected
 # tells row_state_machine that the filtered end of row is in it.
 
-# 'exg' or 'unet' (on `image`), 'mask' (triangle scan on `crop_row_mask`). [exg, unet, mask]
+# 'exg' or 'unet' (on `image`), 'mask' (triangle scan on `crop_row_mask`). [unet, exg, mask]
 detector: exg
 
 # unet: model file or folder; '' = the shipped model. [path]

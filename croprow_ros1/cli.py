@@ -116,7 +116,7 @@ def _sequence_fn(a, perception):
     if perception is None:  # --masks: the scan on mask files, no segmenter
         from .evaluation.ground_truth import binarize_label
 
-        perception = RowPerception(PerceptionConfig(detector="exg", scan=_scan_params(a), track=track))
+        perception = RowPerception(PerceptionConfig(detector="mask", scan=_scan_params(a), track=track))
 
         def detect(path: Path):
             mpath = find_by_stem(a.masks, path.stem)

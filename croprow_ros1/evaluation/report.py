@@ -44,6 +44,7 @@ import numpy as np
 from tqdm import tqdm
 
 from ..perception.detection import RowDetection
+from ..perception.imageio import IMAGE_SUFFIXES, list_images
 from .classes import (
     CROPS,
     PAPER_EPS_CROP,
@@ -57,17 +58,12 @@ from .classes import (
 from .ground_truth import LabelError, central_row_from_label, load_label
 from .metric import P_MAX_FIXED, THETA_MAX_FIXED, eps, row_errors, summarize
 
-__all__ = ["IMAGE_EXTS", "DatasetError", "evaluate_dataset", "heatmap_cells", "list_pairs"]
+__all__ = ["DatasetError", "evaluate_dataset", "heatmap_cells", "list_pairs"]
 
-IMAGE_EXTS = (".jpg", ".jpeg", ".png")
 
 
 class DatasetError(ValueError):
     """The dataset folder is unusable (missing folders, missing or unreadable labels)."""
-
-
-def _sort_key(p: Path):
-    return (0, int(p.stem), "") if p.stem.isdigit() else (1, 0, p.stem)
 
 
 def list_pairs(dataset_dir: str | Path) -> list[tuple[Path, Path]]:
@@ -77,11 +73,10 @@ def list_pairs(dataset_dir: str | Path) -> list[tuple[Path, Path]]:
     for sub in (img_dir, lab_dir):
         if not sub.is_dir():
             raise DatasetError(f"{d}: expected sub-folders image/ and label/; {sub} is missing")
-    images = sorted((p for p in img_dir.iterdir() if p.suffix.lower() in IMAGE_EXTS),
-                    key=_sort_key)
+    images = list_images(img_dir)
     if not images:
-        raise DatasetError(f"{img_dir}: no images ({', '.join(IMAGE_EXTS)})")
-    labels = {p.stem: p for p in lab_dir.iterdir() if p.suffix.lower() in IMAGE_EXTS}
+        raise DatasetError(f"{img_dir}: no images ({', '.join(IMAGE_SUFFIXES)})")
+    labels = {p.stem: p for p in list_images(lab_dir)}
     missing = [p.name for p in images if p.stem not in labels]
     if missing:
         raise DatasetError(f"{lab_dir}: no label for {len(missing)} of {len(images)} images: "

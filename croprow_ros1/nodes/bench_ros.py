@@ -44,6 +44,7 @@ from croprow_ros1.control.params import d435i_k
 from croprow_ros1.msg import CropRow
 from croprow_ros1.nodes.ros_image import any_to_bgr8
 from croprow_ros1.paths import SOURCE_ROOT
+from croprow_ros1.perception.imageio import list_images
 
 NODES = ('segmentation', 'row_detector', 'controller', 'row_state_machine')
 IMAGE_TOPIC = '/camera/color/image_raw'
@@ -64,7 +65,8 @@ def field_frames(size: tuple[int, int] | None = None) -> list[np.ndarray]:
     """BGR field frames of the checkout's test/fixtures (CRDLD v1 val + v2 maize), resized."""
     frames = []
     for sub in ('crdld/image', 'maize'):
-        for p in sorted((SOURCE_ROOT / 'test' / 'fixtures' / sub).glob('*.jpg')):
+        folder = SOURCE_ROOT / 'test' / 'fixtures' / sub
+        for p in (list_images(folder) if folder.is_dir() else []):
             bgr = cv2.imread(str(p), cv2.IMREAD_COLOR)
             if bgr is not None:
                 frames.append(bgr if size is None else

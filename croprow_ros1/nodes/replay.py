@@ -37,13 +37,14 @@ from croprow_ros1.msg import CropRow, RowState
 from croprow_ros1.nodes import bench_ros
 from croprow_ros1.nodes.ros_image import any_to_bgr8, image_to_numpy
 from croprow_ros1.paths import SOURCE_ROOT
+from croprow_ros1.perception.imageio import list_images
 
 STATES = ('WAITING', 'FOLLOWING', 'EXITING', 'HALTED', 'SAFE_STOP')
 
 
 def v2_frames() -> list[np.ndarray]:
-    files = sorted((SOURCE_ROOT / 'test' / 'fixtures' / 'crdld_v2').glob('*.jpg'),
-                   key=lambda p: int(p.stem) if p.stem.isdigit() else 0)
+    folder = SOURCE_ROOT / 'test' / 'fixtures' / 'crdld_v2'
+    files = list_images(folder) if folder.is_dir() else []
     frames = [f for f in (cv2.imread(str(p), cv2.IMREAD_COLOR) for p in files) if f is not None]
     if not frames:
         raise FileNotFoundError('no frames in test/fixtures/crdld_v2; pass --bag')

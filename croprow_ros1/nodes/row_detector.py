@@ -32,6 +32,7 @@ from croprow_ros1.perception.detection import RowDetection
 from croprow_ros1.perception.eor import EorParams
 from croprow_ros1.perception.overlay import draw_overlay
 from croprow_ros1.perception.pipeline import (
+    DETECTORS,
     UNET_REFINE_PX,
     PerceptionConfig,
     RowPerception,
@@ -39,9 +40,6 @@ from croprow_ros1.perception.pipeline import (
 )
 from croprow_ros1.perception.scan import ScanParams, prepare_mask
 from croprow_ros1.perception.tracking import TrackParams
-
-#: ~detector values: excess-green baseline and U-Net on ``image``, triangle scan on ``crop_row_mask``.
-DETECTORS = ('exg', 'unet', 'mask')
 
 
 @dataclass(frozen=True)
@@ -91,9 +89,7 @@ class RowDetectorParams:
         return _params.build(self, TrackParams) if self.track else None
 
     def perception_config(self) -> PerceptionConfig:
-        # 'mask' runs only the scan: a perception without a segmenter ('exg' loads none).
-        return _params.build(self, PerceptionConfig,
-                             detector='unet' if self.detector == 'unet' else 'exg',
+        return _params.build(self, PerceptionConfig, detector=self.detector,
                              model=self.model or None, scan=self.scan_params(),
                              track=self.track_params())
 

@@ -9,7 +9,7 @@ import numpy as np
 
 from .. import SCAN_SIZE
 from .detection import RowDetection
-from .scan import SHIFTS_ALL_FAILED, ScanParams, _candidate_range
+from .scan import SHIFTS_ALL_FAILED, ScanParams, candidate_range, prepare_mask
 
 
 def draw_overlay(bgr: np.ndarray, mask: np.ndarray | None, det: RowDetection,
@@ -19,9 +19,7 @@ def draw_overlay(bgr: np.ndarray, mask: np.ndarray | None, det: RowDetection,
     img = cv2.resize(bgr, (SCAN_SIZE, SCAN_SIZE), interpolation=cv2.INTER_AREA) if bgr.shape[:2] != (
         SCAN_SIZE, SCAN_SIZE) else bgr.copy()
     if mask is not None:
-        m = np.clip(np.nan_to_num(mask.astype(np.float32)), 0, 1)
-        if m.shape != (SCAN_SIZE, SCAN_SIZE):
-            m = cv2.resize(m, (SCAN_SIZE, SCAN_SIZE))
+        m = prepare_mask(mask)  # the scan's own mask as it is (already prepared: no copy)
         tint = np.zeros_like(img)
         tint[..., 2] = 255
         img = (img * (1 - 0.5 * m[..., None]) + tint * (0.5 * m[..., None])).astype(np.uint8)
@@ -31,7 +29,7 @@ def draw_overlay(bgr: np.ndarray, mask: np.ndarray | None, det: RowDetection,
     cv2.rectangle(img, (x0, band * h), (x1, (band + 1) * h), (255, 128, 0), 1)
     if det.valid:
         ax, bx = round(det.anchor_x), round(det.bottom_x)
-        lo, hi = _candidate_range(det.anchor_x if det.shifts != SHIFTS_ALL_FAILED else p.fallback_anchor)
+        lo, hi = candidate_range(det.anchor_x if det.shifts != SHIFTS_ALL_FAILED else p.fallback_anchor)
         tri = np.array([[ax, 0], [lo, SCAN_SIZE - 1], [hi, SCAN_SIZE - 1]], np.int32)
         cv2.polylines(img, [tri], True, (0, 255, 255), 1)
         cv2.line(img, (ax, int(det.anchor_y)), (bx, int(det.bottom_y)), (0, 255, 0), 3)

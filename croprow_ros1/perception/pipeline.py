@@ -16,7 +16,9 @@ from .eor import EndOfRowFilter, EorParams
 from .scan import ScanParams, prepare_mask, triangle_scan
 from .tracking import RowTracker, TrackParams
 
-DETECTORS = ("unet", "exg")
+#: what turns a frame into a row: the U-Net + triangle scan, the ExG baseline, or the triangle scan
+#: on masks handed in (``process_mask``: a mask topic, label files, the simulator's true mask)
+DETECTORS = ("unet", "exg", "mask")
 
 #: Row refit band for network masks [px]. Measured on CRDLD v1 val with the shipped model
 #: (docs/perception.md): eps_paper 94.67 % vs 94.05 % for the paper's scan, median errors
@@ -32,7 +34,8 @@ BACKENDS = ("onnx", "torch")
 class PerceptionConfig:
     """Which detector runs and how (one typed config for CLI and nodes)."""
 
-    detector: str = param("unet", "'unet' (segmentation + triangle scan) or 'exg' (baseline)",
+    detector: str = param("unet", "'unet' (segmentation + triangle scan), 'exg' (baseline) or "
+                                  "'mask' (the scan on masks given to process_mask)",
                           choices=DETECTORS)
     model: str | None = param(None, "model folder or file; None: the shipped model", "path",
                               kind=str, optional=True)
@@ -61,6 +64,8 @@ class RowPerception:
 
     def detect_image(self, bgr: np.ndarray) -> tuple[np.ndarray, RowDetection]:
         """One frame, no sequence state: (mask, detection)."""
+        if self.config.detector == "mask":
+            raise ValueError("the 'mask' detector scans masks (process_mask), not images")
         if self.segmenter is None:
             det, debug = detect_exg(bgr, return_debug=True)
             return prepare_mask(debug.mask), det
@@ -102,5 +107,5 @@ class RowPerception:
 def model_description(perception: RowPerception) -> str:
     seg = perception.segmenter
     if seg is None:
-        return "ExG baseline"
+        return "ExG baseline" if perception.config.detector == "exg" else "triangle scan on masks"
     return f"U-Net ({seg.backend}, {Path(seg.path).name}, input {seg.input_size})"

@@ -204,7 +204,7 @@ def _peaks(values: np.ndarray, k: int, min_distance: int, floor: float) -> list[
     return chosen
 
 
-def _candidate_range(ax: float) -> tuple[int, int]:
+def candidate_range(ax: float) -> tuple[int, int]:
     """Bottom-edge candidates [B, C] of the triangle ROI (paper Eq. 4)."""
     H = SCAN_SIZE
     b = 0.4 * H if ax <= 0.6 * H else ax - 0.2 * H
@@ -289,7 +289,7 @@ def row_support(mask: np.ndarray, top: float, bottom: float, y0: int = 0,
 def _at_range_edge(anchor: float, bottom: float) -> bool:
     """The best bottom point lies on an edge of the triangle ROI that is not the image's side:
     the row probably runs on beyond it (too tilted for the triangle)."""
-    lo, hi = _candidate_range(anchor)
+    lo, hi = candidate_range(anchor)
     return (bottom - lo <= 1.0 and lo > 0) or (hi - bottom <= 1.0 and hi < SCAN_SIZE - 1)
 
 
@@ -305,7 +305,7 @@ def line_confidences(m: np.ndarray, top: float, bottom: float, shifts: int,
                      params: ScanParams) -> tuple[float, float]:
     """(line contrast, reported confidence) of a given line: the contrast alone is what the
     scan's validity rule (``min_confidence``) judges, the confidence adds the support term."""
-    lo, hi = _candidate_range(top)
+    lo, hi = candidate_range(top)
     cand = np.arange(lo, hi + 1, dtype=np.int32)
     anchor = int(np.clip(round(top), 0, SCAN_SIZE - 1))
     sums = _line_sums(m, anchor, cand)
@@ -321,7 +321,7 @@ def line_confidences(m: np.ndarray, top: float, bottom: float, shifts: int,
 
 def _line_scan(m: np.ndarray, anchor: float) -> tuple[float, float, float, float]:
     """Best bottom point P_r for an anchor: (A.x, P_r.x, line sum, confidence in [0, 1])."""
-    lo, hi = _candidate_range(anchor)
+    lo, hi = candidate_range(anchor)
     cand = np.arange(lo, hi + 1, dtype=np.int32)
     sums = _line_sums(m, round(anchor), cand)
     line_score = float(sums.max())

@@ -50,7 +50,7 @@ def make_perception(kind: str, threads: int = 1, model: str | None = None):
         raise ValueError(f"perception must be one of {PERCEPTIONS}, got {kind!r}")
     if kind == "unet":
         return RowPerception(PerceptionConfig(detector="unet", model=model, threads=threads))
-    return RowPerception(PerceptionConfig(detector="exg"))  # segmenter unused: process_mask only
+    return RowPerception(PerceptionConfig(detector="mask"))  # the true mask via process_mask
 
 
 def make_controller(law: str, v: float, camera: Camera, limits: RobotLimits | None = None):

@@ -4,7 +4,7 @@ import numpy as np
 
 from croprow_ros1.perception.detection import RowDetection
 from croprow_ros1.perception.overlay import draw_overlay
-from croprow_ros1.perception.scan import ScanParams, _candidate_range
+from croprow_ros1.perception.scan import ScanParams, candidate_range
 
 BLUE_ROI, YELLOW_TRI, GREEN, ORANGE, MAGENTA = (255, 128, 0), (0, 255, 255), (0, 255, 0), \
     (0, 128, 255), (255, 0, 255)
@@ -27,7 +27,7 @@ def test_row_rois_and_eor_lines_are_drawn_where_they_are():
     assert tuple(img[150, 102]) == BLUE_ROI and tuple(img[150, 358]) == BLUE_ROI
     assert tuple(img[50, 150]) != BLUE_ROI             # band 0 is not drawn
     # triangle ROI (yellow): the bottom-edge candidates [B, C] of the anchor
-    lo, hi = _candidate_range(200.0)
+    lo, hi = candidate_range(200.0)
     assert tuple(img[511, (lo + hi) // 2]) == YELLOW_TRI or tuple(img[510, (lo + hi) // 2]) \
         == YELLOW_TRI
     # raw EOR (orange) and filtered EOR (green) lines across the image

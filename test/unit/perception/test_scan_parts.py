@@ -99,18 +99,18 @@ def test_peaks_are_strongest_first_apart_and_above_the_floor():
     (0.7 * H, math.ceil(0.7 * H - 0.2 * H), math.floor(0.9 * H)),     # A >= 0.7H: C = 0.9H
     (500.0, math.ceil(500 - 0.2 * H), math.floor(0.9 * H)),
 ])
-def test_candidate_range_is_eq_4(ax, lo, hi):
-    assert sc._candidate_range(ax) == (lo, hi)
+def testcandidate_range_is_eq_4(ax, lo, hi):
+    assert sc.candidate_range(ax) == (lo, hi)
 
 
-def test_candidate_range_stays_in_the_image_and_non_empty():
-    assert sc._candidate_range(0.0) == (205, 205)        # B = 0.4H, C = 0.2H < B: one candidate
-    lo, hi = sc._candidate_range(511.0)
+def testcandidate_range_stays_in_the_image_and_non_empty():
+    assert sc.candidate_range(0.0) == (205, 205)        # B = 0.4H, C = 0.2H < B: one candidate
+    lo, hi = sc.candidate_range(511.0)
     assert lo <= hi <= H - 1
 
 
 def test_at_range_edge_flags_a_bottom_on_an_inner_edge_of_the_triangle():
-    lo, hi = sc._candidate_range(256.0)                   # (205, 358)
+    lo, hi = sc.candidate_range(256.0)                   # (205, 358)
     assert sc._at_range_edge(256.0, lo) and sc._at_range_edge(256.0, lo + 1.0)
     assert not sc._at_range_edge(256.0, lo + 1.5)
     assert sc._at_range_edge(256.0, hi) and sc._at_range_edge(256.0, hi - 1.0)
