@@ -72,13 +72,16 @@ MODULES = {
              ['test/unit/control/test_state_machine.py', 'test/unit/control/test_exit_hold.py',
               'test/unit/control/test_exit_line.py', 'test/unit/control/test_exit_curve.py',
               'test/unit/control/test_exit_rules.py',
+              'test/unit/control/test_exit_past_end.py',
+              'test/unit/control/test_exit_bend_evidence.py',
               'test/unit/control/test_state_machine_inputs.py']),
     'ibvs': ('croprow_ros1/control/ibvs.py',
              ['test/unit/control/test_ibvs.py', 'test/unit/control/test_ibvs_rules.py',
               'test/unit/nodes/test_controller_node.py',
               'test/unit/nodes/test_controller_ibvs_problem.py']),
     'ground': ('croprow_ros1/control/ground.py',
-               ['test/unit/control/test_ground.py', 'test/unit/control/test_exit_line.py',
+               ['test/unit/control/test_ground.py', 'test/unit/control/test_ground_rules.py',
+                'test/unit/control/test_exit_past_end.py', 'test/unit/control/test_exit_line.py',
                 'test/unit/control/test_exit_curve.py', 'test/unit/control/test_exit_rules.py',
                 'test/unit/control/test_headland_turn.py']),
     'headland_turn': ('croprow_ros1/control/headland_turn.py',
@@ -107,6 +110,8 @@ MODULES = {
                        'test/unit/control/test_exit_curve.py',
                        'test/unit/control/test_exit_rules.py',
                        'test/unit/control/test_state_machine_bend.py',
+                       'test/unit/control/test_exit_past_end.py',
+                       'test/unit/control/test_exit_bend_evidence.py',
                        'test/unit/nodes/test_row_state_machine_node.py']),
     'ros_image': ('croprow_ros1/nodes/ros_image.py', ['test/unit/nodes/test_ros_image.py',
                                                       'test/unit/nodes/test_compressed_image.py']),
@@ -197,6 +202,30 @@ def _env() -> dict:
                 CROPROW_DEVEL_PYTHON=str(ROOT / '.ws/devel/lib/python3/dist-packages'))
 
 
+#: `mutmut show` of many mutants in one process: a `mutmut show` process per mutant spends
+#: ~2 s on imports on the loaded 2-core machine (7 min for 220 survivors; this: seconds)
+SHOW_ALL = '''import sys
+from mutmut.__main__ import show
+for name in sys.argv[1:]:
+    show.callback(name)
+    print()
+'''
+
+
+def _show(mutants: list[str], work: Path, env: dict) -> str:
+    """The diffs of ``mutants`` (``mutmut show``'s text), one process for all of them; one
+    ``mutmut show`` per mutant when that fails (another mutmut version)."""
+    if not mutants:
+        return ''
+    run = subprocess.run([sys.executable, '-c', SHOW_ALL, *mutants], cwd=work, env=env,
+                         capture_output=True, text=True, check=False)
+    if run.returncode == 0:
+        return run.stdout
+    return '\n'.join(subprocess.run([sys.executable, '-m', 'mutmut', 'show', m], cwd=work,
+                                    env=env, capture_output=True, text=True, check=False).stdout
+                     for m in mutants)
+
+
 def _write_result(name: str, path: str, tests: list, work: Path, env: dict) -> dict:
     counts, survivors = _counts(work, env)
     killed = counts.get('killed', 0) + counts.get('timeout', 0)
@@ -204,10 +233,7 @@ def _write_result(name: str, path: str, tests: list, work: Path, env: dict) -> d
     result = {'module': name, 'file': path, 'tests': tests, 'counts': counts, 'killed': killed,
               'total': total, 'kill_rate': round(killed / total, 4) if total else None,
               'survivors': survivors}
-    diffs = [subprocess.run([sys.executable, '-m', 'mutmut', 'show', m], cwd=work, env=env,
-                            capture_output=True, text=True, check=False).stdout
-             for m in survivors]
-    (work / 'survivors.diff').write_text('\n'.join(diffs))
+    (work / 'survivors.diff').write_text(_show(survivors, work, env))
     (work / 'result.json').write_text(json.dumps(result, indent=1))
     return result
 
