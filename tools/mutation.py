@@ -114,6 +114,7 @@ MODULES = {
                        'test/unit/control/test_exit_bend_evidence.py',
                        'test/unit/nodes/test_row_state_machine_node.py']),
     'ros_image': ('croprow_ros1/nodes/ros_image.py', ['test/unit/nodes/test_ros_image.py',
+                                                      'test/unit/nodes/test_ros_image_rules.py',
                                                       'test/unit/nodes/test_compressed_image.py']),
 }
 COPY = ('croprow_ros1', 'test', 'config', 'cfg', 'launch', 'docs', 'models', 'msg', 'rviz',
