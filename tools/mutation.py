@@ -6,7 +6,8 @@
 
 For each module: a scratch copy of the tree in .mutation/<module>/ (git-ignored),
 a setup.cfg [mutmut] section that mutates only that file, `mutmut run --max-children 1`, and the
-kill rate (killed / (killed + survived); timeouts count as killed, "no tests" as survived)
+kill rate (killed / (killed + survived); timeouts and segfaults count as killed, "no tests"
+as survived)
 printed and written to .mutation/<module>/result.json; the surviving mutants are listed with
 `mutmut show`. The unit tests run as in run_tests.sh (CROPROW_REQUIRE_ROS/VISP set); the catkin
 devel space (messages, cfg, ViSP module) is reached through CROPROW_DEVEL_PYTHON (HOOK below).
@@ -86,6 +87,7 @@ MODULES = {
                 'test/unit/control/test_headland_turn.py']),
     'headland_turn': ('croprow_ros1/control/headland_turn.py',
                       ['test/unit/control/test_headland_turn.py',
+                       'test/unit/control/test_headland_turn_rules.py',
                        'test/unit/control/test_state_machine_field.py',
                        'test/unit/control/test_state_machine_field_rules.py',
                        'test/unit/nodes/test_row_state_machine_node.py']),
@@ -229,7 +231,8 @@ def _show(mutants: list[str], work: Path, env: dict) -> str:
 
 def _write_result(name: str, path: str, tests: list, work: Path, env: dict) -> dict:
     counts, survivors = _counts(work, env)
-    killed = counts.get('killed', 0) + counts.get('timeout', 0)
+    # a timeout or a segfault (the mutated code hung or crashed the test process) is detected
+    killed = counts.get('killed', 0) + counts.get('timeout', 0) + counts.get('segfault', 0)
     total = killed + counts.get('survived', 0) + counts.get('no tests', 0)
     result = {'module': name, 'file': path, 'tests': tests, 'counts': counts, 'killed': killed,
               'total': total, 'kill_rate': round(killed / total, 4) if total else None,
