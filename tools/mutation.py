@@ -199,6 +199,24 @@ def rerun_survivors(name: str, root: Path = ROOT, out: Path = ROOT / '.mutation'
     return _write_result(name, path, tests, work, env)
 
 
+def update_module(name: str, root: Path = ROOT, out: Path = ROOT / '.mutation') -> dict:
+    """Re-measure ``name`` after its source changed, in the scratch copy of its last run:
+    mutmut's own incremental run (a function whose source hash changed has its mutants made
+    and tested again, with mutmut's test map of the last run; the results of unchanged
+    functions stand), then every survivor against the current tests (``rerun_survivors``)."""
+    path, _ = MODULES[name]
+    work = out / name
+    setup = (work / 'setup.cfg').read_text()
+    _copy_tree(root, work)
+    (work / 'setup.cfg').write_text(setup)  # unchanged: a changed setup.cfg resets every result
+    env = _env()
+    with (work / 'mutmut.log').open('a') as f:
+        subprocess.run([sys.executable, '-m', 'mutmut', 'run', '--max-children', '1'], cwd=work,
+                       env=env, stdout=f, stderr=subprocess.STDOUT, check=False)
+    _write_result(name, path, json.loads((work / 'result.json').read_text())['tests'], work, env)
+    return rerun_survivors(name, root, out)
+
+
 def _env() -> dict:
     return dict(os.environ, OMP_NUM_THREADS='1', CROPROW_REQUIRE_ROS='1',
                 CROPROW_REQUIRE_VISP='1', MPLBACKEND='Agg',
@@ -252,12 +270,17 @@ def main(argv=None) -> int:
     ap.add_argument('--list', action='store_true')
     ap.add_argument('--survivors', action='store_true',
                     help='re-run only the last run\'s survivors (the module unchanged since)')
+    ap.add_argument('--update', action='store_true',
+                    help='after the module\'s source changed: re-test the changed functions in the '
+                         'last run\'s scratch copy (mutmut incremental), then every survivor')
     args = ap.parse_args(argv)
     if args.list:
         print('\n'.join(f'{k}: {v[0]}  ({" ".join(v[1])})' for k, v in MODULES.items()))
         return 0
     for name in args.modules or list(MODULES):
-        if args.survivors:
+        if args.update:
+            r = update_module(name, args.root.resolve(), args.out.resolve())
+        elif args.survivors:
             r = rerun_survivors(name, args.root.resolve(), args.out.resolve())
         else:
             r = run_module(name, args.tests, args.root.resolve(), args.out.resolve())
