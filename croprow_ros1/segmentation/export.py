@@ -57,7 +57,7 @@ def load_checkpoint(path: str | Path) -> tuple[UNet, dict]:
 
 def export_onnx(checkpoint: str | Path, out: str | Path, opset: int = 17) -> Path:
     """Write ``out`` (.onnx): input ``image`` N x 3 x S x S float32, output ``prob`` N x 1 x S' x S'."""
-    import onnx
+    import onnx  # export only (training requirements): the torch backend loads checkpoints without it
 
     model, _ = load_checkpoint(checkpoint)
     cfg = model.config

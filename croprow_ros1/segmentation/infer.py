@@ -12,6 +12,7 @@ from pathlib import Path
 import numpy as np
 
 from croprow_ros1.paths import INT8_ONNX  # re-exported: the int8 file name of a model folder
+from croprow_ros1.paths import default_model as _shipped_model
 
 from .preprocess import postprocess, preprocess
 
@@ -19,9 +20,7 @@ from .preprocess import postprocess, preprocess
 def default_model() -> Path:
     """The model the project ships (trained by `croprow train`, see models/unet16/MODEL_CARD.md),
     from the package's share directory (installed) or the checkout (``croprow_ros1.paths``)."""
-    from croprow_ros1.paths import default_model as find
-
-    return find()
+    return _shipped_model()
 
 
 def __getattr__(name: str):
@@ -81,6 +80,8 @@ class OnnxSegmenter:
     backend = "onnx"
 
     def __init__(self, path: str | Path | None = None, threads: int = 2):
+        # here, not at the top: the torch backend and the training tools import this module on
+        # machines that may run without ONNX Runtime; a segmenter is made once per process
         import onnxruntime as ort
 
         from .metadata import CONFIG_KEY
@@ -150,6 +151,7 @@ class TorchSegmenter:
     backend = "torch"
 
     def __init__(self, path: str | Path, threads: int = 2):
+        # torch is optional (training and this backend): the runtime never imports it
         import torch
 
         from .export import load_checkpoint

@@ -14,6 +14,7 @@ import time
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 
+import cv2
 import numpy as np
 import torch
 import torch.nn.functional as F
@@ -21,9 +22,11 @@ from tqdm import tqdm
 
 from ..evaluation.ground_truth import LabelError, central_row_from_label
 from ..evaluation.metric import row_errors, summarize
+from ..evaluation.norow import _MAKERS, SYNTHETIC_KINDS
 from ..perception.imageio import find_by_stem, list_images, read_gray
 from ..perception.scan import ScanParams, triangle_scan
 from .dataset import AugmentParams, augment, batches, load_crdld, target_at
+from .export import load_checkpoint
 from .model import UNet, UNetConfig, count_parameters
 from .preprocess import postprocess, to_tensor
 
@@ -124,10 +127,6 @@ def negative_images(data, n: int, rng: np.random.Generator, blur: float = 0.0) -
     training frames blurred far out of focus (sigma NEGATIVE_BLUR_SIGMA x the side), of the rest
     half training frames turned by 90 degrees (the rows run across the view), half synthetic noise
     and textures."""
-    import cv2
-
-    from ..evaluation.norow import _MAKERS, SYNTHETIC_KINDS
-
     if not 0.0 <= blur <= 1.0:
         raise ValueError(f"negative blur share must be in [0, 1], got {blur}")
     size = data.images.shape[1]
@@ -187,8 +186,6 @@ def train(cfg: TrainConfig, resume: bool = False, log=print) -> dict:
         log(f"resumed from epoch {ck['epoch'] + 1}, best val {cfg.select} {best:.4f}")
 
     if cfg.init and not resume:
-        from .export import load_checkpoint
-
         init_model, _ = load_checkpoint(cfg.init)
         # the input normalisation may change when fine-tuning; the architecture may not
         if replace(init_model.config, norm=cfg.model.norm) != cfg.model:
