@@ -6,7 +6,8 @@
 
 For each module: a scratch copy of the tree in .mutation/<module>/ (git-ignored),
 a setup.cfg [mutmut] section that mutates only that file, `mutmut run --max-children 1`, and the
-kill rate (killed / (killed + survived); timeouts count as killed, "no tests" as survived)
+kill rate (killed / (killed + survived); timeouts and segfaults count as killed, "no tests"
+as survived)
 printed and written to .mutation/<module>/result.json; the surviving mutants are listed with
 `mutmut show`. The unit tests run as in run_tests.sh (CROPROW_REQUIRE_ROS/VISP set); the catkin
 devel space (messages, cfg, ViSP module) is reached through CROPROW_DEVEL_PYTHON (HOOK below).
@@ -72,17 +73,21 @@ MODULES = {
              ['test/unit/control/test_state_machine.py', 'test/unit/control/test_exit_hold.py',
               'test/unit/control/test_exit_line.py', 'test/unit/control/test_exit_curve.py',
               'test/unit/control/test_exit_rules.py',
+              'test/unit/control/test_exit_past_end.py',
+              'test/unit/control/test_exit_bend_evidence.py',
               'test/unit/control/test_state_machine_inputs.py']),
     'ibvs': ('croprow_ros1/control/ibvs.py',
              ['test/unit/control/test_ibvs.py', 'test/unit/control/test_ibvs_rules.py',
               'test/unit/nodes/test_controller_node.py',
               'test/unit/nodes/test_controller_ibvs_problem.py']),
     'ground': ('croprow_ros1/control/ground.py',
-               ['test/unit/control/test_ground.py', 'test/unit/control/test_exit_line.py',
+               ['test/unit/control/test_ground.py', 'test/unit/control/test_ground_rules.py',
+                'test/unit/control/test_exit_past_end.py', 'test/unit/control/test_exit_line.py',
                 'test/unit/control/test_exit_curve.py', 'test/unit/control/test_exit_rules.py',
                 'test/unit/control/test_headland_turn.py']),
     'headland_turn': ('croprow_ros1/control/headland_turn.py',
                       ['test/unit/control/test_headland_turn.py',
+                       'test/unit/control/test_headland_turn_rules.py',
                        'test/unit/control/test_state_machine_field.py',
                        'test/unit/control/test_state_machine_field_rules.py',
                        'test/unit/nodes/test_row_state_machine_node.py']),
@@ -107,8 +112,11 @@ MODULES = {
                        'test/unit/control/test_exit_curve.py',
                        'test/unit/control/test_exit_rules.py',
                        'test/unit/control/test_state_machine_bend.py',
+                       'test/unit/control/test_exit_past_end.py',
+                       'test/unit/control/test_exit_bend_evidence.py',
                        'test/unit/nodes/test_row_state_machine_node.py']),
     'ros_image': ('croprow_ros1/nodes/ros_image.py', ['test/unit/nodes/test_ros_image.py',
+                                                      'test/unit/nodes/test_ros_image_rules.py',
                                                       'test/unit/nodes/test_compressed_image.py']),
 }
 COPY = ('croprow_ros1', 'test', 'config', 'cfg', 'launch', 'docs', 'models', 'msg', 'rviz',
@@ -191,23 +199,63 @@ def rerun_survivors(name: str, root: Path = ROOT, out: Path = ROOT / '.mutation'
     return _write_result(name, path, tests, work, env)
 
 
+def update_module(name: str, root: Path = ROOT, out: Path = ROOT / '.mutation') -> dict:
+    """Re-measure ``name`` after its source changed, in the scratch copy of its last run:
+    mutmut's own incremental run (a function whose source hash changed has its mutants made
+    and tested again, with mutmut's test map of the last run; the results of unchanged
+    functions stand), then every survivor against the current tests (``rerun_survivors``)."""
+    path, _ = MODULES[name]
+    work = out / name
+    setup = (work / 'setup.cfg').read_text()
+    _copy_tree(root, work)
+    (work / 'setup.cfg').write_text(setup)  # unchanged: a changed setup.cfg resets every result
+    env = _env()
+    with (work / 'mutmut.log').open('a') as f:
+        subprocess.run([sys.executable, '-m', 'mutmut', 'run', '--max-children', '1'], cwd=work,
+                       env=env, stdout=f, stderr=subprocess.STDOUT, check=False)
+    _write_result(name, path, json.loads((work / 'result.json').read_text())['tests'], work, env)
+    return rerun_survivors(name, root, out)
+
+
 def _env() -> dict:
     return dict(os.environ, OMP_NUM_THREADS='1', CROPROW_REQUIRE_ROS='1',
                 CROPROW_REQUIRE_VISP='1', MPLBACKEND='Agg',
                 CROPROW_DEVEL_PYTHON=str(ROOT / '.ws/devel/lib/python3/dist-packages'))
 
 
+#: `mutmut show` of many mutants in one process: a `mutmut show` process per mutant spends
+#: ~2 s on imports on the loaded 2-core machine (7 min for 220 survivors; this: seconds)
+SHOW_ALL = '''import sys
+from mutmut.__main__ import show
+for name in sys.argv[1:]:
+    show.callback(name)
+    print()
+'''
+
+
+def _show(mutants: list[str], work: Path, env: dict) -> str:
+    """The diffs of ``mutants`` (``mutmut show``'s text), one process for all of them; one
+    ``mutmut show`` per mutant when that fails (another mutmut version)."""
+    if not mutants:
+        return ''
+    run = subprocess.run([sys.executable, '-c', SHOW_ALL, *mutants], cwd=work, env=env,
+                         capture_output=True, text=True, check=False)
+    if run.returncode == 0:
+        return run.stdout
+    return '\n'.join(subprocess.run([sys.executable, '-m', 'mutmut', 'show', m], cwd=work,
+                                    env=env, capture_output=True, text=True, check=False).stdout
+                     for m in mutants)
+
+
 def _write_result(name: str, path: str, tests: list, work: Path, env: dict) -> dict:
     counts, survivors = _counts(work, env)
-    killed = counts.get('killed', 0) + counts.get('timeout', 0)
+    # a timeout or a segfault (the mutated code hung or crashed the test process) is detected
+    killed = counts.get('killed', 0) + counts.get('timeout', 0) + counts.get('segfault', 0)
     total = killed + counts.get('survived', 0) + counts.get('no tests', 0)
     result = {'module': name, 'file': path, 'tests': tests, 'counts': counts, 'killed': killed,
               'total': total, 'kill_rate': round(killed / total, 4) if total else None,
               'survivors': survivors}
-    diffs = [subprocess.run([sys.executable, '-m', 'mutmut', 'show', m], cwd=work, env=env,
-                            capture_output=True, text=True, check=False).stdout
-             for m in survivors]
-    (work / 'survivors.diff').write_text('\n'.join(diffs))
+    (work / 'survivors.diff').write_text(_show(survivors, work, env))
     (work / 'result.json').write_text(json.dumps(result, indent=1))
     return result
 
@@ -222,12 +270,17 @@ def main(argv=None) -> int:
     ap.add_argument('--list', action='store_true')
     ap.add_argument('--survivors', action='store_true',
                     help='re-run only the last run\'s survivors (the module unchanged since)')
+    ap.add_argument('--update', action='store_true',
+                    help='after the module\'s source changed: re-test the changed functions in the '
+                         'last run\'s scratch copy (mutmut incremental), then every survivor')
     args = ap.parse_args(argv)
     if args.list:
         print('\n'.join(f'{k}: {v[0]}  ({" ".join(v[1])})' for k, v in MODULES.items()))
         return 0
     for name in args.modules or list(MODULES):
-        if args.survivors:
+        if args.update:
+            r = update_module(name, args.root.resolve(), args.out.resolve())
+        elif args.survivors:
             r = rerun_survivors(name, args.root.resolve(), args.out.resolve())
         else:
             r = run_module(name, args.tests, args.root.resolve(), args.out.resolve())
