@@ -126,8 +126,8 @@ def test_the_pivot_turn_is_pivot_line_pivot_to_the_target_row(step):
     assert last.h0 == pytest.approx(side * math.pi / 2)
     assert last.sweep == pytest.approx(side * math.pi / 2)
     assert abs(wrap(last.heading - math.pi)) < 1e-12   # driven back along the target row
-    assert plan.reason.startswith(f"pivot turn {'left' if step > 0 else 'right'} by "
-                                  f"{abs(step)} row{'s' if abs(step) > 1 else ''}")
+    assert plan.reason == (f"pivot turn {'left' if step > 0 else 'right'} by {abs(step)} "
+                           f"row{'s' if abs(step) > 1 else ''}, turn point {x1:+.2f} m")
 
 
 def test_the_line_holds_offsets_in_a_rotated_row_frame():
@@ -283,6 +283,8 @@ def test_the_line_law_steers_by_the_documented_formula():
     tr = TurnTracker(_plan_of([seg]), p)
     cmd = tr.command(1.0, 1.0, math.pi / 2)
     assert cmd.v == pytest.approx(0.3) and cmd.omega == pytest.approx(0.0, abs=1e-12)
+    tr.command(1.0, 2.3, math.pi / 2)                 # 1.8 m along its 2 m: not yet done
+    assert tr.index == 0
     for dx, dh in ((0.05, 0.0), (-0.1, 0.2), (0.02, -0.3)):
         e = -dx                                        # + x is right of travel
         cmd = tr.command(1.0 + dx, 1.2, math.pi / 2 + dh)
