@@ -75,6 +75,7 @@ MODULES = {
               'test/unit/control/test_exit_rules.py',
               'test/unit/control/test_exit_past_end.py',
               'test/unit/control/test_exit_bend_evidence.py',
+              'test/unit/control/test_exit_direction_rules.py',
               'test/unit/control/test_state_machine_inputs.py']),
     'ibvs': ('croprow_ros1/control/ibvs.py',
              ['test/unit/control/test_ibvs.py', 'test/unit/control/test_ibvs_rules.py',
