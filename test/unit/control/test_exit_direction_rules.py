@@ -46,7 +46,7 @@ def test_degenerate_and_non_finite_segments_are_skipped_wherever_they_are():
     point = ((0.9, 0.3), (0.9, 0.3))                   # no direction
     nan = ((math.nan, 0.0), (1.0, 0.0))
     for bad in (point, nan):
-        mixed = good[:1] + [bad] + good[1:]
+        mixed = [*good[:1], bad, *good[1:]]
         assert direction_curvature(mixed, line) == pytest.approx(want, rel=1e-9)
 
 
