@@ -95,6 +95,7 @@ MODULES = {
     'tracking': ('croprow_ros1/perception/tracking.py',
                  ['test/unit/perception/test_tracking.py',
                   'test/unit/perception/test_tracking_rules.py',
+                  'test/unit/perception/test_tracking_established.py',
                   'test/unit/nodes/test_row_detector_node.py']),
     # test_curved.py is left out: its rendered fields take ~1 min per run (minutes per mutant);
     # test_curved_rules.py holds the module's rules on drawn masks
