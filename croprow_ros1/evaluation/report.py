@@ -61,7 +61,6 @@ from .metric import P_MAX_FIXED, THETA_MAX_FIXED, eps, row_errors, summarize
 __all__ = ["DatasetError", "evaluate_dataset", "heatmap_cells", "list_pairs"]
 
 
-
 class DatasetError(ValueError):
     """The dataset folder is unusable (missing folders, missing or unreadable labels)."""
 

@@ -11,16 +11,12 @@ from pathlib import Path
 
 import numpy as np
 
-from croprow_ros1.paths import INT8_ONNX  # re-exported: the int8 file name of a model folder
-from croprow_ros1.paths import default_model as _shipped_model
+from croprow_ros1.paths import (
+    INT8_ONNX,  # re-exported: the int8 file name of a model folder
+    default_model,  # re-exported: the model the project ships
+)
 
 from .preprocess import postprocess, preprocess
-
-
-def default_model() -> Path:
-    """The model the project ships (trained by `croprow train`, see models/unet16/MODEL_CARD.md),
-    from the package's share directory (installed) or the checkout (``croprow_ros1.paths``)."""
-    return _shipped_model()
 
 
 def __getattr__(name: str):

@@ -30,7 +30,7 @@ from ..control.headland_turn import body_corners, wheel_corners
 from ..control.params import RobotLimits, StateMachineParams, TurnParams
 from ..control.state_machine import RowState, RowStateMachine
 from .field import Field
-from .loop import SIM_EXIT, make_controller, make_perception
+from .loop import make_controller, make_perception
 from .render import Camera, Renderer
 from .robot import Robot
 from .scenario import Scenario
@@ -148,7 +148,7 @@ def run_field_trial(scenario: Scenario, seed: int, perception, kind: str = "unet
     ctrl = make_controller(law, rc.v, cam, limits)
     tp = turn_params_for(sc, rows, row_step, alternate)
     smp = sm_params or StateMachineParams(rate_hz=max(10.0, sc.camera.rate_hz), limits=limits,
-                                          turn=tp, exit=SIM_EXIT)
+                                          turn=tp)
     if smp.turn.rows != rows:
         smp = replace(smp, turn=tp)
     sm = RowStateMachine(smp, controller=ctrl, mounting=cam.mounting, camera=cam.scan_intrinsics)

@@ -18,7 +18,6 @@ from ..control import LAWS
 from ..control.geometry import ground_distance_of_row
 from ..control.params import (
     CameraIntrinsics,
-    ExitParams,
     IbvsParams,
     PLawParams,
     RobotLimits,
@@ -35,11 +34,6 @@ from .robot import Robot
 from .scenario import Scenario
 
 PERCEPTIONS = ("unet", "oracle")
-#: the simulator's exit: the library's and the nodes' (``ExitParams.past_end`` 1.0: base_link 1 m
-#: beyond the end of row read on the ground at the exit's start; the default camera drives about
-#: the 3 m of ``distance``, a camera that sees farther as far past the end, where ``distance``
-#: alone had halted the high camera's robot at the row's end)
-SIM_EXIT = ExitParams()
 #: a trial whose robot never left WAITING (no row acquired) for this long is over [s]
 ACQUIRE_TIMEOUT = 10.0
 
@@ -137,7 +131,7 @@ def run_trial(scenario: Scenario, seed: int, perception, kind: str = "unet", law
     limits = RobotLimits(max_v=rc.max_v, max_omega=rc.max_omega)
     ctrl = make_controller(law, rc.v, cam, limits)
     rate = scenario.camera.rate_hz
-    smp = sm_params or StateMachineParams(rate_hz=max(10.0, rate), limits=limits, exit=SIM_EXIT)
+    smp = sm_params or StateMachineParams(rate_hz=max(10.0, rate), limits=limits)
     sm = RowStateMachine(smp, controller=ctrl, mounting=cam.mounting, camera=cam.scan_intrinsics)
     perception.reset()
     dt = 1.0 / rate
