@@ -336,7 +336,7 @@ def _augment_params(a):
         over["max_roll_deg"] = a.aug_max_roll
     # probabilities: (option, AugmentParams field)
     for flag, key in (("aug_row_end", "row_end"), ("aug_jpeg", "jpeg"),
-                      ("aug_resolution", "resolution")):
+                      ("aug_resolution", "resolution"), ("aug_sensor", "sensor")):
         value = getattr(a, flag)
         if value is not None:
             if not 0 <= value <= 1:
@@ -609,6 +609,11 @@ def build_parser() -> argparse.ArgumentParser:
                         "camera's JPEG at its own resolution (default 1: at the training size)")
     t.add_argument("--aug-resolution", type=float,
                    help="probability of a lower sensor resolution, 30-90 %% of the side (default 0.25)")
+    t.add_argument("--aug-sensor", type=float,
+                   help="probability of another camera's transport chain: the frame delivered at "
+                        "0.45-2 x the training size, aspect 0.5-1.3, JPEG-compressed at that size "
+                        "(quality 10-90, probability 0.8) and resized back; replaces --aug-resolution "
+                        "and --aug-jpeg for that sample (default 0)")
     t.add_argument("--resume", action="store_true", help="continue from OUT/checkpoint.pt")
     t.add_argument("--no-export", action="store_true",
                    help="skip the ONNX export and its int8 version at the end")

@@ -92,6 +92,17 @@ class AugmentParams:
     jpeg_scale_max: float = 1.0    # > 1: compress at a random 1-x times the training size and scale
                                    # back (a camera's JPEG at its own resolution: smaller blocks)
     noise: float = 0.2             # extra Gaussian noise sigma 2-12
+    sensor: float = 0.0            # another camera's transport chain (replaces resolution and jpeg
+                                   # for the sample): the frame delivered at W x H, W = s x
+                                   # log-U(sensor_side), H = W x log-U(sensor_aspect) (4:3, 16:9,
+                                   # portrait ...), JPEG-compressed at that size with probability
+                                   # sensor_jpeg (quality U(sensor_jpeg_quality); its 8x8 blocks and
+                                   # 4:2:0 chroma at the sensor's pixels, which can be coarser than
+                                   # the network's), then resized back as inference resizes
+    sensor_side: tuple[float, float] = (0.45, 2.0)
+    sensor_aspect: tuple[float, float] = (0.5, 1.3)
+    sensor_jpeg: float = 0.8
+    sensor_jpeg_quality: tuple[int, int] = (10, 90)
 
 
 def _shadow(img: np.ndarray, rng: np.random.Generator) -> np.ndarray:
@@ -223,6 +234,23 @@ def _photometry(img: np.ndarray, rng: np.random.Generator, p: AugmentParams) -> 
     return np.clip(out, 0, 255).astype(np.float32)
 
 
+def _sensor(img: np.ndarray, rng: np.random.Generator, p: AugmentParams) -> np.ndarray:
+    """Another camera's transport: the S x S float RGB frame delivered at W x H (area resize down,
+    linear up), JPEG-compressed there with probability ``sensor_jpeg``, and resized back to S x S
+    as the preprocessing resizes any camera's frame. Returns a new float32 array."""
+    s = img.shape[0]
+    w = max(16, round(s * float(np.exp(rng.uniform(*np.log(p.sensor_side))))))
+    h = max(16, round(w * float(np.exp(rng.uniform(*np.log(p.sensor_aspect))))))
+    out = cv2.resize(img, (w, h), interpolation=cv2.INTER_AREA if w * h < s * s else cv2.INTER_LINEAR)
+    if rng.random() < p.sensor_jpeg:
+        q = int(rng.integers(p.sensor_jpeg_quality[0], p.sensor_jpeg_quality[1] + 1))
+        ok, buf = cv2.imencode(".jpg", np.clip(out, 0, 255).astype(np.uint8), [cv2.IMWRITE_JPEG_QUALITY, q])
+        if ok:
+            out = cv2.imdecode(buf, cv2.IMREAD_UNCHANGED)
+    back = cv2.INTER_AREA if w * h > s * s else cv2.INTER_LINEAR
+    return cv2.resize(out.astype(np.float32), (s, s), interpolation=back)
+
+
 def _optics(img: np.ndarray, rng: np.random.Generator, p: AugmentParams) -> np.ndarray:
     s = img.shape[0]
     if rng.random() < p.blur:
@@ -230,6 +258,10 @@ def _optics(img: np.ndarray, rng: np.random.Generator, p: AugmentParams) -> np.n
             img = cv2.GaussianBlur(img, (0, 0), rng.uniform(0.5, 3.0))
         else:
             img = cv2.filter2D(img, -1, _motion_kernel(int(rng.integers(3, 14)), rng.uniform(0, 180)))
+    if p.sensor > 0 and rng.random() < p.sensor:  # (no draw when off: the default's draws are unchanged)
+        if rng.random() < p.noise:
+            img = img + rng.normal(0, rng.uniform(2, 12), img.shape).astype(np.float32)
+        return _sensor(img, rng, p)
     if rng.random() < p.resolution:
         small = max(16, round(s * rng.uniform(0.3, 0.9)))
         img = cv2.resize(cv2.resize(img, (small, small), interpolation=cv2.INTER_AREA), (s, s),

@@ -135,3 +135,51 @@ def test_jpeg_at_camera_resolution_is_milder_per_pixel_and_the_default_is_unchan
         err_scaled, err_at_size = (float(np.abs(a - ref).mean()) for a in (scaled, at_size))
         assert 0.0 < err_scaled < err_at_size
         np.testing.assert_allclose(lab, data.labels[i] / 255, atol=1e-6)  # the label is untouched
+
+
+def test_sensor_chain_is_another_cameras_transport_and_off_by_default(crdld_dir):
+    """--aug-sensor: the frame delivered at another size and aspect and JPEG-compressed there, then
+    resized back. A small, strongly compressed sensor departs from the clean frame more than a
+    large, mildly compressed one (the same quality at more pixels per plant); the label is untouched;
+    sensor 0 (the default) draws nothing extra: the default's augmentation is unchanged."""
+    import cv2
+
+    from croprow_ros1.segmentation.dataset import _sensor
+
+    data = load_crdld([crdld_dir], 256)
+    only = dict(hflip=0.0, camera=0.0, affine=0.0, line_width=0.0, clean=1.0, blur=0.0, noise=0.0,
+                resolution=0.0, jpeg=0.0)
+    for i in range(len(data.images)):
+        src = data.images[i]
+        ref = src.astype(np.float32)
+        # off: exactly the clean frame, and the draws of the rest of the pipeline are the same
+        off, _ = augment(src, data.labels[i], np.random.default_rng(i), AugmentParams(**only))
+        np.testing.assert_array_equal(off, ref)
+        # ... with every step off, the draws are the 9 decisions (mirror, camera, affine, line
+        # width, clean, blur, resolution, noise, jpeg): none for the sensor chain
+        r_aug, r_ref = np.random.default_rng(i), np.random.default_rng(i)
+        augment(src, data.labels[i], r_aug, AugmentParams(**only))
+        r_ref.random(9)
+        assert r_aug.random() == r_ref.random()
+        errs = []
+        for side, q in (((0.5, 0.5), (10, 10)), ((2.0, 2.0), (90, 90))):
+            p = AugmentParams(**only, sensor=1.0, sensor_side=side, sensor_aspect=(0.75, 0.75),
+                              sensor_jpeg=1.0, sensor_jpeg_quality=q)
+            out, lab = augment(src, data.labels[i], np.random.default_rng(i), p)
+            assert out.shape == src.shape and np.isfinite(out).all()
+            assert 0 <= out.min() and out.max() <= 255
+            np.testing.assert_allclose(lab, data.labels[i] / 255, atol=1e-6)
+            errs.append(float(np.abs(out - ref).mean()))
+        assert errs[1] < errs[0]
+        assert errs[1] > 0.0
+        # the small sensor is exactly: area-resize to 128 x 96, JPEG 10 there, linear back
+        small = cv2.resize(ref, (128, 96), interpolation=cv2.INTER_AREA)
+        ok, buf = cv2.imencode(".jpg", np.clip(small, 0, 255).astype(np.uint8),
+                               [cv2.IMWRITE_JPEG_QUALITY, 10])
+        assert ok
+        want = cv2.resize(cv2.imdecode(buf, cv2.IMREAD_UNCHANGED).astype(np.float32), (256, 256),
+                          interpolation=cv2.INTER_LINEAR)
+        got = _sensor(ref, np.random.default_rng(0), AugmentParams(
+            sensor_side=(0.5, 0.5), sensor_aspect=(0.75, 0.75), sensor_jpeg=1.0,
+            sensor_jpeg_quality=(10, 10)))
+        np.testing.assert_allclose(got, want, atol=1e-3)

@@ -91,8 +91,11 @@ def test_train_cli_camera_augmentation_options():
     p = _augment_params(build_parser().parse_args([*base, "--aug-jpeg", "0.5", "--aug-jpeg-quality", "4",
                                                    "60", "--aug-jpeg-scale", "3", "--aug-resolution", "0.4"]))
     assert (p.jpeg, p.jpeg_quality, p.jpeg_scale_max, p.resolution) == (0.5, (4, 60), 3.0, 0.4)
-    for bad in (["--aug-jpeg", "1.2"], ["--aug-jpeg-quality", "50", "20"], ["--aug-jpeg-quality", "0", "20"],
-                ["--aug-jpeg-scale", "0.5"], ["--aug-resolution", "-0.1"]):
+    assert AugmentParams().sensor == 0.0
+    assert _augment_params(build_parser().parse_args([*base, "--aug-sensor", "0.3"])).sensor == 0.3
+    for bad in (["--aug-sensor", "1.1"], ["--aug-jpeg", "1.2"],
+                ["--aug-jpeg-quality", "50", "20"], ["--aug-jpeg-quality", "0", "20"],
+                ["--aug-jpeg-scale", "0.5"], ["--aug-resolution", "-0.1"], ["--aug-sensor", "-0.2"]):
         with pytest.raises(SystemExit):
             _augment_params(build_parser().parse_args([*base, *bad]))
 
