@@ -15,6 +15,7 @@ import threading
 from dataclasses import dataclass
 
 import rospy
+from dynamic_reconfigure.msg import Config as ReconfigureConfig
 from geometry_msgs.msg import Twist
 from sensor_msgs.msg import CameraInfo
 from visualization_msgs.msg import MarkerArray
@@ -205,14 +206,31 @@ class ControllerNode:
         self.pose = CameraPose(self.params, self.core.set_mounting)
         self.markers = None
         if self.params.publish_markers:
+            # The exit band is row_detector's: its parameters at start, then each live change
+            # (dynamic_reconfigure's latched parameter_updates; remap it with the detector).
             band = (rospy.get_param('row_detector/eor_band_start', EorParams().band_start),
                     rospy.get_param('row_detector/eor_band_end', EorParams().band_end))
             self.markers = RowMarkers(self.params.base_frame, band)
             self.marker_pub = rospy.Publisher('row_markers', MarkerArray, queue_size=2)
+            self.band_sub = rospy.Subscriber('row_detector/parameter_updates', ReconfigureConfig,
+                                             self.on_detector_config, queue_size=1)
         rospy.loginfo('controller: law=%s v=%.2f m/s, %s%s -> %s', self.params.law, self.params.v,
                       rospy.resolve_name('crop_row'),
                       f' + {info}' if self.core.needs_camera_info else '',
                       rospy.resolve_name('cmd_vel_follow'))
+
+    def on_detector_config(self, msg):
+        """row_detector's live exit band -> the band marker (both values or none)."""
+        values = {p.name: p.value for p in msg.doubles}
+        try:
+            band = (float(values['eor_band_start']), float(values['eor_band_end']))
+        except KeyError:
+            return
+        if all(map(math.isfinite, band)) and 0.0 <= band[0] < band[1] <= 1.0:
+            self.markers.band = band
+        else:
+            rospy.logwarn_throttle(self.params.warn_period,
+                                   'controller: row_detector exit band %s ignored', band)
 
     def on_camera_info(self, msg):
         if self.info_watchdog is not None:

@@ -22,6 +22,7 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from dynamic_reconfigure.client import Client
 from geometry_msgs.msg import Twist
 from sensor_msgs.msg import Image
+from visualization_msgs.msg import MarkerArray
 
 from croprow_ros1.nodes.ros_image import detection_to_msg, numpy_to_image
 from croprow_ros1.perception.detection import RowDetection
@@ -37,8 +38,9 @@ class LiveTuningTest(unittest.TestCase):
     def setUpClass(cls):
         rospy.init_node('check_live')
         cls.lock = threading.Lock()
-        cls.follow, cls.status = [], {}
+        cls.follow, cls.status, cls.markers = [], {}, []
         rospy.Subscriber('/cmd_vel_follow', Twist, cls._on_follow, queue_size=100)
+        rospy.Subscriber('/row_markers', MarkerArray, cls._on_markers, queue_size=100)
         rospy.Subscriber('/diagnostics', DiagnosticArray, cls._on_diag, queue_size=100)
         cls.rows = rospy.Publisher('/crop_row', CropRow, queue_size=10)
         cls.images = rospy.Publisher('/image', Image, queue_size=2)
@@ -50,6 +52,11 @@ class LiveTuningTest(unittest.TestCase):
     def _on_follow(cls, msg):
         with cls.lock:
             cls.follow.append(msg)
+
+    @classmethod
+    def _on_markers(cls, msg):
+        with cls.lock:
+            cls.markers.append(msg)
 
     @classmethod
     def _on_diag(cls, msg):
@@ -115,6 +122,30 @@ class LiveTuningTest(unittest.TestCase):
         cfg = sm.update_configuration({'min_confidence': 0.5, 'exit_duration': 15.0})
         self.assertEqual((cfg['min_confidence'], cfg['exit_duration']), (0.5, 15.0))
         sm.update_configuration({'min_confidence': 0.0})
+
+    def band_on_ground(self):
+        """x (forward, m) of the exit band marker's far and near edges, from the latest markers."""
+        with self.lock:
+            self.markers.clear()
+        self.publish(1.0, images=False)
+        with self.lock:
+            self.assertTrue(self.markers, 'no row_markers')
+            band = [m for m in self.markers[-1].markers if m.id == 1]
+        self.assertEqual(len(band), 1, 'no exit band marker')
+        xs = [p.x for p in band[0].points]
+        return max(xs), min(xs)
+
+    def test_2b_markers_follow_the_detectors_live_exit_band(self):
+        far, near = self.band_on_ground()
+        d = self.clients['row_detector']
+        try:
+            d.update_configuration({'eor_band_start': 0.3})   # higher in the image: farther
+            time.sleep(0.5)
+            far2, near2 = self.band_on_ground()
+        finally:
+            d.update_configuration({'eor_band_start': 0.4})
+        self.assertGreater(far2, far + 0.05)
+        self.assertAlmostEqual(near2, near, places=3)   # eor_band_end unchanged
 
     def test_3_diagnostics_of_every_node(self):
         start = time.monotonic()
