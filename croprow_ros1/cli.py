@@ -421,7 +421,7 @@ def _cmd_replay(a) -> int:
 
 
 def _cmd_simulate(a) -> int:
-    from .control import sim
+    from .sim import geometric_loop as sim
 
     return sim.main(a.sim_args)
 
@@ -625,7 +625,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     s = sub.add_parser("simulate", help="closed-loop row following and exit trials (unicycle + camera model)",
                        add_help=False)
-    s.add_argument("sim_args", nargs=argparse.REMAINDER, help="options of croprow_ros1.control.sim")
+    s.add_argument("sim_args", nargs=argparse.REMAINDER, help="options of croprow_ros1.sim.geometric_loop")
     s.set_defaults(func=_cmd_simulate)
 
     se = sub.add_parser("sim-eval", help="closed-loop experiments in the rendered field simulator")

@@ -1,6 +1,6 @@
 """Unicycle kinematics of the skid-steer Husky: one step of a constant twist, integrated exactly.
 
-Used by both simulators (``control.sim``, the ideal-detection loop, and ``sim.robot``, the
+Used by both simulators (``sim.geometric_loop``, the ideal-detection loop, and ``sim.robot``, the
 rendered field's robot) so that they move the robot the same way.
 """
 

@@ -1,6 +1,6 @@
 """Closed-loop convergence of both laws and the row's end, in the unicycle + camera simulator.
 
-Claims (also printed by ``python -m croprow_ros1.control.sim``): from 25 starts over lateral
+Claims (also printed by ``croprow simulate``): from 25 starts over lateral
 +-0.2 m x heading +-20 deg, at 0.5 m/s, 15 Hz with one frame of latency, both laws settle to
 |heading| < 1 deg and |lateral| < 2 cm within 8 s and stay there, with a lateral overshoot below
 1 cm and at most one zero crossing of the lateral offset and of the heading (no oscillation).
@@ -11,7 +11,8 @@ import math
 import numpy as np
 import pytest
 
-from croprow_ros1.control import RowState, RowStateMachine, StateMachineParams, sim
+from croprow_ros1.control import RowState, RowStateMachine, StateMachineParams
+from croprow_ros1.sim import geometric_loop as sim
 
 SETTLE_BOUND_S = 8.0
 OVERSHOOT_BOUND_M = 0.01

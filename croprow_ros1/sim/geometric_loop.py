@@ -1,4 +1,4 @@
-"""Closed-loop simulator: a unicycle following a straight ground row seen through the camera model.
+"""Ideal-detection closed loop (no images): a unicycle following a straight row through the camera model.
 
 The row is the ground line y = 0 from x = 0 to ``row_length`` (world frame, metres); the robot
 starts at (0, d0) with heading psi0. Every frame the row is projected through the pinhole camera
@@ -8,7 +8,7 @@ the anchor ROI shifts (n = 1, 2) and the end's image row is reported as ``eor_ra
 by ``croprow_ros1.perception.eor.EndOfRowFilter``. Commands are applied with a delay of ``delay_frames``
 frames and integrated exactly (constant-twist arcs).
 
-``python -m croprow_ros1.control.sim`` prints the benchmark table of docs/control.md.
+``croprow simulate`` (``python -m croprow_ros1.sim.geometric_loop``) prints docs/control.md's table.
 """
 
 from __future__ import annotations
@@ -22,15 +22,15 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .. import SCAN_SIZE
+from ..control import law_name
+from ..control.geometry import camera_points, project, row_line_pixels
+from ..control.kinematics import arc_step
+from ..control.params import CameraIntrinsics, CameraMounting, IbvsParams, PLawParams, StateMachineParams
+from ..control.plaw import PaperPController
+from ..control.state_machine import RowState, RowStateMachine
+from ..control.twist import Twist
 from ..perception.detection import RowDetection
 from ..perception.eor import EndOfRowFilter
-from . import law_name
-from .geometry import camera_points, project, row_line_pixels
-from .kinematics import arc_step
-from .params import CameraIntrinsics, CameraMounting, IbvsParams, PLawParams, StateMachineParams
-from .plaw import PaperPController
-from .state_machine import RowState, RowStateMachine
-from .twist import Twist
 
 ANCHOR_BAND = 0.2 * SCAN_SIZE  # h [px]
 
@@ -154,7 +154,7 @@ def make_controller(law: str, v: float = 0.5, camera: CameraIntrinsics | None = 
     if law == "p":
         return PaperPController(PLawParams(v=v))
     if law == "ibvs":
-        from .ibvs import IbvsController  # lazy: the ViSP extension is needed only for this law
+        from ..control.ibvs import IbvsController  # lazy: the ViSP extension is needed only for this law
 
         return IbvsController(IbvsParams(v=v, camera=camera or CameraIntrinsics.d435i_640x480(),
                                          mounting=mounting or CameraMounting()))
