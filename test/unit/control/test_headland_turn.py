@@ -6,6 +6,7 @@ import math
 import numpy as np
 import pytest
 
+from croprow_ros1.control.geometry import c_R_e
 from croprow_ros1.control.headland_turn import (
     Arc,
     LineHold,
@@ -18,6 +19,7 @@ from croprow_ros1.control.headland_turn import (
 )
 from croprow_ros1.control.params import TurnParams
 from croprow_ros1.params import ParamError
+from croprow_ros1.perception.detection import RowDetection
 
 
 def _drive(plan, p, pose, odom_scale=0.0, steps=4000, dt=0.02, push=None):
@@ -217,12 +219,10 @@ def test_footprint_shapes():
     assert np.allclose(sorted(np.round(centres[:, 0], 4)), [-0.2775, -0.2775, 0.2775, 0.2775])
 
 
-def _image_row(lateral, heading, mount, cam):
+def image_row(lateral, heading, mount, cam, v_top=0.0, v_bottom=511.0):
     """The scan-space detection of the ground line through (0, lateral) at ``heading`` to the
-    robot's x axis (base_link), projected by the pinhole model."""
-    from croprow_ros1.control.geometry import c_R_e
-    from croprow_ros1.perception.detection import RowDetection
-
+    robot's x axis (base_link), projected by the pinhole model, from image row v_top to
+    v_bottom (also test_headland_turn_rules.py's)."""
     R = c_R_e(mount.tilt)
     uv = []
     for s in (1.5, 3.0):
@@ -230,8 +230,11 @@ def _image_row(lateral, heading, mount, cam):
         c = R @ (p - np.array([mount.forward, 0.0, mount.height]))
         uv.append((cam.fx * c[0] / c[2] + cam.cx, cam.fy * c[1] / c[2] + cam.cy))
     (u0, v0), (u1, v1) = uv
-    at = lambda v: u0 + (u1 - u0) * (v - v0) / (v1 - v0)  # noqa: E731
-    return RowDetection.from_points(at(0.0), 0.0, at(511.0), 511.0, confidence=0.9)
+
+    def at(v):
+        return u0 + (u1 - u0) * (v - v0) / (v1 - v0)
+
+    return RowDetection.from_points(at(v_top), v_top, at(v_bottom), v_bottom, confidence=0.9)
 
 
 @pytest.mark.parametrize("lateral, heading_deg", [(0.0, 0.0), (0.04, 0.0), (-0.03, 2.5),
@@ -242,7 +245,7 @@ def test_row_in_base_link_inverts_the_camera_projection(lateral, heading_deg):
 
     for mount in (CameraMounting(), CameraMounting(height=0.7, tilt=math.radians(25), forward=0.2)):
         cam = CameraIntrinsics()
-        det = _image_row(lateral, math.radians(heading_deg), mount, cam)
+        det = image_row(lateral, math.radians(heading_deg), mount, cam)
         lat, head = row_in_base_link(det, cam, mount)
         assert lat == pytest.approx(lateral, abs=1e-3)
         assert math.degrees(head) == pytest.approx(heading_deg, abs=0.02)

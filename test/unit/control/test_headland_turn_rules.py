@@ -10,8 +10,8 @@ import math
 
 import numpy as np
 import pytest
+from test_headland_turn import image_row
 
-from croprow_ros1.control.geometry import c_R_e
 from croprow_ros1.control.headland_turn import (
     Arc,
     Line,
@@ -143,26 +143,9 @@ def test_the_line_holds_offsets_in_a_rotated_row_frame():
     assert (along, e, herr) == pytest.approx((1.5, 0.3, 0.05))
 
 
-def _det(mount, cam, lateral, heading, v_top, v_bottom):
-    """The image line of the ground line through (0, lateral) at ``heading``, from row v_top
-    to v_bottom."""
-    R = c_R_e(mount.tilt)
-    uv = []
-    for s in (1.5, 3.0):
-        pt = np.array([s * math.cos(heading), lateral + s * math.sin(heading), 0.0])
-        c = R @ (pt - np.array([mount.forward, 0.0, mount.height]))
-        uv.append((cam.fx * c[0] / c[2] + cam.cx, cam.fy * c[1] / c[2] + cam.cy))
-    (u0, v0), (u1, v1) = uv
-
-    def at(v):
-        return u0 + (u1 - u0) * (v - v0) / (v1 - v0)
-
-    return RowDetection.from_points(at(v_top), v_top, at(v_bottom), v_bottom, confidence=0.9)
-
-
 def test_a_short_image_line_still_gives_the_row():
     cam, mount = CameraIntrinsics(), CameraMounting()
-    det = _det(mount, cam, 0.05, math.radians(4.0), 470.0, 511.0)   # < 1 m of ground
+    det = image_row(0.05, math.radians(4.0), mount, cam, 470.0, 511.0)   # < 1 m of ground
     lat, head = row_in_base_link(det, cam, mount)
     assert lat == pytest.approx(0.05, abs=1e-6) and head == pytest.approx(math.radians(4.0))
 
@@ -171,7 +154,7 @@ def test_two_ground_points_within_range_make_a_row_one_does_not():
     from croprow_ros1.control.ground import pixel_to_ground
 
     cam, mount = CameraIntrinsics(), CameraMounting(tilt=math.radians(8.0))
-    line = _det(mount, cam, 0.1, 0.0, 0.0, 511.0)
+    line = image_row(0.1, 0.0, mount, cam)
 
     def u_at(v):
         return line.anchor_x + (line.bottom_x - line.anchor_x) * v / 511.0
