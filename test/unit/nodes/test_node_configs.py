@@ -1,4 +1,4 @@
-"""config/*.yaml comments, the rostest overlay and the launch files (the yaml values: test_paramdoc)."""
+"""config/*.yaml comments, the rostest overlays and the launch files (the yaml values: test_paramdoc)."""
 
 import os
 import xml.etree.ElementTree as ET
@@ -31,10 +31,19 @@ def test_every_config_key_is_commented_with_a_unit(name):
             assert any('[' in b and ']' in b for b in block), f'{name}: no unit for {line!r}'
 
 
-def test_rostest_overlay_holds_only_changed_keys():
-    """The pipeline rostest loads config/row_state_machine.yaml, then this overlay: it may hold
-    only known keys, each with a value that differs from the config's."""
-    overlay = yaml.safe_load((ROOT / 'test/rostest/pipeline_state_machine.yaml').read_text())
+#: the rostests' overlays on config/row_state_machine.yaml (loaded after it)
+OVERLAYS = ('pipeline_state_machine.yaml', 'sim_state_machine.yaml', 'sim_field_state_machine.yaml')
+
+
+def test_every_state_machine_overlay_is_listed():
+    assert set(OVERLAYS) == {p.name for p in (ROOT / 'test/rostest').glob('*_state_machine.yaml')}
+
+
+@pytest.mark.parametrize('name', OVERLAYS)
+def test_rostest_overlay_holds_only_changed_keys(name):
+    """A rostest loads config/row_state_machine.yaml, then its overlay: it may hold only known
+    keys, each with a value that differs from the config's."""
+    overlay = yaml.safe_load((ROOT / 'test/rostest' / name).read_text())
     base = yaml.safe_load((ROOT / 'config/row_state_machine.yaml').read_text())
     assert overlay and set(overlay) <= set(base)
     assert all(overlay[k] != base[k] for k in overlay), 'an overlay key repeats the config'
