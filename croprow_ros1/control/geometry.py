@@ -198,11 +198,6 @@ def row_line_pixels(pose: tuple[float, float, float], row_y: float, mount: Camer
     return u1 + k * (y_top - v1), y_top, u1 + k * (y_bottom - v1), y_bottom
 
 
-def horizon_row(mount: CameraMounting, cam: CameraIntrinsics) -> float:
-    """Image row [px] of the horizon (the rows' vanishing point)."""
-    return cam.cy - cam.fy * math.tan(mount.tilt)
-
-
 def ground_distance_of_row(v_px: float, mount: CameraMounting, cam: CameraIntrinsics) -> float:
     """Distance [m] ahead of base_link of the ground seen at image row ``v_px`` (image centre
     column); inf at or above the horizon."""

@@ -4,6 +4,7 @@ import math
 
 import numpy as np
 import pytest
+from test_ground_rules import horizon_row
 
 from croprow_ros1.control import CameraIntrinsics, CameraMounting
 from croprow_ros1.control import ground as G
@@ -21,8 +22,6 @@ def test_pixel_to_ground_inverts_the_camera_model(xy):
 
 
 def test_above_the_horizon_is_not_ground():
-    from croprow_ros1.control.geometry import horizon_row
-
     assert G.pixel_to_ground(256.0, horizon_row(MOUNT, CAM) - 5.0, MOUNT, CAM) is None
 
 

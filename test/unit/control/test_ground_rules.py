@@ -12,12 +12,18 @@ import pytest
 
 from croprow_ros1.control import CameraIntrinsics, CameraMounting
 from croprow_ros1.control import ground as G
-from croprow_ros1.control.geometry import c_R_e, horizon_row
+from croprow_ros1.control.geometry import c_R_e
 
 CAM = CameraIntrinsics(fx=470.0, fy=430.0, cx=250.0, cy=262.0, width=512, height=512)
 MOUNTS = [CameraMounting(height=1.0, tilt=math.radians(35.0), forward=0.4),
           CameraMounting(height=0.6, tilt=math.radians(12.0), forward=-0.3),
           CameraMounting(height=2.5, tilt=math.radians(70.0), forward=1.2)]
+
+
+def horizon_row(mount, cam):
+    """Image row [px] of the horizon (the rows' vanishing point): the ray tilt above the
+    optical axis (also test_ground.py's)."""
+    return cam.cy - cam.fy * math.tan(mount.tilt)
 
 
 def ground_by_hand(u, v, mount, cam):
