@@ -116,6 +116,7 @@ MODULES = {
                        'test/unit/control/test_state_machine_bend.py',
                        'test/unit/control/test_exit_past_end.py',
                        'test/unit/control/test_exit_bend_evidence.py',
+                       'test/unit/control/test_state_machine_contract.py',
                        'test/unit/nodes/test_row_state_machine_node.py']),
     'ros_image': ('croprow_ros1/nodes/ros_image.py', ['test/unit/nodes/test_ros_image.py',
                                                       'test/unit/nodes/test_ros_image_rules.py',

@@ -27,11 +27,12 @@ def to_odom(pose):
     return ox + c * x - s * y, oy + s * x + c * y, yaw + oyaw
 
 
-def drive_bend(R, row_end=7.0, rows=2, until=RowState.TURNING, line_distance=5.0):
+def drive_bend(R, row_end=7.0, rows=2, until=RowState.TURNING, line_distance=5.0,
+               eor_omega_window=1.0):
     """Follow the row on the circle of radius R through the origin (an ideal controller on the
     true pose), the end of row confirmed 1.5 m before ``row_end``, the odometry in the rotated
     frame ODOM. Returns (machine, [true poses])."""
-    p = StateMachineParams(rate_hz=20.0, exit_confirm_frames=1,
+    p = StateMachineParams(rate_hz=20.0, exit_confirm_frames=1, eor_omega_window=eor_omega_window,
                            exit=ExitParams(past_end=0.0, distance=2.0, line_distance=line_distance),
                            turn=TurnParams(rows=rows, headland_depth=4.0))
     state = {}
