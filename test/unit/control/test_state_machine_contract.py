@@ -458,6 +458,37 @@ def test_the_approach_steers_by_vision_only_after_acquire_frames_consistent_rows
     assert sm.command(w.t) == pytest.approx(Twist(speed, 0.3 * speed / 0.5))  # follow, slower
 
 
+class ExternalFollow(World):
+    """test_state_machine_field's world with the node's wiring: no controller, the follow
+    twist arrives on its own (cmd_vel_follow), each tick before the row."""
+
+    follow = Twist(0.5, 0.0)
+
+    def tick(self, det, odom=True, row=True):
+        self.sm.on_follow(*self.follow, self.t)
+        return super().tick(det, odom, row)
+
+
+def test_the_approach_steers_by_a_follow_twist_no_older_than_the_newest_good_row():
+    w = ExternalFollow(rows=2)
+    w.sm = RowStateMachine(StateMachineParams(
+        exit=ExitParams(distance=2.0),
+        turn=TurnParams(rows=2, headland_depth=4.0, entry_max_lateral=0.001)))
+    w.to_turning()
+    w.until(RowState.ACQUIRING, headland)
+    sm, t = w.sm, w.t
+    speed = min(sm.params.turn.acquire_speed, sm.params.limits.max_v)
+    follow_path = Twist(speed, 0.3 * speed / 0.5)
+    row = seen((0.0, 0.0, 0.0), 0.05)              # consistent, not aligned
+    sm.on_follow(0.5, 0.3, t)
+    for i in range(3):                             # locked on the third row
+        sm.on_row(row, t + 0.05 * i)
+    # the follow twist (t) is older than the newest good row (t + 0.1 s): the approach line
+    assert sm.command(t + 0.1) != pytest.approx(follow_path)
+    sm.on_follow(0.5, 0.3, t + 0.1)
+    assert sm.command(t + 0.1) == pytest.approx(follow_path)
+
+
 # ---- memory -----------------------------------------------------------------------------------
 def test_a_long_row_keeps_bounded_memory():
     # 30 Hz rows with odometry: after 100 s (3000 rows) the machine's histories stop growing
