@@ -222,15 +222,15 @@ class ControllerNode:
     def on_detector_config(self, msg):
         """row_detector's live exit band -> the band marker (both values or none)."""
         values = {p.name: p.value for p in msg.doubles}
-        try:
-            band = (float(values['eor_band_start']), float(values['eor_band_end']))
-        except KeyError:
+        if 'eor_band_start' not in values or 'eor_band_end' not in values:
             return
-        if all(map(math.isfinite, band)) and 0.0 <= band[0] < band[1] <= 1.0:
-            self.markers.band = band
-        else:
+        try:  # the band's own checker (EorParams: ranges, start < end)
+            eor = EorParams(band_start=values['eor_band_start'], band_end=values['eor_band_end'])
+        except ValueError as exc:
             rospy.logwarn_throttle(self.params.warn_period,
-                                   'controller: row_detector exit band %s ignored', band)
+                                   'controller: row_detector exit band ignored (%s)', exc)
+            return
+        self.markers.band = (eor.band_start, eor.band_end)
 
     def on_camera_info(self, msg):
         if self.info_watchdog is not None:
