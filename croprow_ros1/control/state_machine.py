@@ -20,7 +20,10 @@ is the fraction of good rows among the CropRows that arrived in the last ``good_
                           confirmed
 - EXITING   -> FOLLOWING  ``abort_frames`` consecutive good full-length rows (shifts 0: the
                           anchor band at the image top finds the row): the rows continue ahead,
-                          the end of row was false
+                          the end of row was false (a gap); only while base_link has not passed
+                          the row's end measured at the exit's start (``abort_limit``: a gap
+                          shorter than the look-ahead shows its rows before the robot reaches
+                          it); past it, rows ahead are the headland's and the exit goes on
 - EXITING   -> HALTED     ``exit.distance`` travelled (wheel odometry while it is fresh, else
                           v*t of the commands) or ``exit.duration`` elapsed (stopped time excluded),
                           after the field plan's last row (``turn.rows``), or when no headland
@@ -50,8 +53,10 @@ is the fraction of good rows among the CropRows that arrived in the last ``good_
                           ``stop_share`` or (external follow) no follow twist for
                           ``follow_timeout``
 - SAFE_STOP -> FOLLOWING  ``recover_frames`` consecutive good rows and share >= ``stop_share``
-               (also after an interrupted exit: an exit is never resumed blind, and an invalid
-               CropRow resumes nothing); -> WAITING on a fresh CropRow if it interrupted WAITING;
+               (also after an exit interrupted before the row's end: an exit is never resumed
+               blind, and an invalid CropRow resumes nothing; one interrupted past the row's
+               end, ``past_row_end``, resumes nothing until ``reset()``); -> WAITING on a
+               fresh CropRow if it interrupted WAITING;
                -> TURNING / ACQUIRING (the interrupted one: its plan is in the odometry frame)
                after ``recover_frames`` consecutive fresh CropRows with fresh odometry
 - any       -> WAITING    on ``reset()`` (for the next row) or when the clock jumps back
@@ -182,6 +187,7 @@ class RowStateMachine:
         self._exit_resumed = math.nan
         self._exit_distance = 0.0
         self._end_ahead = math.nan        # [m] the row's end ahead of base_link at the exit start
+        self._headland_rows = 0           # full rows seen EXITING past the row's end (ignored)
         self._last_cmd: tuple[float, float] | None = None  # (time, v) of the last EXITING tick
         self._odom: tuple[float, float, float] | None = None  # (time, x, y)
         self._odom_pose: tuple[float, float, float, float] | None = None  # (time, x, y, yaw)
@@ -244,6 +250,8 @@ class RowStateMachine:
         self._fresh_streak = self._fresh_streak + 1 if fresh else 0
         full_row = good and _num(getattr(det, "shifts", math.nan)) == 0
         self._abort_streak = self._abort_streak + 1 if full_row else 0
+        if full_row and self._state == RowState.EXITING and self.past_row_end:
+            self._headland_rows += 1
 
         share = self.good_share
         if self._state == RowState.WAITING:
@@ -254,7 +262,7 @@ class RowStateMachine:
                     and self._now - self._last_good <= p.end_hold):
                 self._start_exit(det)
         elif self._state == RowState.EXITING:
-            if self._abort_streak >= p.abort_frames:
+            if self._abort_streak >= p.abort_frames and not self.past_row_end:
                 self._pause_exit()
                 # the exit's headland frames say nothing about the rows now ahead
                 self._window = deque(x for x in self._window if x[1])
@@ -266,6 +274,8 @@ class RowStateMachine:
             if self._resume == RowState.WAITING:
                 if fresh:
                     self._go(RowState.WAITING, "crop_row again")
+            elif self._resume == RowState.SAFE_STOP:
+                pass  # an exit interrupted past the row's end: no row here to resume on
             elif self._resume in (RowState.TURNING, RowState.ACQUIRING):
                 if self._fresh_streak >= p.recover_frames and self.odom_pose() is not None:
                     self._go(self._resume, "crop_row and odometry again: "
@@ -414,6 +424,20 @@ class RowStateMachine:
         if ep.past_end > 0.0 and math.isfinite(self._end_ahead):
             return self._end_ahead + ep.past_end
         return ep.distance
+
+    @property
+    def abort_limit(self) -> float:
+        """Exit distance [m] up to which full rows ahead abort the exit as a false end of row:
+        the row's end ahead of base_link at the exit's start (measured on the ground, else the
+        nominal ``turn.row_end_ahead``) plus ``abort_past_end``."""
+        end = self._end_ahead if math.isfinite(self._end_ahead) else self.params.turn.row_end_ahead
+        return end + self.params.abort_past_end
+
+    @property
+    def past_row_end(self) -> bool:
+        """EXITING with base_link past the row's end it measured (``abort_limit``): rows seen
+        now lie in the headland and do not abort the exit."""
+        return self._state == RowState.EXITING and self._exit_distance >= self.abort_limit
 
     @property
     def exit_start_command(self) -> Twist | None:
@@ -582,6 +606,7 @@ class RowStateMachine:
         self._exit_distance = 0.0
         self._last_cmd = None
         self._abort_streak = 0
+        self._headland_rows = 0
         self._go(RowState.EXITING, reason)
 
     def _keep_row_segment(self, det) -> None:
@@ -668,13 +693,16 @@ class RowStateMachine:
     def _watchdog(self) -> None:
         p, now, state = self.params, self._now, self._state
         if state == RowState.EXITING:
+            ignored = (f" ({self._headland_rows} full rows past the row's end "
+                       f"{self.abort_limit:.2f} m ignored: the headland's)"
+                       if self._headland_rows else "")
             if self._exit_distance >= self.exit_target:
                 self._pause_exit()
-                self._end_exit(f"exit done: {self._exit_distance:.2f} m")
+                self._end_exit(f"exit done: {self._exit_distance:.2f} m{ignored}")
                 return
             if self.exit_elapsed >= p.exit.duration:
                 self._pause_exit()
-                self._end_exit(f"exit done: {p.exit.duration:g} s")
+                self._end_exit(f"exit done: {p.exit.duration:g} s{ignored}")
                 return
         turning = state in (RowState.TURNING, RowState.ACQUIRING)
         if turning and self._turn_checks():
@@ -839,6 +867,11 @@ class RowStateMachine:
             self._pause_exit(since)
         if self._state in (RowState.WAITING, RowState.TURNING, RowState.ACQUIRING):
             self._resume = self._state
+        elif self.past_row_end:
+            # past the row's end there is no row to follow: rows seen there are the
+            # headland's, and the exit is never resumed blind; reset() for the next row
+            self._resume = RowState.SAFE_STOP
+            reason += "; past the row's end: nothing resumes until reset"
         else:
             self._resume = RowState.FOLLOWING
         self._fresh_streak = 0
