@@ -6,10 +6,20 @@
 
 For each module: a scratch copy of the tree in .mutation/<module>/ (git-ignored),
 a setup.cfg [mutmut] section that mutates only that file, `mutmut run --max-children 1`, and the
-kill rate (killed / (killed + survived); timeouts and segfaults count as killed, "no tests"
-as survived)
-printed and written to .mutation/<module>/result.json; the surviving mutants are listed with
-`mutmut show`. The unit tests run as in run_tests.sh (CROPROW_REQUIRE_ROS/VISP set); the catkin
+kill rate (killed / (killed + survived + no tests); timeouts and segfaults count as killed)
+printed and written to .mutation/<module>/result.json; the surviving mutants are listed with `mutmut show`.
+"No tests" mutants: mutmut maps tests to a function by calling it in a test, so a function that
+runs only at import (a module-level table) gets none, and mutmut never runs its mutants (its
+forked workers import the module before a mutant is chosen). This tool runs each of them once
+more, in a fresh pytest process with MUTANT_UNDER_TEST set before the import (mutmut's own
+switch, so the import builds the mutated table), over the module's tests (fastest files first,
+-x): a failing run is counted as killed "from import", a passing one as survived; result.json
+lists them apart (`import_time`) and the printed line says how many were counted so
+(--no-import-run: they stay survivors). A clean run in the same way must pass first.
+Before mutmut runs in an existing scratch copy, a mutated file left empty or cut short by a run
+that was stopped while mutmut wrote it (mutmut sees it newer than the source and would use it
+as it is) is removed, so that mutmut writes it again; its results (the .meta file) are kept.
+The unit tests run as in run_tests.sh (CROPROW_REQUIRE_ROS/VISP set); the catkin
 devel space (messages, cfg, ViSP module) is reached through CROPROW_DEVEL_PYTHON (HOOK below).
 A baseline of an older commit: git archive COMMIT | tar -x -C DIR; tools/mutation.py --root DIR.
 After adding tests, ``--survivors`` re-runs only the surviving mutants of the last run of an
@@ -22,6 +32,7 @@ Needs `source tools/env.sh` and mutmut (requirements-dev.txt).
 from __future__ import annotations
 
 import argparse
+import ast
 import json
 import os
 import re
@@ -151,8 +162,89 @@ def _write_setup(work: Path, path: str, tests: list[str]) -> None:
         'pytest_add_cli_args=-p no:cacheprovider -q -x\n')
 
 
+def _top_level_names(text: str) -> set[str]:
+    return {n.name for n in ast.parse(text).body
+            if isinstance(n, (ast.FunctionDef, ast.AsyncFunctionDef, ast.ClassDef))}
+
+
+def repair_mutants(work: Path) -> list[str]:
+    """Remove the files of ``work``/mutants/ that a stopped mutmut left broken: empty while the
+    source is not, not Python, or missing a top-level function or class of the source (cut
+    short). mutmut copies or mutates a missing file again on its next run and keeps the results
+    of its unchanged functions (the .meta file stays). Returns the removed paths."""
+    removed = []
+    for src in sorted((work / 'croprow_ros1').rglob('*.py')):
+        rel = src.relative_to(work)
+        dst = work / 'mutants' / rel
+        if not dst.is_file():
+            continue
+        source = src.read_text()
+        text = dst.read_text()
+        try:
+            broken = (not text.strip() and source.strip() != '') or \
+                not _top_level_names(source) <= _top_level_names(text)
+        except SyntaxError:
+            broken = True
+        if broken:
+            dst.unlink()
+            removed.append(str(rel))
+    return removed
+
+
+#: pytest's exit codes: 0 all passed, 1 a test failed, 2 interrupted (a collection error: the
+#: module did not import), 3 internal error, 4 usage error, 5 no test collected
+IMPORT_STATUS = {0: 'survived', 1: 'killed', 2: 'killed', 3: 'killed'}
+
+
+def _test_files_fastest_first(work: Path, tests: list[str]) -> list[str]:
+    """The test files under ``tests`` ordered by their summed duration in mutmut's stats (the
+    fastest first, as mutmut orders them); ``tests`` as they are without stats."""
+    stats = work / 'mutants' / 'mutmut-stats.json'
+    if not stats.is_file():
+        return list(tests)
+    per_file: dict[str, float] = {}
+    for test_id, seconds in json.loads(stats.read_text()).get('duration_by_test', {}).items():
+        f = test_id.split('::', 1)[0]
+        if any(f == t or f.startswith(t.rstrip('/') + '/') for t in tests):
+            per_file[f] = per_file.get(f, 0.0) + float(seconds)
+    return sorted(per_file, key=lambda f: (per_file[f], f)) or list(tests)
+
+
+def run_from_import(work: Path, mutants: list[str], tests: list[str], env: dict,
+                    timeout: float = 1800.0) -> dict[str, str]:
+    """Each of ``mutants`` ("no tests" to mutmut) against ``tests`` in a fresh pytest process in
+    ``work``/mutants with MUTANT_UNDER_TEST set from the start: 'killed' (a test failed or the
+    module did not import), 'timeout', 'survived', or 'not run' (no test collected, a usage
+    error). Raises SystemExit when the clean run (no mutant) does not pass."""
+    if not mutants:
+        return {}
+    cwd = work / 'mutants'
+    files = _test_files_fastest_first(work, tests)
+    run_env = dict(env, PYTHONPATH=os.pathsep.join(
+        p for p in (str(cwd), env.get('PYTHONPATH', '')) if p))
+    cmd = [sys.executable, '-m', 'pytest', '-x', '-q', '-p', 'no:cacheprovider', *files]
+
+    def run(name: str) -> int | None:
+        try:
+            return subprocess.run(cmd, cwd=cwd, env=dict(run_env, MUTANT_UNDER_TEST=name),
+                                  stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                                  timeout=timeout, check=False).returncode
+        except subprocess.TimeoutExpired:
+            return None
+
+    clean = run('')   # the empty name matches no mutant: every function is the original
+    if clean != 0:
+        raise SystemExit(f'the clean run from import failed (pytest exit {clean}) in {cwd}: '
+                         'the "no tests" mutants cannot be judged')
+    out = {}
+    for name in mutants:
+        rc = run(name)
+        out[name] = 'timeout' if rc is None else IMPORT_STATUS.get(rc, 'not run')
+    return out
+
+
 def run_module(name: str, tests: list[str] | None = None, root: Path = ROOT,
-               out: Path = ROOT / '.mutation') -> dict:
+               out: Path = ROOT / '.mutation', import_run: bool = True) -> dict:
     path, default_tests = MODULES[name]
     tests = [t for t in (tests or default_tests) if (root / t).exists()]
     work = out / name
@@ -164,25 +256,28 @@ def run_module(name: str, tests: list[str] | None = None, root: Path = ROOT,
     with (work / 'mutmut.log').open('w') as f:
         subprocess.run([sys.executable, '-m', 'mutmut', 'run', '--max-children', '1'], cwd=work,
                        env=env, stdout=f, stderr=subprocess.STDOUT, check=False)
-    return _write_result(name, path, tests, work, env)
+    return _write_result(name, path, tests, work, env, import_run)
 
 
-def _counts(work: Path, env: dict) -> tuple[dict, list]:
+def _counts(work: Path, env: dict) -> tuple[dict, list, list]:
     mutmut = [sys.executable, '-m', 'mutmut']
     out = subprocess.run([*mutmut, 'results', '--all', 'true'], cwd=work, env=env,
                          capture_output=True, text=True, check=False).stdout
     counts: dict[str, int] = {}
-    survivors = []
+    survivors, no_tests = [], []
     for line in out.splitlines():
         m = STATUS.match(line)
         if m:
             counts[m.group(2)] = counts.get(m.group(2), 0) + 1
             if m.group(2) in ('survived', 'no tests'):
                 survivors.append(m.group(1))
-    return counts, survivors
+            if m.group(2) == 'no tests':
+                no_tests.append(m.group(1))
+    return counts, survivors, no_tests
 
 
-def rerun_survivors(name: str, root: Path = ROOT, out: Path = ROOT / '.mutation') -> dict:
+def rerun_survivors(name: str, root: Path = ROOT, out: Path = ROOT / '.mutation',
+                    import_run: bool = True) -> dict:
     """Re-run the survivors of the last run of ``name`` against the current tests of ``root``."""
     path, default_tests = MODULES[name]
     work = out / name
@@ -194,15 +289,23 @@ def rerun_survivors(name: str, root: Path = ROOT, out: Path = ROOT / '.mutation'
                    key=lambda t: (t not in old['tests'], t))
     _write_setup(work, path, tests)  # new test files of the module run too
     (work / 'mutants' / 'mutmut-stats.json').unlink(missing_ok=True)  # map the new tests too
+    _report_repairs(work)
     env = _env()
     with (work / 'mutmut.log').open('a') as f:
         subprocess.run([sys.executable, '-m', 'mutmut', 'run', '--max-children', '1',
                         *old['survivors']], cwd=work, env=env, stdout=f,
                        stderr=subprocess.STDOUT, check=False)
-    return _write_result(name, path, tests, work, env)
+    return _write_result(name, path, tests, work, env, import_run)
 
 
-def update_module(name: str, root: Path = ROOT, out: Path = ROOT / '.mutation') -> dict:
+def _report_repairs(work: Path) -> None:
+    for rel in repair_mutants(work):
+        print(f'{work.name}: mutants/{rel} was empty or cut short (a stopped run): removed, '
+              'mutmut writes it again', flush=True)
+
+
+def update_module(name: str, root: Path = ROOT, out: Path = ROOT / '.mutation',
+                  import_run: bool = True) -> dict:
     """Re-measure ``name`` after its source changed, in the scratch copy of its last run:
     mutmut's own incremental run (a function whose source hash changed has its mutants made
     and tested again, with mutmut's test map of the last run; the results of unchanged
@@ -212,12 +315,23 @@ def update_module(name: str, root: Path = ROOT, out: Path = ROOT / '.mutation') 
     setup = (work / 'setup.cfg').read_text()
     _copy_tree(root, work)
     (work / 'setup.cfg').write_text(setup)  # unchanged: a changed setup.cfg resets every result
+    _report_repairs(work)
     env = _env()
     with (work / 'mutmut.log').open('a') as f:
         subprocess.run([sys.executable, '-m', 'mutmut', 'run', '--max-children', '1'], cwd=work,
                        env=env, stdout=f, stderr=subprocess.STDOUT, check=False)
-    _write_result(name, path, json.loads((work / 'result.json').read_text())['tests'], work, env)
-    return rerun_survivors(name, root, out)
+    _write_result(name, path, json.loads((work / 'result.json').read_text())['tests'], work, env,
+                  import_run=False)
+    return rerun_survivors(name, root, out, import_run)
+
+
+def import_only(name: str, out: Path = ROOT / '.mutation') -> dict:
+    """Count the last run's "no tests" mutants of ``name`` from import (``run_from_import``)
+    without running mutmut again (its results stand)."""
+    path, _ = MODULES[name]
+    work = out / name
+    tests = json.loads((work / 'result.json').read_text())['tests']
+    return _write_result(name, path, tests, work, _env(), True)
 
 
 def _env() -> dict:
@@ -250,17 +364,49 @@ def _show(mutants: list[str], work: Path, env: dict) -> str:
                      for m in mutants)
 
 
-def _write_result(name: str, path: str, tests: list, work: Path, env: dict) -> dict:
-    counts, survivors = _counts(work, env)
-    # a timeout or a segfault (the mutated code hung or crashed the test process) is detected
+def _write_result(name: str, path: str, tests: list, work: Path, env: dict,
+                  import_run: bool = False) -> dict:
+    counts, survivors, no_tests = _counts(work, env)
+    # "no tests" run from import: only those a test run killed count as killed
+    from_import = run_from_import(work, no_tests, tests, env) if import_run else {}
+    return _result(name, path, tests, work, env, counts, survivors, from_import)
+
+
+def kill_rate(counts: dict, from_import: dict) -> tuple[int, int]:
+    """(killed, total) of mutmut's ``counts`` and the "no tests" mutants run from import: a
+    timeout or a segfault (the mutated code hung or crashed the test process) is detected and
+    counts as killed; a "no tests" mutant counts as killed only where its run from import
+    failed, else (survived, not run, never run) as a survivor."""
     killed = counts.get('killed', 0) + counts.get('timeout', 0) + counts.get('segfault', 0)
-    total = killed + counts.get('survived', 0) + counts.get('no tests', 0)
+    killed += sum(1 for s in from_import.values() if s in ('killed', 'timeout'))
+    total = (counts.get('killed', 0) + counts.get('timeout', 0) + counts.get('segfault', 0)
+             + counts.get('survived', 0) + counts.get('no tests', 0))
+    return killed, total
+
+
+def _result(name: str, path: str, tests: list, work: Path, env: dict, counts: dict,
+            survivors: list, from_import: dict) -> dict:
+    killed, total = kill_rate(counts, from_import)
+    survivors = [s for s in survivors if from_import.get(s) not in ('killed', 'timeout')]
     result = {'module': name, 'file': path, 'tests': tests, 'counts': counts, 'killed': killed,
               'total': total, 'kill_rate': round(killed / total, 4) if total else None,
-              'survivors': survivors}
+              'import_time': from_import, 'survivors': survivors}
     (work / 'survivors.diff').write_text(_show(survivors, work, env))
     (work / 'result.json').write_text(json.dumps(result, indent=1))
     return result
+
+
+def summary(r: dict) -> str:
+    """The printed line: the kill rate, mutmut's counts and, where "no tests" mutants were run
+    from import, how many of the killed were counted so."""
+    rate = 'n/a' if r['kill_rate'] is None else f"{100 * r['kill_rate']:.1f} %"
+    line = f"{r['module']:14s} {r['killed']:4d} / {r['total']:4d} killed = {rate}  {r['counts']}"
+    imp = r.get('import_time') or {}
+    if imp:
+        k = sum(1 for s in imp.values() if s in ('killed', 'timeout'))
+        line += (f'  ("no tests" run from import: {k} of {len(imp)} killed, counted above; '
+                 f'{len(imp) - k} survivors)')
+    return line
 
 
 def main(argv=None) -> int:
@@ -276,20 +422,25 @@ def main(argv=None) -> int:
     ap.add_argument('--update', action='store_true',
                     help='after the module\'s source changed: re-test the changed functions in the '
                          'last run\'s scratch copy (mutmut incremental), then every survivor')
+    ap.add_argument('--no-import-run', action='store_true',
+                    help='leave the "no tests" mutants survivors (no run from import)')
+    ap.add_argument('--import-only', action='store_true',
+                    help='only run the last run\'s "no tests" mutants from import and count again')
     args = ap.parse_args(argv)
+    imp = not args.no_import_run
     if args.list:
         print('\n'.join(f'{k}: {v[0]}  ({" ".join(v[1])})' for k, v in MODULES.items()))
         return 0
     for name in args.modules or list(MODULES):
-        if args.update:
-            r = update_module(name, args.root.resolve(), args.out.resolve())
+        if args.import_only:
+            r = import_only(name, args.out.resolve())
+        elif args.update:
+            r = update_module(name, args.root.resolve(), args.out.resolve(), imp)
         elif args.survivors:
-            r = rerun_survivors(name, args.root.resolve(), args.out.resolve())
+            r = rerun_survivors(name, args.root.resolve(), args.out.resolve(), imp)
         else:
-            r = run_module(name, args.tests, args.root.resolve(), args.out.resolve())
-        rate = 'n/a' if r['kill_rate'] is None else f"{100 * r['kill_rate']:.1f} %"
-        print(f"{name:14s} {r['killed']:4d} / {r['total']:4d} killed = {rate}  {r['counts']}",
-              flush=True)
+            r = run_module(name, args.tests, args.root.resolve(), args.out.resolve(), imp)
+        print(summary(r), flush=True)
     return 0
 
 
