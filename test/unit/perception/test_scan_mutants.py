@@ -178,3 +178,111 @@ def test_the_line_scan_ends_at_the_triangles_edge(anchor):
     assert bottom == float(hi)
     assert score == pytest.approx(line_sum(m, a, hi), rel=1e-5)
     assert conf == pytest.approx(contrast_oracle(m, a, hi), abs=1e-5)
+
+
+# ---- mask preparation: the contract "a 512x512 float32 mask in [0, 1]" -------------------------
+def test_a_prepared_mask_is_returned_as_it_is_not_copied():
+    """float32, 512x512, C-contiguous and within [0, 1], its bounds 0 and 1 included: the same
+    array comes back (the scan only reads it)."""
+    m = np.zeros((H, H), np.float32)
+    m[5, 5], m[6, 6] = 1.0, 0.5
+    assert sc.prepare_mask(m) is m
+    half = np.full((H, H), 0.5, np.float32)              # neither bound reached
+    assert sc.prepare_mask(half) is half
+    ones = np.ones((H, H), np.float32)
+    assert sc.prepare_mask(ones) is ones
+
+
+@pytest.mark.parametrize("dtype", [np.float32, np.float64])
+@pytest.mark.parametrize("peak,scale", [
+    (1.0, 1.0),               # probabilities: as they are, 1 included
+    (1.5, 1 / 255.0),         # any peak above 1: a 0-255 mask
+    (255.0, 1 / 255.0),       # 255 included
+    (256.0, 1 / 65535.0),     # above 255: a 16-bit mask
+])
+def test_a_float_mask_is_scaled_by_its_peak(dtype, peak, scale):
+    m = np.zeros((H, H), dtype)
+    m[5, 5], m[6, 6] = peak, 0.5 * peak
+    got = sc.prepare_mask(m)
+    assert got.dtype == np.float32 and got.max() <= 1.0
+    assert got[5, 5] == pytest.approx(peak * scale, rel=1e-6)
+    assert got[6, 6] == pytest.approx(0.5 * peak * scale, rel=1e-6)
+
+
+def test_an_infinite_pixel_does_not_scale_the_others():
+    m = np.zeros((H, H), np.float32)
+    m[5, 5], m[6, 6], m[7, 7] = 0.6, np.inf, -np.inf
+    got = sc.prepare_mask(m)
+    assert (got[5, 5], got[6, 6], got[7, 7]) == (pytest.approx(0.6), 1.0, 0.0)
+
+
+def test_any_integer_mask_comes_out_in_0_1():
+    """Signed masks clamp their negatives to 0; beyond 16 bits, values saturate at 1."""
+    m = np.zeros((H, H), np.int16)
+    m[5, 5], m[6, 6] = -7, 255
+    got = sc.prepare_mask(m)
+    assert (got[5, 5], got[6, 6], got.min(), got.max()) == (0.0, 1.0, 0.0, 1.0)
+    m = np.zeros((H, H), np.int32)
+    m[5, 5], m[6, 6] = 100000, 65535
+    got = sc.prepare_mask(m)
+    assert (got[5, 5], got[6, 6], got.max()) == (1.0, 1.0, 1.0)
+
+
+def test_a_single_channel_mask_is_the_plain_mask():
+    """HxWx1 is read as HxW: an integer one is resized by nearest neighbour as well."""
+    small = np.zeros((256, 256), np.uint8)
+    small[10, 10] = 1
+    small[100:, 50:60] = 1
+    want = sc.prepare_mask(small)
+    got = sc.prepare_mask(small[:, :, None])
+    assert set(np.unique(got)) == {0.0, 1.0}
+    np.testing.assert_array_equal(got, want)
+
+
+def test_the_empty_mask_error_says_so():
+    with pytest.raises(ValueError, match=r"^mask is empty$"):
+        sc.prepare_mask(np.zeros((0, 5), np.float32))
+
+
+# ---- the support term's window -----------------------------------------------------------------
+def thin_row(top, bottom, x_shift=0):
+    m = np.zeros((H, H), np.float32)
+    m[np.arange(H), np.clip(line_xs(top, bottom) + x_shift, 0, H - 1)] = 1.0
+    return m
+
+
+@pytest.mark.parametrize("top,bottom", [(50, 460), (460, 50), (256, 256)])
+def test_the_support_window_reaches_3_px_on_both_sides_of_a_steep_line(top, bottom):
+    """A one-pixel row seen from lines 3 px to either side: every row counts (the window is
+    [-3, +3] around the line's rounded x, on every image row of a steep line); 4 px: none."""
+    m = thin_row(top, bottom)
+    for d in (-3, 3):
+        assert sc.row_support(m, top + d, bottom + d) == 1.0, d
+    for d in (-4, 4):
+        assert sc.row_support(m, top + d, bottom + d) == 0.0, d
+
+
+def test_the_support_of_one_image_row():
+    m = thin_row(250, 260)
+    assert sc.row_support(m, 250, 260, 10, 11) == 1.0
+    assert sc.row_support(m, 300, 300, 10, 11) == 0.0
+
+
+def test_the_support_window_at_the_image_sides():
+    """Rows in the image's first and last columns are seen from lines over them or just beyond
+    the side; columns beyond the side hold nothing (they are not the side column again), on
+    every image row, the last included."""
+    left = np.zeros((H, H), np.float32)
+    left[:, 0] = 1.0
+    assert sc.row_support(left, 0.0, 0.0) == 1.0
+    assert sc.row_support(left, -3.0, -3.0) == 1.0
+    assert sc.row_support(left, -4.0, -4.0) == 0.0
+    right = np.zeros((H, H), np.float32)
+    right[:, H - 1] = 1.0
+    assert sc.row_support(right, H - 1.0, H - 1.0) == 1.0
+    assert sc.row_support(right, H + 2.0, H + 2.0) == 1.0
+    assert sc.row_support(right, H + 3.0, H + 3.0) == 0.0
+    assert sc.row_support(right, H - 2.0, H - 2.0, H - 8) == 1.0      # the bottom rows
+    inner = np.zeros((H, H), np.float32)
+    inner[:, H - 2] = 1.0                                # the column next to the side
+    assert sc.row_support(inner, H + 2.0, H + 2.0) == 0.0
