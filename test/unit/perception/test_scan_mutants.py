@@ -286,3 +286,15 @@ def test_the_support_window_at_the_image_sides():
     inner = np.zeros((H, H), np.float32)
     inner[:, H - 2] = 1.0                                # the column next to the side
     assert sc.row_support(inner, H + 2.0, H + 2.0) == 0.0
+
+
+@pytest.mark.parametrize("top,bottom", [(100, 420), (400, 150)])
+def test_the_refit_of_a_row_wider_than_its_band_stays_on_the_line_it_started_from(top, bottom):
+    """A uniform row 15 px wide and a band of +-3 px centred on its centre line: each row's
+    pixels centre on the band's own centre, so the fit is the line it started from, on every
+    image row (the band follows x(y) = top + (bottom - top) * y / (H - 1)), passes included."""
+    m = np.zeros((H, H), np.float32)
+    for y, x in enumerate(line_xs(top, bottom)):
+        m[y, x - 7:x + 8] = 1.0
+    got = sc._refine(m, float(top), float(bottom), 3.0)
+    assert got == pytest.approx((top, bottom), abs=0.4)
