@@ -39,3 +39,11 @@ base_frame: base_link
 # broadcast the scenario camera mounting as the static transform base_frame -> frame_id (a URDF's
 # part). [bool]
 publish_camera_tf: true
+
+# after each frame hold the clock until the pipeline's row of that frame arrives on lockstep_row
+# (tests: the same closed loop at any CPU load; off: real-time pacing only). [bool]
+lockstep: false
+
+# longest wall-clock wait for the lockstep row; then the simulation goes on (and warns).
+# [s, (0, 60]]
+lockstep_timeout: 2.0

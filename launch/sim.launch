@@ -16,6 +16,9 @@
   <arg name="start_heading_deg" default="0.0"/>
   <!-- simulated seconds per wall second (lower it on a slow CPU) -->
   <arg name="real_time_factor" default="1.0"/>
+  <!-- true: after each frame the simulator holds its clock until the row detector's crop_row of
+       that frame arrives (simulator ~lockstep): the same closed loop at any CPU load (tests) -->
+  <arg name="lockstep" default="false"/>
   <!-- steering law: ibvs (ViSP) or p (the paper's P law) -->
   <arg name="law" default="ibvs"/>
   <arg name="model" default="$(find croprow_ros1)/models/unet16/model_int8.onnx"/>
@@ -42,6 +45,8 @@
     <param name="start_lateral" value="$(arg start_lateral)"/>
     <param name="start_heading_deg" value="$(arg start_heading_deg)"/>
     <param name="real_time_factor" value="$(arg real_time_factor)"/>
+    <param name="lockstep" value="$(arg lockstep)"/>
+    <remap from="lockstep_row" to="/crop_row"/>
     <remap from="image" to="/camera/color/image_raw"/>
     <remap from="camera_info" to="/camera/color/camera_info"/>
     <remap from="cmd_vel" to="/cmd_vel"/>

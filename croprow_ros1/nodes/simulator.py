@@ -12,6 +12,10 @@ robot stops when no cmd_vel arrived for ``~cmd_timeout`` seconds of simulated ti
 robot's URDF, it broadcasts the scenario's camera mounting as the static transform
 ``~base_frame`` -> ``~frame_id`` (``~publish_camera_tf``), so that the pipeline's nodes take
 the camera pose from tf (their ``~camera_pose`` auto) whatever the scenario's camera.
+With ``~lockstep`` (the rostests) it also subscribes ``lockstep_row`` (croprow_ros1/CropRow, the
+row detector's ``crop_row``) and, after each frame, holds the clock until the row of that frame
+arrives (at most ``~lockstep_timeout`` wall seconds): a loaded CPU then slows the simulation down
+instead of starving the pipeline, and the closed loop sees the same frames whatever the load.
 """
 
 from __future__ import annotations
@@ -64,6 +68,12 @@ class SimulatorParams:
     base_frame: str = param('base_link', 'robot frame (odometry child frame)', '-')
     publish_camera_tf: bool = param(True, 'broadcast the scenario camera mounting as the static '
                                           'transform base_frame -> frame_id (a URDF\'s part)')
+    lockstep: bool = param(False, 'after each frame hold the clock until the pipeline\'s row of '
+                                  'that frame arrives on lockstep_row (tests: the same closed '
+                                  'loop at any CPU load; off: real-time pacing only)')
+    lockstep_timeout: float = param(2.0, 'longest wall-clock wait for the lockstep row; then the '
+                                    'simulation goes on (and warns)', 's', lo=0.0, hi=60.0,
+                                    lo_open=True)
 
     def __post_init__(self):
         _params.validate(self)
@@ -120,6 +130,36 @@ class SimulatorCore:
         return img, gt, (s, lat, head)
 
 
+class Lockstep:
+    """The clock's hold after a frame: released by the pipeline's row of that frame (its header
+    stamp at or after the frame's) or, failing that, by a wall-clock timeout."""
+
+    def __init__(self, timeout: float):
+        self.timeout = timeout
+        self.timeouts = 0
+        self._cond = threading.Condition()
+        self._waiting_for: float | None = None
+
+    def frame_sent(self, stamp: float) -> None:
+        with self._cond:
+            self._waiting_for = stamp
+
+    def row_received(self, stamp: float) -> None:
+        with self._cond:
+            if self._waiting_for is not None and stamp >= self._waiting_for - 1e-6:
+                self._waiting_for = None
+                self._cond.notify_all()
+
+    def wait(self) -> bool:
+        """Block until the awaited row arrived (True) or the timeout passed (False)."""
+        with self._cond:
+            released = self._cond.wait_for(lambda: self._waiting_for is None, self.timeout)
+            if not released:
+                self.timeouts += 1
+                self._waiting_for = None
+            return released
+
+
 def true_row_msg(gt, header):
     """CropRow of the true central row (invalid when none is in view)."""
     if gt is None:
@@ -144,6 +184,11 @@ class SimulatorNode:
         self.offsets_pub = rospy.Publisher('true_offsets', Vector3Stamped, queue_size=10)
         self.cmd_sub = rospy.Subscriber('cmd_vel', Twist, self.on_cmd, queue_size=10)
         self._static_tf = self._broadcast_camera() if self.params.publish_camera_tf else None
+        self.lockstep = Lockstep(self.params.lockstep_timeout) if self.params.lockstep else None
+        if self.lockstep is not None:
+            self.lockstep_sub = rospy.Subscriber(
+                'lockstep_row', CropRow,
+                lambda msg: self.lockstep.row_received(msg.header.stamp.to_sec()), queue_size=10)
         sc = self.core.scenario
         rospy.loginfo('simulator: scenario %s (%s, %d rows, %.1f m), camera %dx%d at %.0f Hz, '
                       'real-time factor %.2f', sc.name, sc.field.crop, sc.field.rows,
@@ -184,6 +229,13 @@ class SimulatorNode:
             if due:
                 self._publish_frame()
             self._publish_odom()
+            if due and self.lockstep is not None:
+                if not self.lockstep.wait():
+                    rospy.logwarn_throttle(10.0, 'simulator: no row of the frame at %.2f s '
+                                           'within %.1f s (%d frames so far): going on',
+                                           core.t, self.lockstep.timeout,
+                                           self.lockstep.timeouts)
+                wall0, sim0 = time.monotonic(), core.t  # pace from here, no catching up
             ahead = (core.t - sim0) / self.params.real_time_factor - (time.monotonic() - wall0)
             if ahead > 0:
                 time.sleep(ahead)
@@ -202,6 +254,8 @@ class SimulatorNode:
         info.K = cfg.k_matrix()
         info.R = [1.0, 0, 0, 0, 1.0, 0, 0, 0, 1.0]
         info.P = [cfg.fx, 0.0, cfg.cx, 0.0, 0.0, cfg.fy, cfg.cy, 0.0, 0.0, 0.0, 1.0, 0.0]
+        if self.lockstep is not None:
+            self.lockstep.frame_sent(stamp.to_sec())
         self.image_pub.publish(msg)
         self.info_pub.publish(info)
         self.row_pub.publish(true_row_msg(gt, msg.header))
@@ -232,4 +286,4 @@ def main(argv=None):
     node.run()
 
 
-__all__ = ['SimulatorCore', 'SimulatorNode', 'SimulatorParams', 'main', 'true_row_msg']
+__all__ = ['Lockstep', 'SimulatorCore', 'SimulatorNode', 'SimulatorParams', 'main', 'true_row_msg']

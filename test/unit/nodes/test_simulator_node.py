@@ -47,3 +47,37 @@ def test_true_row_msg():
     assert msg.valid and msg.bottom_x == pytest.approx(256.0)
     assert not true_row_msg(None, Header()).valid
     assert math.isnan(true_row_msg(None, Header()).bottom_x)
+
+
+def test_lockstep_holds_until_the_frames_row_arrives():
+    import threading
+    import time
+
+    from croprow_ros1.nodes.simulator import Lockstep
+
+    ls = Lockstep(timeout=5.0)
+    assert ls.wait()                                  # nothing awaited: no hold
+    ls.frame_sent(1.0)
+    ls.row_received(0.9)                              # an older frame's row does not release
+    t = threading.Timer(0.2, ls.row_received, args=(1.0,))
+    t0 = time.monotonic()
+    t.start()
+    assert ls.wait()
+    held = time.monotonic() - t0
+    assert 0.15 <= held < 4.0 and ls.timeouts == 0
+    ls.frame_sent(2.0)
+    ls.row_received(2.5)                              # a later frame's row releases too
+    assert ls.wait() and ls.timeouts == 0
+
+
+def test_lockstep_gives_up_after_its_timeout():
+    import time
+
+    from croprow_ros1.nodes.simulator import Lockstep
+
+    ls = Lockstep(timeout=0.1)
+    ls.frame_sent(1.0)
+    t0 = time.monotonic()
+    assert not ls.wait()
+    assert time.monotonic() - t0 >= 0.09 and ls.timeouts == 1
+    assert ls.wait()                                  # the timed-out frame is no longer awaited
