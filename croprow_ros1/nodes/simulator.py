@@ -191,9 +191,10 @@ class SimulatorNode:
                 lambda msg: self.lockstep.row_received(msg.header.stamp.to_sec()), queue_size=10)
         sc = self.core.scenario
         rospy.loginfo('simulator: scenario %s (%s, %d rows, %.1f m), camera %dx%d at %.0f Hz, '
-                      'real-time factor %.2f', sc.name, sc.field.crop, sc.field.rows,
+                      'real-time factor %.2f%s', sc.name, sc.field.crop, sc.field.rows,
                       sc.field.row_length, sc.camera.width, sc.camera.height, sc.camera.rate_hz,
-                      self.params.real_time_factor)
+                      self.params.real_time_factor,
+                      ', lockstep on lockstep_row' if self.lockstep is not None else '')
 
     def _broadcast_camera(self):
         """The camera's static transform base_frame -> frame_id (the scenario's mounting)."""
