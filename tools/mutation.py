@@ -198,7 +198,9 @@ IMPORT_STATUS = {0: 'survived', 1: 'killed', 2: 'killed', 3: 'killed'}
 
 def _test_files_fastest_first(work: Path, tests: list[str]) -> list[str]:
     """The test files under ``tests`` ordered by their summed duration in mutmut's stats (the
-    fastest first, as mutmut orders them); ``tests`` as they are without stats."""
+    fastest first, as mutmut orders them), then ``tests`` themselves, so that files the stats do
+    not know (added since) run too (pytest skips a file given twice); ``tests`` as they are
+    without stats."""
     stats = work / 'mutants' / 'mutmut-stats.json'
     if not stats.is_file():
         return list(tests)
@@ -207,7 +209,8 @@ def _test_files_fastest_first(work: Path, tests: list[str]) -> list[str]:
         f = test_id.split('::', 1)[0]
         if any(f == t or f.startswith(t.rstrip('/') + '/') for t in tests):
             per_file[f] = per_file.get(f, 0.0) + float(seconds)
-    return sorted(per_file, key=lambda f: (per_file[f], f)) or list(tests)
+    known = sorted(per_file, key=lambda f: (per_file[f], f))
+    return known + [t for t in tests if t not in per_file]
 
 
 def run_from_import(work: Path, mutants: list[str], tests: list[str], env: dict,

@@ -117,7 +117,10 @@ def test_no_tests_mutants_run_from_import_with_the_mutant_set_before_the_import(
         "test/test_slow.py::test_table": 3.0, "test/test_mod.py::test_table": 0.1,
         "other/test_x.py::test_y": 0.0}}))
     assert tool._test_files_fastest_first(work, ["test"]) == ["test/test_mod.py",
-                                                              "test/test_slow.py"]
+                                                              "test/test_slow.py", "test"]
+    # a file the stats do not know (added since) is run too
+    assert tool._test_files_fastest_first(work, ["test/test_new.py", "test/test_mod.py"]) == [
+        "test/test_mod.py", "test/test_new.py"]
     # a clean run that fails judges nothing
     (work / "mutants" / "test" / "test_mod.py").write_text(TEST.replace("[1, 2, 3]", "[0]"))
     with pytest.raises(SystemExit, match="clean run from import failed"):
