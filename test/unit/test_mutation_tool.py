@@ -108,6 +108,7 @@ def test_no_tests_mutants_run_from_import_with_the_mutant_set_before_the_import(
     (work / "mutants" / "pkg" / "mod.py").write_text(MODULE)
     (work / "mutants" / "test" / "test_mod.py").write_text(TEST)
     env = {k: v for k, v in os.environ.items() if k != "MUTANT_UNDER_TEST"}
+    env["PYTEST_DISABLE_PLUGIN_AUTOLOAD"] = "1"          # a toy run: no plugins to load
     names = [f"pkg.mod.x__table__mutmut_{i}" for i in (1, 2, 3)]
     got = tool.run_from_import(work, names, ["test"], env, timeout=120)
     assert got == {names[0]: "killed", names[1]: "survived", names[2]: "killed"}
