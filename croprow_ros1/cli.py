@@ -462,7 +462,7 @@ def _cmd_synth(a) -> int:
     from .sim.synth import synthesize
 
     n = synthesize(a.n, a.out, load_scenario(a.scenario), seed=a.seed, vary=not a.no_vary,
-                   progress=lambda m: print(m, file=sys.stderr, flush=True))
+                   progress=lambda m: print(m, file=sys.stderr, flush=True), row_end=a.row_end)
     print(f"synth: {n} images and labels -> {a.out} (image/, label/)")
     return 0
 
@@ -666,6 +666,9 @@ def build_parser() -> argparse.ArgumentParser:
     sy.add_argument("--seed", type=int, default=0)
     sy.add_argument("--no-vary", action="store_true",
                     help="render the scenario as given (default: vary crop, spacing, soil, light, ...)")
+    sy.add_argument("--row-end", type=float, default=0.0,
+                    help="share of frames near and past the rows' end (3 m before to 2 m past it, "
+                         "heading +-25 deg), bare headland with an empty label kept (default 0)")
     sy.add_argument("--out", required=True, help="output folder")
     sy.set_defaults(func=_cmd_synth)
 

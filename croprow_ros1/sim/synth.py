@@ -19,6 +19,11 @@ PER_FIELD = 10
 #: camera variation around the scenario's: tilt +- this [deg], height times a factor in this range
 TILT_VARY_DEG = 7.0
 HEIGHT_VARY = (0.8, 1.2)
+#: row-end frames (``row_end``): the camera from this far before the rows' end to this far past
+#: it [m], turned by up to this much [deg] (a headland turn's start)
+ROW_END_BEFORE = 3.0
+ROW_END_PAST = 2.0
+ROW_END_HEADING_DEG = 25.0
 
 
 def _varied(scenario: Scenario, rng: np.random.Generator, vary: bool) -> Scenario:
@@ -51,10 +56,18 @@ def _varied(scenario: Scenario, rng: np.random.Generator, vary: bool) -> Scenari
 
 
 def synthesize(n: int, out: str | Path, scenario: Scenario | None = None, seed: int = 0,
-               vary: bool = True, progress=None) -> int:
-    """Render ``n`` frames at random poses along the rows; returns the number written."""
+               vary: bool = True, progress=None, row_end: float = 0.0) -> int:
+    """Render ``n`` frames at random poses along the rows; returns the number written.
+
+    ``row_end``: the share of frames drawn near and past the rows' end instead (the camera from
+    3 m before it to 2 m past it, heading +- 25 deg): the rows end in view, or only the bare
+    headland is (an empty label, kept: "no row beyond the row's end"). Frames along the rows
+    (the rest) are drawn as without it and skipped when no row is in view; at 0 the sequence is
+    the same as before the option (no extra random draw)."""
     if n < 1:
         raise ValueError(f"--n must be >= 1, got {n}")
+    if not 0.0 <= row_end <= 1.0:
+        raise ValueError(f"--row-end must be in [0, 1], got {row_end}")
     out = Path(out)
     (out / "image").mkdir(parents=True, exist_ok=True)
     (out / "label").mkdir(parents=True, exist_ok=True)
@@ -69,12 +82,18 @@ def synthesize(n: int, out: str | Path, scenario: Scenario | None = None, seed: 
             fld = Field(sc.field, seed=seed * 100003 + i)
             ren = Renderer(fld, Camera(sc.camera), seed=seed + i)
         L = fld.cfg.row_length
-        s = rng.uniform(0.0, L - 0.5)
-        pose = fld.start_pose(rng.uniform(-0.12, 0.12), math.radians(rng.uniform(-12, 12)), s)
+        at_end = row_end > 0.0 and rng.random() < row_end
+        if at_end:
+            s = rng.uniform(L - ROW_END_BEFORE, L + ROW_END_PAST)
+            turn = ROW_END_HEADING_DEG
+        else:
+            s = rng.uniform(0.0, L - 0.5)
+            turn = 12.0
+        pose = fld.start_pose(rng.uniform(-0.12, 0.12), math.radians(rng.uniform(-turn, turn)), s)
         img = ren.render(pose)
         label = ren.label(pose)
         i += 1
-        if not label.any():
+        if not label.any() and not at_end:
             continue
         img = cv2.resize(img, (SCAN_SIZE, SCAN_SIZE), interpolation=cv2.INTER_AREA)
         cv2.imwrite(str(out / "image" / f"{written}.jpg"), img, [cv2.IMWRITE_JPEG_QUALITY, 92])
