@@ -198,10 +198,26 @@ def _peaks(values: np.ndarray, k: int, min_distance: int, floor: float) -> list[
     for i in order[: 8 * k + 8]:
         if values[i] < floor or len(chosen) == k:
             break
-        if all(abs(i - c) >= min_distance for c in chosen):
-            lo, hi = max(0, i - min_distance), min(len(values), i + min_distance + 1)
-            chosen.append(float(lo + _plateau_argmax(values[lo:hi])))
+        centre = _plateau_centre(values, int(i), min_distance)
+        if all(abs(centre - c) >= min_distance for c in chosen):
+            chosen.append(centre)
     return chosen
+
+
+def _plateau_centre(values: np.ndarray, i: int, reach: int) -> float:
+    """Centre of the plateau of samples equal to ``values[i]`` around ``i``, at most ``reach`` away.
+
+    Only ``i``'s own plateau: the largest value of a window around it may be a peak chosen
+    before (a second peak ``reach`` away would then be reported as the first one again).
+    """
+    level = float(values[i])
+    tol = 1e-6 * max(abs(level), 1.0)
+    lo, hi = i, i
+    while lo > max(0, i - reach) and abs(float(values[lo - 1]) - level) <= tol:
+        lo -= 1
+    while hi < min(len(values) - 1, i + reach) and abs(float(values[hi + 1]) - level) <= tol:
+        hi += 1
+    return 0.5 * (lo + hi)
 
 
 def candidate_range(ax: float) -> tuple[int, int]:
