@@ -108,6 +108,7 @@ def test_no_tests_mutants_run_from_import_with_the_mutant_set_before_the_import(
     (work / "mutants" / "pkg" / "mod.py").write_text(MODULE)
     (work / "mutants" / "test" / "test_mod.py").write_text(TEST)
     env = {k: v for k, v in os.environ.items() if k != "MUTANT_UNDER_TEST"}
+    env["PYTEST_DISABLE_PLUGIN_AUTOLOAD"] = "1"          # a toy run: no plugins to load
     names = [f"pkg.mod.x__table__mutmut_{i}" for i in (1, 2, 3)]
     got = tool.run_from_import(work, names, ["test"], env, timeout=120)
     assert got == {names[0]: "killed", names[1]: "survived", names[2]: "killed"}
@@ -117,7 +118,10 @@ def test_no_tests_mutants_run_from_import_with_the_mutant_set_before_the_import(
         "test/test_slow.py::test_table": 3.0, "test/test_mod.py::test_table": 0.1,
         "other/test_x.py::test_y": 0.0}}))
     assert tool._test_files_fastest_first(work, ["test"]) == ["test/test_mod.py",
-                                                              "test/test_slow.py"]
+                                                              "test/test_slow.py", "test"]
+    # a file the stats do not know (added since) is run too
+    assert tool._test_files_fastest_first(work, ["test/test_new.py", "test/test_mod.py"]) == [
+        "test/test_mod.py", "test/test_new.py"]
     # a clean run that fails judges nothing
     (work / "mutants" / "test" / "test_mod.py").write_text(TEST.replace("[1, 2, 3]", "[0]"))
     with pytest.raises(SystemExit, match="clean run from import failed"):
