@@ -280,7 +280,8 @@ def _plot_exit(results, summary, scenario, path: Path) -> None:
 def summary_line(s: dict) -> str:
     if s["experiment"] == "servo":
         return (f"servo {s['perception']}+{s['law']} {s['trials']} trials: eps start "
-                f"{s['mean_start_eps']:.3f} final {s['mean_final_eps']:.3f}, settle "
+                f"{s['mean_start_eps']:.3f} final {s['mean_final_eps']:.3f} (the run's largest "
+                f"errors as bounds; fixed bounds {s['mean_final_eps_fixed']:.3f}), settle "
                 f"{s['frames_to_settle']:.1f} frames, final lateral {s['final_lateral_cm_mean']:.2f}"
                 f"/{s['final_lateral_cm_max']:.2f} cm, heading {s['final_heading_deg_mean']:.2f}/"
                 f"{s['final_heading_deg_max']:.2f} deg (mean/max), lost {s['lost_frames']}, render "

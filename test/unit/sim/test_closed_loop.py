@@ -60,6 +60,8 @@ def test_sim_eval_outputs(tmp_path):
     assert s["mean_final_eps_fixed"] > 0.95  # the oracle's errors are small in absolute terms
     assert (tmp_path / "servo" / "servo.png").stat().st_size > 10000
     assert summary_line(s).startswith("servo oracle+p 1 trials")
+    # the one line a user reads gives the fixed-bound eps beside the run-normalised one
+    assert f"fixed bounds {s['mean_final_eps_fixed']:.3f}" in summary_line(s)
     # per-frame record: one line per frame, the eps of the frames with a true row in [0, 1]
     import csv
 
