@@ -693,16 +693,18 @@ class RowStateMachine:
     def _watchdog(self) -> None:
         p, now, state = self.params, self._now, self._state
         if state == RowState.EXITING:
-            ignored = (f" ({self._headland_rows} full rows past the row's end "
-                       f"{self.abort_limit:.2f} m ignored: the headland's)"
-                       if self._headland_rows else "")
             if self._exit_distance >= self.exit_target:
+                done = f"{self._exit_distance:.2f} m"
+            elif self.exit_elapsed >= p.exit.duration:
+                done = f"{p.exit.duration:g} s"
+            else:
+                done = ""
+            if done:
+                ignored = (f" ({self._headland_rows} full rows past the row's end "
+                           f"{self.abort_limit:.2f} m ignored: the headland's)"
+                           if self._headland_rows else "")
                 self._pause_exit()
-                self._end_exit(f"exit done: {self._exit_distance:.2f} m{ignored}")
-                return
-            if self.exit_elapsed >= p.exit.duration:
-                self._pause_exit()
-                self._end_exit(f"exit done: {p.exit.duration:g} s{ignored}")
+                self._end_exit(f"exit done: {done}{ignored}")
                 return
         turning = state in (RowState.TURNING, RowState.ACQUIRING)
         if turning and self._turn_checks():
