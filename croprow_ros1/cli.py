@@ -334,6 +334,10 @@ def _augment_params(a):
         over["max_tilt_deg"] = a.aug_max_tilt
     if a.aug_max_roll is not None:
         over["max_roll_deg"] = a.aug_max_roll
+    if a.aug_min_zoom is not None:
+        if not 0 <= a.aug_min_zoom < 1:
+            raise SystemExit(f"--aug-min-zoom: need 0 <= Z < 1, got {a.aug_min_zoom}")
+        over["min_camera_zoom"] = a.aug_min_zoom
     # probabilities: (option, AugmentParams field)
     for flag, key in (("aug_row_end", "row_end"), ("aug_jpeg", "jpeg"),
                       ("aug_resolution", "resolution"), ("aug_sensor", "sensor")):
@@ -598,6 +602,10 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("--aug-max-tilt", type=float,
                    help="largest downward tilt change of that augmentation [deg] (default 7)")
     t.add_argument("--aug-max-roll", type=float, help="largest roll of that augmentation [deg] (default 7)")
+    t.add_argument("--aug-min-zoom", type=float,
+                   help="redraw camera poses whose view would use less than this share of the "
+                        "recorded image's side (a low camera pitched down sees ground the recording "
+                        "never held; default 0: no redraw)")
     t.add_argument("--aug-row-end", type=float,
                    help="probability that the rows end in view: bare ground above a random image "
                         "row, label cleared there (default 0)")

@@ -65,6 +65,11 @@ class AugmentParams:
     height_range: tuple[float, float] = (0.7, 1.6)
     max_tilt_deg: float = 7.0
     max_roll_deg: float = 7.0
+    min_camera_zoom: float = 0.0   # > 0: redraw a pose (up to 20 times, else no camera change) whose
+                                   # view needs a zoom below this (camera_fit_zoom: the share of the
+                                   # recorded image's side the new view uses; a low camera pitched
+                                   # down sees ground the recording never held, and a tiny crop
+                                   # blown up is no camera's image). 0: c7's draws, unchanged
     affine: float = 0.3            # rotation / scale / shift (borders reflect)
     max_rotation_deg: float = 12.0
     scale_range: tuple[float, float] = (0.85, 1.2)
@@ -172,16 +177,34 @@ def _motion_kernel(n: int, angle_deg: float) -> np.ndarray:
     return k / max(float(k.sum()), 1e-6)
 
 
+def camera_fit_zoom(size: int, height: float, tilt: float, roll: float) -> float:
+    """The zoom ``camera_homography`` fits for this pose: the share (0-1] of the recorded image's
+    side that the moved camera's view uses (1: no zoom; 0.5: half the side, blown up 2x)."""
+    fit = camera_homography(size, height, tilt, roll)
+    raw = camera_homography(size, height, tilt, roll, fit=False)
+    return float(np.linalg.norm(fit[:, 0]) / np.linalg.norm(raw[:, 0]))
+
+
+def _camera_pose(s: int, rng, p: AugmentParams):
+    """A random camera-pose homography, or None (no usable pose in 20 draws with min_camera_zoom)."""
+    lo, hi = p.height_range
+    for _ in range(20 if p.min_camera_zoom > 0 else 1):
+        height = float(np.exp(rng.uniform(np.log(lo), np.log(hi))))
+        tilt = rng.uniform(-min(p.max_tilt_deg, max_tilt_up_deg()), p.max_tilt_deg)
+        roll = rng.uniform(-p.max_roll_deg, p.max_roll_deg)
+        if p.min_camera_zoom <= 0 or camera_fit_zoom(s, height, tilt, roll) >= p.min_camera_zoom:
+            return camera_homography(s, height, tilt, roll)
+    return None
+
+
 def _geometry(img, lab, rng, p: AugmentParams):
     s = img.shape[0]
     if rng.random() < p.hflip:
         img, lab = img[:, ::-1], lab[:, ::-1]
     if rng.random() < p.camera:
-        lo, hi = p.height_range
-        height = float(np.exp(rng.uniform(np.log(lo), np.log(hi))))
-        tilt = rng.uniform(-min(p.max_tilt_deg, max_tilt_up_deg()), p.max_tilt_deg)
-        m = camera_homography(s, height, tilt, rng.uniform(-p.max_roll_deg, p.max_roll_deg))
-        img, lab = warp_camera(img, m), warp_camera(lab, m)
+        m = _camera_pose(s, rng, p)
+        if m is not None:
+            img, lab = warp_camera(img, m), warp_camera(lab, m)
     if rng.random() < p.affine:
         ang = rng.uniform(-p.max_rotation_deg, p.max_rotation_deg)
         sc = rng.uniform(*p.scale_range)

@@ -68,6 +68,46 @@ def test_augmentation_moves_the_label_with_the_image(crdld_dir):
         assert img.dtype == np.float32 and 0 <= img.min() and img.max() <= 255
 
 
+def test_camera_pose_redraw_keeps_views_the_recording_holds():
+    """min_camera_zoom: a low camera pitched down needs ground the recording never held, so the
+    fitted view is a small crop blown up; such poses are redrawn. 0 (default) draws as before."""
+    from croprow_ros1.evaluation.camera import camera_homography
+    from croprow_ros1.segmentation.dataset import _camera_pose, camera_fit_zoom
+
+    assert camera_fit_zoom(256, 1.0, 0.0, 0.0) == pytest.approx(1.0)
+    assert camera_fit_zoom(256, 0.5, 12.0, 0.0) < 0.1          # the blur of a 13-px crop
+    assert 0.5 < camera_fit_zoom(256, 0.65, 0.0, 0.0) < 0.65   # the suite's height x0.65
+    wide = AugmentParams(height_range=(0.5, 2.0), max_tilt_deg=12.0, max_roll_deg=7.0)
+    rng = np.random.default_rng(0)
+    zooms = []
+    for _ in range(300):
+        m = _camera_pose(256, rng, wide)
+        zooms.append(np.linalg.norm(m[:, 0]) / np.linalg.norm(camera_homography(256)[:, 0]))
+    assert min(zooms) < 0.2                                   # without the rule: blown-up crops
+    kept = AugmentParams(height_range=(0.5, 2.0), max_tilt_deg=12.0, max_roll_deg=7.0, min_camera_zoom=0.35)
+    rng = np.random.default_rng(0)
+    heights = []
+    for _ in range(300):
+        r0 = np.random.default_rng(rng.integers(1 << 30))
+        state = r0.bit_generator.state
+        m = _camera_pose(256, r0, kept)
+        r0.bit_generator.state = state
+        for _ in range(20):                                   # replay the accepted draw
+            h = float(np.exp(r0.uniform(np.log(0.5), np.log(2.0))))
+            t, roll = r0.uniform(-6.0, 12.0), r0.uniform(-7.0, 7.0)
+            if camera_fit_zoom(256, h, t, roll) >= 0.35:
+                break
+        assert m is not None and np.allclose(m, camera_homography(256, h, t, roll))
+        heights.append(h)
+    assert min(heights) < 0.6 and max(heights) > 1.8           # the range is still used
+    # the default (0) consumes exactly one pose draw: c7's augmentation stream is unchanged
+    r1, r2 = np.random.default_rng(5), np.random.default_rng(5)
+    m = _camera_pose(256, r1, AugmentParams())
+    h = float(np.exp(r2.uniform(np.log(0.7), np.log(1.6))))
+    t, roll = r2.uniform(-6.0, 7.0), r2.uniform(-7.0, 7.0)
+    assert np.allclose(m, camera_homography(256, h, t, roll)) and r1.random() == r2.random()
+
+
 def test_camera_homography_identity_and_label_row_moves(crdld_dir):
     import cv2
 

@@ -83,6 +83,11 @@ def test_train_cli_camera_augmentation_options():
     p = _augment_params(a)
     assert (p.camera, p.height_range, p.max_tilt_deg, p.max_roll_deg) == (0.6, (0.55, 1.6), 12.0, 5.0)
     assert p.jpeg == AugmentParams().jpeg
+    assert p.min_camera_zoom == 0.0
+    zoomed = _augment_params(build_parser().parse_args([*base, "--aug-min-zoom", "0.35"]))
+    assert zoomed.min_camera_zoom == 0.35
+    with pytest.raises(SystemExit):
+        _augment_params(build_parser().parse_args([*base, "--aug-min-zoom", "1.0"]))
     with pytest.raises(SystemExit):
         _augment_params(build_parser().parse_args([*base, "--aug-height-range", "1.2", "1.6"]))
     assert _augment_params(build_parser().parse_args([*base, "--aug-row-end", "0.25"])).row_end == 0.25
