@@ -366,7 +366,7 @@ def _cmd_train(a) -> int:
     cfg = TrainConfig(data=a.data, val=a.val, out=a.out, epochs=a.epochs, batch_size=a.batch_size,
                       lr=a.lr, dice_weight=a.dice_weight, seed=a.seed, threads=a.threads,
                       max_minutes=a.max_minutes, init=a.init, negatives=a.negatives,
-                      negative_blur=a.negative_blur,
+                      negative_blur=a.negative_blur, camera_hires=a.aug_camera_hires,
                       select=a.select, keep_epochs=a.keep_epochs, augment=_augment_params(a),
                       model=UNetConfig(base_width=a.width, depth=a.depth, input_size=a.input_size,
                                        stem_stride=a.stem_stride, stem_kernel=a.stem_kernel,
@@ -602,6 +602,9 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("--aug-max-tilt", type=float,
                    help="largest downward tilt change of that augmentation [deg] (default 7)")
     t.add_argument("--aug-max-roll", type=float, help="largest roll of that augmentation [deg] (default 7)")
+    t.add_argument("--aug-camera-hires", action="store_true",
+                   help="warp the camera-pose augmentation on a 2x copy of each frame, then resize "
+                        "(a lower / steeper camera's view as sharp as a real one; more memory)")
     t.add_argument("--aug-min-zoom", type=float,
                    help="redraw camera poses whose view would use less than this share of the "
                         "recorded image's side (a low camera pitched down sees ground the recording "

@@ -21,13 +21,22 @@ class CachedSet:
     images: np.ndarray
     labels: np.ndarray
     names: list[str]
+    #: the same images and labels at ``hires_factor`` x S (``load_crdld(..., hires=True)``), for the
+    #: camera-pose warp: a lower or steeper camera's view is a crop of the recording, and a crop of
+    #: the S-px copy blown up is far blurrier than the camera would see (None: not kept)
+    hi_images: np.ndarray | None = None
+    hi_labels: np.ndarray | None = None
 
 
-def load_crdld(folders: list[str | Path], size: int, progress=None) -> CachedSet:
+HIRES_FACTOR = 2
+
+
+def load_crdld(folders: list[str | Path], size: int, progress=None, hires: bool = False) -> CachedSet:
     """Decode every image/label pair of CRDLD-layout folders, resized to ``size``.
 
     Labels are binarised at 512 (nearest neighbour, > 127, as the dataset README says) and then
     area-resized, so thin lines keep their mass as soft values. A missing label is an error.
+    ``hires``: also keep them at ``HIRES_FACTOR`` x ``size`` (``CachedSet.hi_images``).
     """
     pairs = []
     for folder in folders:
@@ -41,12 +50,21 @@ def load_crdld(folders: list[str | Path], size: int, progress=None) -> CachedSet
         raise FileNotFoundError(f"no images found in {[str(f) for f in folders]}")
     images = np.empty((len(pairs), size, size, 3), np.uint8)
     labels = np.empty((len(pairs), size, size), np.uint8)
+    big = HIRES_FACTOR * size
+    hi_images = np.empty((len(pairs), big, big, 3), np.uint8) if hires else None
+    hi_labels = np.empty((len(pairs), big, big), np.uint8) if hires else None
     it = progress(pairs, desc="loading") if progress else pairs
     for i, (img_path, lab_path) in enumerate(it):
-        images[i] = resize_rgb(read_color(img_path), size)
+        bgr = read_color(img_path)
+        images[i] = resize_rgb(bgr, size)
         lab512 = binarize_label(read_gray(lab_path)).astype(np.float32)
         labels[i] = np.rint(cv2.resize(lab512, (size, size), interpolation=cv2.INTER_AREA) * 255)
-    return CachedSet(images, labels, [f"{p.parent.parent.name}/{p.stem}" for p, _ in pairs])
+        if hires:
+            hi_images[i] = resize_rgb(bgr, big)
+            interp = cv2.INTER_AREA if lab512.shape[0] > big else cv2.INTER_LINEAR
+            hi_labels[i] = np.rint(cv2.resize(lab512, (big, big), interpolation=interp) * 255)
+    return CachedSet(images, labels, [f"{p.parent.parent.name}/{p.stem}" for p, _ in pairs],
+                     hi_images, hi_labels)
 
 
 @dataclass(frozen=True)
@@ -197,13 +215,25 @@ def _camera_pose(s: int, rng, p: AugmentParams):
     return None
 
 
-def _geometry(img, lab, rng, p: AugmentParams):
+def _geometry(img, lab, rng, p: AugmentParams, hires=None):
     s = img.shape[0]
-    if rng.random() < p.hflip:
+    flip = rng.random() < p.hflip
+    if flip:
         img, lab = img[:, ::-1], lab[:, ::-1]
     if rng.random() < p.camera:
         m = _camera_pose(s, rng, p)
-        if m is not None:
+        if m is not None and hires is not None:
+            # warp the large copy, then resize as the camera's frame is resized: the view stays
+            # as sharp as the recording allows (a crop of the S-px copy blown up is not)
+            big_img, big_lab = (np.asarray(a, np.float32) for a in hires)
+            if flip:
+                big_img, big_lab = big_img[:, ::-1], big_lab[:, ::-1]
+            k = big_img.shape[0] / s
+            zoom = np.diag([k, k, 1.0])
+            mb = zoom @ m @ np.linalg.inv(zoom)
+            img = cv2.resize(warp_camera(big_img, mb), (s, s), interpolation=cv2.INTER_AREA)
+            lab = cv2.resize(warp_camera(big_lab, mb), (s, s), interpolation=cv2.INTER_AREA)
+        elif m is not None:
             img, lab = warp_camera(img, m), warp_camera(lab, m)
     if rng.random() < p.affine:
         ang = rng.uniform(-p.max_rotation_deg, p.max_rotation_deg)
@@ -305,11 +335,16 @@ def _optics(img: np.ndarray, rng: np.random.Generator, p: AugmentParams) -> np.n
 
 
 def augment(img: np.ndarray, lab: np.ndarray, rng: np.random.Generator,
-            p: AugmentParams = AugmentParams()) -> tuple[np.ndarray, np.ndarray]:
-    """Augment one RGB uint8 image and its uint8 soft label (same size); returns float32 copies."""
+            p: AugmentParams = AugmentParams(), hires=None) -> tuple[np.ndarray, np.ndarray]:
+    """Augment one RGB uint8 image and its uint8 soft label (same size); returns float32 copies.
+
+    ``hires``: (image, label) of the same frame at a larger size (``load_crdld(hires=True)``): the
+    camera-pose warp then samples it (and resizes to the image's size). Same random draws either way."""
     img = img.astype(np.float32)
     lab = lab.astype(np.float32) / 255.0
-    img, lab = _geometry(img, lab, rng, p)
+    if hires is not None:
+        hires = (hires[0], np.asarray(hires[1], np.float32) / 255.0)
+    img, lab = _geometry(img, lab, rng, p, hires)
     if p.row_end > 0 and rng.random() < p.row_end:
         img, lab = _row_end(img, lab, rng, p)
     if rng.random() >= p.clean:

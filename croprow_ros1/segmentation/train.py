@@ -61,6 +61,9 @@ class TrainConfig:
                                   # of focus (sigma NEGATIVE_BLUR_SIGMA x the side: the row is a smear
                                   # no robot may steer by; 2.5 x the strongest defocus of the shift
                                   # suite, 0.014, and more)
+    camera_hires: bool = False    # keep the training frames also at 2x the input size and warp the
+                                  # camera-pose augmentation there (then resize): a lower or steeper
+                                  # camera's view stays as sharp as a real one (same random draws)
     augment: AugmentParams = field(default_factory=AugmentParams)
 
 
@@ -152,7 +155,8 @@ def _batch(data, idx, rng, cfg: TrainConfig, out_size: int, negatives=None):
         if i >= n:
             img, lab = augment(negatives[i - n], np.zeros(negatives.shape[1:3], np.uint8), rng, cfg.augment)
         else:
-            img, lab = augment(data.images[i], data.labels[i], rng, cfg.augment)
+            hires = None if data.hi_images is None else (data.hi_images[i], data.hi_labels[i])
+            img, lab = augment(data.images[i], data.labels[i], rng, cfg.augment, hires)
         xs.append(img)
         ys.append(target_at(lab, out_size))
     x = torch.from_numpy(to_tensor(np.stack(xs), cfg.model.norm))
@@ -193,7 +197,8 @@ def train(cfg: TrainConfig, resume: bool = False, log=print) -> dict:
         model.load_state_dict(init_model.state_dict())
         log(f"initialised from {cfg.init}")
     log(f"model: {cfg.model} ({count_parameters(model) / 1e6:.2f} M parameters)")
-    data = load_crdld(cfg.data, cfg.model.input_size, progress=lambda x, **k: tqdm(x, **k, leave=False))
+    data = load_crdld(cfg.data, cfg.model.input_size, progress=lambda x, **k: tqdm(x, **k, leave=False),
+                      hires=cfg.camera_hires)
     log(f"training images: {len(data.images)} from {cfg.data}")
     val = Validator(cfg.val, cfg.model.input_size, norm=cfg.model.norm)
     log(f"validation images: {len(val.cache.images)} from {cfg.val}")

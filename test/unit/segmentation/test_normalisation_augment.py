@@ -108,6 +108,36 @@ def test_camera_pose_redraw_keeps_views_the_recording_holds():
     assert np.allclose(m, camera_homography(256, h, t, roll)) and r1.random() == r2.random()
 
 
+def test_camera_warp_on_the_large_copy_is_sharper_and_keeps_label_and_draws(crdld_dir):
+    """hires: the camera pose is warped on the 2x copy and resized: the same pose (same random
+    draws, the same label geometry) but the low camera's close view keeps the recording's detail
+    (the S-px copy blown up loses it)."""
+    import cv2
+
+    data = load_crdld([crdld_dir], 128, hires=True)
+    assert data.hi_images.shape[1:3] == (256, 256) and data.hi_labels.shape[1:] == (256, 256)
+    assert load_crdld([crdld_dir], 128).hi_images is None
+    low = AugmentParams(hflip=0.5, camera=1.0, affine=0.0, line_width=0.0, clean=1.0, blur=0.0,
+                        resolution=0.0, jpeg=0.0, noise=0.0, height_range=(0.6, 0.65), max_tilt_deg=0.0,
+                        max_roll_deg=0.0)
+    greener = []
+    for i in range(len(data.images)):
+        r1, r2 = np.random.default_rng(i), np.random.default_rng(i)
+        a_img, a_lab = augment(data.images[i], data.labels[i], r1, low)
+        big = (data.hi_images[i], data.hi_labels[i])
+        b_img, b_lab = augment(data.images[i], data.labels[i], r2, low, big)
+        assert r1.random() == r2.random()                   # the same draws
+        assert b_img.shape == a_img.shape and b_lab.shape == a_lab.shape
+        assert 0 <= b_lab.min() and b_lab.max() <= 1
+        # the same lines: the labels overlap as the images do (soft labels, resampled differently)
+        assert np.abs(a_lab - b_lab).sum() < 0.35 * (a_lab.sum() + b_lab.sum())
+        sharp = [cv2.Laplacian(cv2.cvtColor(x.astype(np.uint8), cv2.COLOR_RGB2GRAY), cv2.CV_64F).var()
+                 for x in (a_img, b_img)]
+        assert sharp[1] > 1.5 * sharp[0]
+        exg = 2 * b_img[..., 1] - b_img[..., 0] - b_img[..., 2]
+        greener.append(exg[b_lab > 0.5].mean() - exg[b_lab < 0.05].mean())
+    assert np.mean(greener) > 5 and sum(g > 0 for g in greener) >= len(greener) - 1
+
 def test_camera_homography_identity_and_label_row_moves(crdld_dir):
     import cv2
 
