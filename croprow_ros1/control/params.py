@@ -250,15 +250,19 @@ class ExitParams:
                                      "its bottom point P_r (the nearest, most accurate part; "
                                      "never beyond the row's measured end)", "m", lo=0.05,
                                 hi=10.0, tunable=True)
-    line_heading_weight: float = param(0.5, "line exit: the row line's heading is this share "
+    line_heading_weight: float = param(1.0, "line exit: the row line's heading is this share "
                                             "of the fitted line's and the rest of the hold's "
                                             "(the robot's mean yaw over the last follow "
-                                            "second): two estimates with different errors (the "
-                                            "fit: the perception of the last metres and the "
-                                            "odometry's drift over them; the hold: the robot's "
-                                            "heading error); through the fitted line's point "
-                                            "level with the robot", "-", lo=0.0, hi=1.0,
-                                       tunable=True)
+                                            "second), about the fitted line's point level with "
+                                            "the robot. 1 (default): the rows' direction alone; "
+                                            "the hold is the row's direction only when the robot "
+                                            "has converged onto it, and a camera that sees the "
+                                            "row's end from far starts the exit while the robot "
+                                            "still turns onto its row (docs/sim.md, 'Exit "
+                                            "heading: the rows, not the robot's yaw'); below 1 "
+                                            "it trades the fit's odometry drift over "
+                                            "line_distance for the robot's heading error", "-",
+                                       lo=0.0, hi=1.0, tunable=True)
     line_lateral_gain: float = param(1.5, "line exit: desired heading error = -atan(gain * "
                                           "cross-track error)", "1/m", lo=0.0, hi=20.0,
                                      tunable=True)

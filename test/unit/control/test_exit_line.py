@@ -80,13 +80,16 @@ def test_line_exit_law():
     assert ex.command(ExitParams().duration, (0.0, 0.0, 0.0)) == Twist(0.0, 0.0)
 
 
-def drive(mode, d0=0.0, psi0_deg=1.0, odom_frame=(0.4, -2.0, 0.7), exit_at=4.5, weight=1.0):
+def drive(mode, d0=0.0, psi0_deg=1.0, odom_frame=(0.4, -2.0, 0.7), exit_at=4.5, weight=1.0,
+          mount=MOUNT):
     """Follow the row Y = 0 with a fixed twist (heading error psi0 kept: a controller that left
     an error), the end of row at x = ``exit_at``, then the exit on odometry (a rotated and
-    shifted odometry frame). Returns (machine, true final pose)."""
-    p = StateMachineParams(rate_hz=20.0, exit_confirm_frames=1,
-                           exit=ExitParams(mode=mode, line_heading_weight=weight))
-    sm = RowStateMachine(p, controller=lambda det: Twist(0.5, 0.0), mounting=MOUNT, camera=CAM)
+    shifted odometry frame), seen by a camera at ``mount``. ``weight`` None: the default
+    ``line_heading_weight``. Returns (machine, true final pose)."""
+    ep = (ExitParams(mode=mode) if weight is None
+          else ExitParams(mode=mode, line_heading_weight=weight))
+    p = StateMachineParams(rate_hz=20.0, exit_confirm_frames=1, exit=ep)
+    sm = RowStateMachine(p, controller=lambda det: Twist(0.5, 0.0), mounting=mount, camera=CAM)
     ox, oy, oyaw = odom_frame
     c, s = math.cos(oyaw), math.sin(oyaw)
 
@@ -100,9 +103,9 @@ def drive(mode, d0=0.0, psi0_deg=1.0, odom_frame=(0.4, -2.0, 0.7), exit_at=4.5, 
         if sm.state == RowState.EXITING:
             sm.on_row(RowDetection.invalid(shifts=3), t)  # the headland: no row
         elif pose[0] < exit_at:
-            sm.on_row(seen(pose), t)
+            sm.on_row(seen(pose, mount=mount), t)
         else:
-            det = seen(pose, shifts=2)
+            det = seen(pose, mount=mount, shifts=2)
             det.eor_detected, det.eor_filtered = True, 250.0
             sm.on_row(det, t)
         cmd = sm.command(t)
@@ -149,3 +152,20 @@ def test_doubtful_line_falls_back_to_the_hold():
     assert sm.state == RowState.EXITING and sm.exit_line is None
     assert "row line doubtful: robot -30.0 cm" in sm.reason
     assert sm.command(t) == Twist(0.5, 0.0)  # holding yaw 0
+
+
+@pytest.mark.parametrize("mount", [MOUNT, CameraMounting(height=1.4, tilt=math.radians(25.0),
+                                                         forward=0.3),
+                                   CameraMounting(height=1.2, tilt=math.radians(30.0),
+                                                  forward=0.2)])
+@pytest.mark.parametrize("psi0_deg", [-1.5, 1.0])
+def test_default_line_exit_takes_the_rows_direction_not_the_robots(mount, psi0_deg):
+    # the robot still turning onto its row when the exit starts (a camera that sees the row's
+    # end from far starts the exit early, before the robot has converged): its yaw is psi0 off
+    # the row. The default exit line is the rows' fitted direction alone (line_heading_weight
+    # 1), so the robot's heading error is not carried through the exit; with half the robot's
+    # yaw in it (the weight 0.5 of before) half of psi0 was (about 4 cm over a 4.5 m exit)
+    sm, (_, y, yaw) = drive("line", psi0_deg=psi0_deg, weight=None, mount=mount)
+    assert sm.state == RowState.HALTED
+    assert sm.exit_line.heading == pytest.approx(0.7, abs=math.radians(0.05))
+    assert abs(math.degrees(yaw)) < 0.2 and abs(y) < 0.01
