@@ -66,6 +66,7 @@ class RowStateMachineParams:
     exit_confirm_frames: int = derived(StateMachineParams, 'exit_confirm_frames')
     end_hold: float = derived(StateMachineParams, 'end_hold')
     abort_frames: int = derived(StateMachineParams, 'abort_frames')
+    abort_past_end: float = derived(StateMachineParams, 'abort_past_end')
     odom_timeout: float = derived(StateMachineParams, 'odom_timeout')
     eor_omega_window: float = derived(StateMachineParams, 'eor_omega_window')
     exit_decay: float = derived(ExitParams, 'decay')
