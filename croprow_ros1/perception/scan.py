@@ -183,12 +183,7 @@ def _plateau_argmax(values: np.ndarray) -> float:
     np.argmax alone returns the plateau's first index, which biases every thick mask line by
     half its width to the left.
     """
-    best = values.max()
-    at_max = np.flatnonzero(values >= best - 1e-6 * max(abs(float(best)), 1.0))
-    first = int(at_max[0])
-    breaks = np.flatnonzero(np.diff(at_max) != 1)
-    last = int(at_max[breaks[0]]) if breaks.size else int(at_max[-1])
-    return 0.5 * (first + last)
+    return _plateau_centre(values, int(np.argmax(values)), len(values))
 
 
 def _peaks(values: np.ndarray, k: int, min_distance: int, floor: float) -> list[float]:
