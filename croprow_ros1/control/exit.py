@@ -221,6 +221,53 @@ def fit_row_line(segments, samples: int = 5) -> RowLine | None:
     return RowLine(float(c[0]), float(c[1]), float(math.atan2(d[1], d[0])))
 
 
+def _length(seg) -> float:
+    (x0, y0), (x1, y1) = seg
+    return math.hypot(x1 - x0, y1 - y0)
+
+
+def _midpoint_distance(seg, ref) -> float:
+    """Distance of ``seg``'s midpoint from the infinite line through ``ref`` [m] (inf when
+    ``ref`` has no length)."""
+    (r0x, r0y), (r1x, r1y) = ref
+    n = math.hypot(r1x - r0x, r1y - r0y)
+    if not (math.isfinite(n) and n > 0):
+        return math.inf
+    (x0, y0), (x1, y1) = seg
+    mx, my = 0.5 * (x0 + x1), 0.5 * (y0 + y1)
+    return abs((r1x - r0x) * (my - r0y) - (r1y - r0y) * (mx - r0x)) / n
+
+
+def followed_row_segments(segments, max_jump: float, newest: int = 5) -> list:
+    """The ground segments (oldest first) of the row the robot followed last.
+
+    A robot that converges from a large start error onto the neighbouring row, or a tracker
+    that switched rows, leaves segments of two rows, ``row spacing`` apart, in the history; a
+    line through both is neither row. The reference is the segment among the ``newest`` that
+    most of them agree with (a false row in the last frames does not become the reference);
+    walking back from it, a segment whose midpoint lies more than ``max_jump`` from the last
+    accepted segment's line is another row (or a false detection) and is left out, so a bend
+    (a few mm between neighbouring frames) is kept and a row change (a row spacing) is cut.
+    Segments newer than the reference are kept when they agree with it; segments without a
+    finite length are dropped."""
+    segs = [s for s in segments if len(s) == 2 and math.isfinite(_length(s)) and _length(s) > 0]
+    if len(segs) < 2:
+        return segs
+    tail = list(range(max(0, len(segs) - newest), len(segs)))
+    support = [sum(_midpoint_distance(segs[j], segs[i]) <= max_jump for j in tail) for i in tail]
+    best = max(support)
+    ref_i = max(i for i, n in zip(tail, support) if n == best)  # the newest best-supported
+    kept = [segs[ref_i]]
+    ref = segs[ref_i]
+    for s in reversed(segs[:ref_i]):
+        if _midpoint_distance(s, ref) <= max_jump:
+            kept.append(s)
+            ref = s
+    kept.reverse()
+    kept.extend(s for s in segs[ref_i + 1:] if _midpoint_distance(s, segs[ref_i]) <= max_jump)
+    return kept
+
+
 class RowCurve(NamedTuple):
     """A row fitted as a parabola in the frame of its straight line (``line``): the lateral
     offset l(s) = a + b s + c s^2 at the distance s along ``line`` from its point; the points'

@@ -268,6 +268,14 @@ class ExitParams:
     line_max_offset: float = param(0.15, "line exit: a fitted line farther than this from the "
                                          "robot at the exit's start is doubtful: hold instead",
                                    "m", lo=0.0, hi=2.0, lo_open=True)
+    line_row_jump: float = param(0.1, "line exit: walking back through the good rows' ground "
+                                      "segments from the newest, one whose midpoint lies "
+                                      "farther than this from the next newer kept one's line "
+                                      "belongs to another row (the robot converged onto the "
+                                      "neighbouring row, the tracker switched rows) or is a "
+                                      "false row: left out of the fit (well under half the "
+                                      "narrowest row spacing; consecutive frames of one row "
+                                      "lie 1-2 cm apart)", "m", lo=0.0, hi=2.0, lo_open=True)
     line_max_heading_deg: float = param(10.0, "line exit: a fitted line more than this off the "
                                               "robot's yaw at the exit's start is doubtful: hold "
                                               "instead", "deg", lo=0.0, hi=90.0, lo_open=True)

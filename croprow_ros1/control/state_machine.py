@@ -90,6 +90,7 @@ from .exit import (
     circular_mean,
     direction_curvature,
     fit_row_curve,
+    followed_row_segments,
     row_end_ahead,
     row_segment_on_ground,
 )
@@ -636,7 +637,7 @@ class RowStateMachine:
             return None, ""
         hist = [(q, seg) for q, seg in self._line_hist
                 if math.hypot(pose[0] - q[0], pose[1] - q[1]) <= ep.line_distance]
-        segs = [seg for _, seg in hist]
+        segs = followed_row_segments([seg for _, seg in hist], ep.line_row_jump)
         self._line_hist.clear()  # the next row's exit fits the next row's segments
         curve = fit_row_curve(segs)
         if curve is None:
