@@ -250,15 +250,19 @@ class ExitParams:
                                      "its bottom point P_r (the nearest, most accurate part; "
                                      "never beyond the row's measured end)", "m", lo=0.05,
                                 hi=10.0, tunable=True)
-    line_heading_weight: float = param(0.5, "line exit: the row line's heading is this share "
+    line_heading_weight: float = param(1.0, "line exit: the row line's heading is this share "
                                             "of the fitted line's and the rest of the hold's "
                                             "(the robot's mean yaw over the last follow "
-                                            "second): two estimates with different errors (the "
-                                            "fit: the perception of the last metres and the "
-                                            "odometry's drift over them; the hold: the robot's "
-                                            "heading error); through the fitted line's point "
-                                            "level with the robot", "-", lo=0.0, hi=1.0,
-                                       tunable=True)
+                                            "second), about the fitted line's point level with "
+                                            "the robot. 1 (default): the rows' direction alone; "
+                                            "the hold is the row's direction only when the robot "
+                                            "has converged onto it, and a camera that sees the "
+                                            "row's end from far starts the exit while the robot "
+                                            "still turns onto its row (docs/sim.md, 'Exit "
+                                            "heading: the rows, not the robot's yaw'); below 1 "
+                                            "it trades the fit's odometry drift over "
+                                            "line_distance for the robot's heading error", "-",
+                                       lo=0.0, hi=1.0, tunable=True)
     line_lateral_gain: float = param(1.5, "line exit: desired heading error = -atan(gain * "
                                           "cross-track error)", "1/m", lo=0.0, hi=20.0,
                                      tunable=True)
@@ -268,6 +272,14 @@ class ExitParams:
     line_max_offset: float = param(0.15, "line exit: a fitted line farther than this from the "
                                          "robot at the exit's start is doubtful: hold instead",
                                    "m", lo=0.0, hi=2.0, lo_open=True)
+    line_row_jump: float = param(0.1, "line exit: walking back through the good rows' ground "
+                                      "segments from the newest, one whose midpoint lies "
+                                      "farther than this from the next newer kept one's line "
+                                      "belongs to another row (the robot converged onto the "
+                                      "neighbouring row, the tracker switched rows) or is a "
+                                      "false row: left out of the fit (well under half the "
+                                      "narrowest row spacing; consecutive frames of one row "
+                                      "lie 1-2 cm apart)", "m", lo=0.0, hi=2.0, lo_open=True)
     line_max_heading_deg: float = param(10.0, "line exit: a fitted line more than this off the "
                                               "robot's yaw at the exit's start is doubtful: hold "
                                               "instead", "deg", lo=0.0, hi=90.0, lo_open=True)
