@@ -43,7 +43,8 @@ def test_node_parameters_build_the_library_parameters():
         rate_hz=30.0, row_timeout=0.4, follow_timeout=0.6, invalid_grace=0.7,
         min_confidence=0.1, acquire_frames=4, recover_frames=3, exit_confirm_frames=2,
         eor_omega_window=0.5, max_age=0.2, stop_share=0.4, full_share=0.7, abort_frames=2,
-        end_hold=0.8, abort_past_end=0.3, exit=ExitParams(past_end=0.0, decay=0.02, duration=15.0, distance=2.5))
+        end_hold=0.8, abort_past_end=0.3,
+        exit=ExitParams(past_end=0.0, decay=0.02, duration=15.0, distance=2.5))
     assert RowStateMachineParams().machine_params() == StateMachineParams()
 
 
