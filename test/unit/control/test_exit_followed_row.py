@@ -5,12 +5,11 @@ history would tilt the fitted line between two rows."""
 import math
 
 import pytest
+from test_exit_line import follow_to_end
 
 from croprow_ros1.control import ExitParams, RowState, RowStateMachine, StateMachineParams, Twist
 from croprow_ros1.control.exit import fit_row_line, followed_row_segments
-from croprow_ros1.control.geometry import row_line_pixels
 from croprow_ros1.control.params import CameraIntrinsics, CameraMounting
-from croprow_ros1.perception.detection import RowDetection
 
 MOUNT = CameraMounting()
 CAM = CameraIntrinsics.d435i_640x480()
@@ -55,11 +54,6 @@ def test_degenerate_input():
     assert followed_row_segments(flat, 0.1) == [seg(0.1, 0.0)]
 
 
-def seen(pose, row_y, **kw):
-    ax, ay, bx, by = row_line_pixels(pose, row_y, MOUNT, CAM, 0.0, CAM.height - 1.0)
-    return RowDetection.from_points(ax, ay, bx, by, confidence=1.0, **kw)
-
-
 @pytest.mark.parametrize("jump", [0.1, None])
 def test_the_exit_line_is_the_row_followed_last(jump):
     # the robot drives straight along y = 0; for its first 1.5 m the detector reports the
@@ -67,17 +61,8 @@ def test_the_exit_line_is_the_row_followed_last(jump):
     p = StateMachineParams(rate_hz=20.0, exit_confirm_frames=1,
                            exit=ExitParams(line_row_jump=jump or 1.0))
     sm = RowStateMachine(p, controller=lambda det: Twist(0.5, 0.0), mounting=MOUNT, camera=CAM)
-    t, x = 0.0, 0.0
-    while x < 4.0:
-        sm.on_odom(x, 0.0, t, yaw=0.0)
-        sm.on_row(seen((x, 0.0, 0.0), 0.45 if x < 1.5 else 0.0), t)
-        sm.command(t)
-        x += 0.025
-        t += 0.05
-    det = seen((x, 0.0, 0.0), 0.0, shifts=2)
-    det.eor_detected, det.eor_filtered = True, 250.0
-    sm.on_odom(x, 0.0, t, yaw=0.0)
-    sm.on_row(det, t)
+    t = follow_to_end(sm, lambda x: 0.45 if x < 1.5 else 0.0, 4.0)
+    x = 0.5 * t  # 0.025 m per 0.05 s: where the end-of-row frame was seen
     assert sm.state == RowState.EXITING
     if jump is None:  # both rows in one fit: a line between them, a degree and more off
         assert sm.exit_line is None or abs(math.degrees(sm.exit_line.heading)) > 1.0

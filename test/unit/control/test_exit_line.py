@@ -133,22 +133,30 @@ def test_line_exit_corrects_what_the_hold_exit_carries():
     assert math.degrees(yaw2) == pytest.approx(0.5, abs=0.1) and abs(y2) < abs(yh) / 2
 
 
+def follow_to_end(sm, row_y_at, x_end: float, dx: float = 0.025, dt: float = 0.05) -> float:
+    """Drive ``sm`` straight along y = 0 (odometry exact, yaw 0) seeing the ground line
+    Y = ``row_y_at(x)`` up to ``x_end``, then one end-of-row frame of that row (the end in the
+    exit band); returns the time of that frame."""
+    t, x = 0.0, 0.0
+    while x < x_end:
+        sm.on_odom(x, 0.0, t, yaw=0.0)
+        sm.on_row(seen((x, 0.0, 0.0), row_y_at(x)), t)
+        sm.command(t)
+        x += dx
+        t += dt
+    det = seen((x, 0.0, 0.0), row_y_at(x), shifts=2)
+    det.eor_detected, det.eor_filtered = True, 250.0
+    sm.on_odom(x, 0.0, t, yaw=0.0)
+    sm.on_row(det, t)
+    return t
+
+
 def test_doubtful_line_falls_back_to_the_hold():
     # the detections see a row 0.3 m to the left while the robot drives at 0: a line that far
     # from the robot is not the row it followed (or the geometry is wrong): hold the heading
     p = StateMachineParams(rate_hz=20.0, exit_confirm_frames=1)
     sm = RowStateMachine(p, controller=lambda det: Twist(0.5, 0.0))
-    t, x = 0.0, 0.0
-    while x < 3.0:
-        sm.on_odom(x, 0.0, t, yaw=0.0)
-        sm.on_row(seen((x, 0.0, 0.0), 0.3), t)
-        sm.command(t)
-        x += 0.025
-        t += 0.05
-    det = seen((x, 0.0, 0.0), 0.3, shifts=2)
-    det.eor_detected, det.eor_filtered = True, 250.0
-    sm.on_odom(x, 0.0, t, yaw=0.0)
-    sm.on_row(det, t)
+    t = follow_to_end(sm, lambda x: 0.3, 3.0)
     assert sm.state == RowState.EXITING and sm.exit_line is None
     assert "row line doubtful: robot -30.0 cm" in sm.reason
     assert sm.command(t) == Twist(0.5, 0.0)  # holding yaw 0
