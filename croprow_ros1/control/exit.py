@@ -227,15 +227,11 @@ def _length(seg) -> float:
 
 
 def _midpoint_distance(seg, ref) -> float:
-    """Distance of ``seg``'s midpoint from the infinite line through ``ref`` [m] (inf when
-    ``ref`` has no length)."""
+    """Distance of ``seg``'s midpoint from the line through ``ref`` (of non-zero length) [m]."""
     (r0x, r0y), (r1x, r1y) = ref
-    n = math.hypot(r1x - r0x, r1y - r0y)
-    if not (math.isfinite(n) and n > 0):
-        return math.inf
     (x0, y0), (x1, y1) = seg
-    mx, my = 0.5 * (x0 + x1), 0.5 * (y0 + y1)
-    return abs((r1x - r0x) * (my - r0y) - (r1y - r0y) * (mx - r0x)) / n
+    line = RowLine(r0x, r0y, math.atan2(r1y - r0y, r1x - r0x))
+    return abs(line.offset(0.5 * (x0 + x1), 0.5 * (y0 + y1), 0.0)[1])
 
 
 def followed_row_segments(segments, max_jump: float, newest: int = 5) -> list:
@@ -250,7 +246,7 @@ def followed_row_segments(segments, max_jump: float, newest: int = 5) -> list:
     (a few mm between neighbouring frames) is kept and a row change (a row spacing) is cut.
     Segments newer than the reference are kept when they agree with it; segments without a
     finite length are dropped."""
-    segs = [s for s in segments if len(s) == 2 and math.isfinite(_length(s)) and _length(s) > 0]
+    segs = [s for s in segments if len(s) == 2 and 0 < _length(s) < math.inf]
     if len(segs) < 2:
         return segs
     tail = list(range(max(0, len(segs) - newest), len(segs)))
