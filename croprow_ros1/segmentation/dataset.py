@@ -225,7 +225,8 @@ def _geometry(img, lab, rng, p: AugmentParams, hires=None):
         if m is not None and hires is not None:
             # warp the large copy, then resize as the camera's frame is resized: the view stays
             # as sharp as the recording allows (a crop of the S-px copy blown up is not)
-            big_img, big_lab = (np.asarray(a, np.float32) for a in hires)
+            big_img = np.asarray(hires[0], np.float32)
+            big_lab = np.asarray(hires[1], np.float32) / 255.0  # uint8 soft label, as ``lab``'s
             if flip:
                 big_img, big_lab = big_img[:, ::-1], big_lab[:, ::-1]
             k = big_img.shape[0] / s
@@ -342,8 +343,6 @@ def augment(img: np.ndarray, lab: np.ndarray, rng: np.random.Generator,
     camera-pose warp then samples it (and resizes to the image's size). Same random draws either way."""
     img = img.astype(np.float32)
     lab = lab.astype(np.float32) / 255.0
-    if hires is not None:
-        hires = (hires[0], np.asarray(hires[1], np.float32) / 255.0)
     img, lab = _geometry(img, lab, rng, p, hires)
     if p.row_end > 0 and rng.random() < p.row_end:
         img, lab = _row_end(img, lab, rng, p)

@@ -129,6 +129,7 @@ def test_camera_warp_on_the_large_copy_is_sharper_and_keeps_label_and_draws(crdl
         assert r1.random() == r2.random()                   # the same draws
         assert b_img.shape == a_img.shape and b_lab.shape == a_lab.shape
         assert 0 <= b_lab.min() and b_lab.max() <= 1
+        assert b_lab.sum() == pytest.approx(a_lab.sum(), rel=0.1)  # the same soft label mass
         # the same lines: the labels overlap as the images do (soft labels, resampled differently)
         assert np.abs(a_lab - b_lab).sum() < 0.35 * (a_lab.sum() + b_lab.sum())
         sharp = [cv2.Laplacian(cv2.cvtColor(x.astype(np.uint8), cv2.COLOR_RGB2GRAY), cv2.CV_64F).var()
