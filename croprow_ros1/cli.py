@@ -58,13 +58,17 @@ def _out_dir(path) -> Path:
     return out
 
 
-def _scan_params(a):
-    """Scan settings: the paper's scan on mask files, the measured refit on network masks."""
+def _scan_params(a, masks: bool | None = None):
+    """Scan settings: the paper's scan on mask files, the measured refit on network masks;
+    ``--scan nodes`` adds the nodes' wide and near-field searches (rows at a large heading, curved
+    rows). ``masks``: settings for masks (True) or network output (False) whatever --masks says."""
     from .perception.pipeline import UNET_REFINE_PX
     from .perception.scan import ScanParams
 
-    refine = a.refine_px if a.refine_px is not None else (0.0 if a.masks is not None else UNET_REFINE_PX)
-    return ScanParams(refine_px=refine, anchor_peaks=a.anchor_peaks, fallback_valid=a.paper_fallback)
+    on_masks = a.masks is not None if masks is None else masks
+    refine = a.refine_px if a.refine_px is not None else (0.0 if on_masks else UNET_REFINE_PX)
+    return ScanParams(refine_px=refine, anchor_peaks=a.anchor_peaks, fallback_valid=a.paper_fallback,
+                      wide_search=a.scan == "nodes")
 
 
 def _perception(a):
@@ -85,6 +89,16 @@ def _perception(a):
                                           threads=a.threads, scan=_scan_params(a)))
 
 
+def _mask_perception(a, masks: bool | None = None):
+    """``--scan nodes``: the nodes' scan on masks (RowPerception.detect_mask, one frame at a time);
+    None for the paper's scan (``triangle_scan`` alone)."""
+    from .perception.pipeline import PerceptionConfig, RowPerception
+
+    if a.scan != "nodes":
+        return None
+    return RowPerception(PerceptionConfig(detector="mask", scan=_scan_params(a, masks)))
+
+
 def _detect_fn(a, perception):
     """image path -> (mask or None, RowDetection); with --masks, the scan reads the mask files."""
     from .evaluation.ground_truth import binarize_label
@@ -92,6 +106,7 @@ def _detect_fn(a, perception):
     from .perception.scan import triangle_scan
 
     scan = _scan_params(a)
+    masks = _mask_perception(a) if perception is None else None
 
     def detect(path: Path):
         if perception is None:
@@ -99,6 +114,8 @@ def _detect_fn(a, perception):
             if mpath is None:
                 raise FileNotFoundError(f"no mask for {path.name} in {a.masks}")
             mask = binarize_label(read_gray(mpath))
+            if masks is not None:
+                return mask, masks.detect_mask(mask.astype("float32"))
             return mask, triangle_scan(mask, scan)
         return perception.detect_image(read_color(path))
 
@@ -210,12 +227,18 @@ def _cmd_robustness(a) -> int:
 
     if a.masks is not None:
         raise ValueError("robustness shifts images: --masks is not supported")
+    from .perception.scan import triangle_scan
+
     perception = _perception(a)
     shifts = [s for s in a.shifts.split(",") if s] if a.shifts else None
     severities = tuple(int(s) for s in a.severities.split(","))
+    # the same scan on each shifted image's own true label (0/1: read as mask files are)
+    masks = _mask_perception(a, masks=True)
+    label_scan = _scan_params(a, masks=True)
+    label_fn = masks.detect_mask if masks is not None else (lambda m: triangle_scan(m, label_scan))
     res = run_robustness(a.dataset, lambda bgr: perception.detect_image(bgr)[1], a.out, shifts=shifts,
-                         severities=severities, n=a.n, seed=a.seed,
-                         description=f"{model_description(perception)}, "
+                         severities=severities, n=a.n, seed=a.seed, label_fn=label_fn,
+                         description=f"{model_description(perception)}, {a.scan}'s scan, "
                                      f"refine {_scan_params(a).refine_px} px")
     c = res["clean"]
     print(f"clean: eps_fixed {100 * c['eps_fixed']:.2f} %, failures {100 * c['failures']:.2f} %, "
@@ -223,7 +246,8 @@ def _cmd_robustness(a) -> int:
     for sev, s in res["summary"].items():
         print(f"severity {sev}: mean eps_fixed {100 * s['mean_eps_fixed']:.2f} %, mean failures "
               f"{100 * s['mean_failures']:.2f} %, worst failures {100 * s['max_failures']:.2f} %, "
-              f"largest drop {100 * s['max_eps_fixed_drop']:.2f} pt, worst shift {s['worst_shift']}")
+              f"largest drop {100 * s['max_eps_fixed_drop']:.2f} pt, worst shift {s['worst_shift']}; "
+              f"the scan on the true labels: mean failures {100 * s['label_scan_mean_failures']:.2f} %")
     print(f"table: {Path(a.out) / 'table.md'}, plot: {Path(a.out) / 'robustness.png'}")
     return 0
 
@@ -475,7 +499,7 @@ def build_parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="croprow", description=__doc__)
     sub = ap.add_subparsers(dest="command", required=True)
 
-    def detector_args(p):
+    def detector_args(p, scan: str = "paper"):
         p.add_argument("--detector", choices=("unet", "exg"), default="unet")
         p.add_argument("--masks", type=Path, help="scan these masks (same stems) instead of segmenting")
         p.add_argument("--model", help="model folder, .onnx or (torch backend) model.pt; default: shipped")
@@ -489,6 +513,10 @@ def build_parser() -> argparse.ArgumentParser:
         p.add_argument("--paper-fallback", action="store_true",
                        help="the paper's scoring: the fallback row when every anchor band fails "
                             "(shifts = 3) counts as a detection (default: it is never valid)")
+        p.add_argument("--scan", choices=("paper", "nodes"), default=scan,
+                       help="'paper': the triangle scan (with --refine-px); 'nodes': the row_detector "
+                            "node's, which adds the wide search (rows at a large heading) and the "
+                            f"near-field search (curved rows) where it finds no good row (default: {scan})")
 
     d = sub.add_parser("detect", help="detect the central crop row in a folder of images")
     d.add_argument("--images", required=True, type=Path)
@@ -513,7 +541,7 @@ def build_parser() -> argparse.ArgumentParser:
     r = sub.add_parser("robustness",
                        help="shift benchmark: epsilon under the documented shift suite, 3 severities")
     r.add_argument("--dataset", required=True, type=Path, help="folder with image/ and label/")
-    detector_args(r)
+    detector_args(r, scan="nodes")  # a failure is the robot's: the scan it runs
     r.add_argument("--out", required=True, help="output folder (table.md, results.json, robustness.png)")
     r.add_argument("--n", type=int, help="score this many images spread over the set (default: all)")
     r.add_argument("--shifts",

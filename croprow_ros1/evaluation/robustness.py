@@ -13,6 +13,11 @@ at severities 1-3, and writes to ``out_dir``:
 A failure is an image without a valid row (the robot would stop), scored as the maximum error
 (``metric.summarize``). Geometric shifts move the label with the image; an image whose moved
 label holds no usable central row is left out of that shift (counted in ``n_label_lost``).
+
+With ``label_fn`` (mask -> RowDetection: the same scan on a mask) each shifted image's own true
+label is scanned too (``label_*`` columns, a ``label_scan`` summary per shift): a failure there is
+the scan's or the benchmark's (a row the scan cannot represent, a ground truth it cannot score),
+not the network's; the network's share is the failures where the label scan holds a row.
 """
 
 from __future__ import annotations
@@ -36,7 +41,8 @@ from .shifts import SEVERITIES, SHIFTS, apply_shift
 
 __all__ = ["run_robustness", "subsample"]
 
-FIELDS = ("shift", "severity", "image", "valid", "confidence", "shifts", "dtheta", "dp", "failure", "error")
+FIELDS = ("shift", "severity", "image", "valid", "confidence", "shifts", "dtheta", "dp", "failure", "error",
+          "label_valid", "label_dtheta", "label_dp", "label_failure")
 
 
 def subsample(pairs: list, n: int | None) -> list:
@@ -57,18 +63,36 @@ def _score(detect_fn, bgr, gt) -> dict:
             "dp": None if fail else round(dp, 3), "failure": int(fail), "error": err}
 
 
-def _summary(rows: list[dict]) -> dict:
-    t = np.array([math.nan if r["dtheta"] is None else r["dtheta"] for r in rows], float)
-    p = np.array([math.nan if r["dp"] is None else r["dp"] for r in rows], float)
+def _label_score(label_fn, lab, gt) -> dict:
+    """The scan on the image's own true label (0/1 mask), scored against that label's row."""
+    s = _score(lambda m: label_fn(m.astype(np.float32)), lab, gt)
+    return {"label_valid": s["valid"], "label_dtheta": s["dtheta"], "label_dp": s["dp"],
+            "label_failure": s["failure"]}
+
+
+def _summary(rows: list[dict], prefix: str = "") -> dict:
+    t = np.array([math.nan if r[prefix + "dtheta"] is None else r[prefix + "dtheta"] for r in rows], float)
+    p = np.array([math.nan if r[prefix + "dp"] is None else r[prefix + "dp"] for r in rows], float)
     return summarize(t, p)
+
+
+def _label_summary(rows: list[dict]) -> dict:
+    """The label scan's eps_fixed and failures, and the failures of the detector where the label
+    scan held a row (the network's share)."""
+    s = _summary(rows, "label_")
+    own = sum(1 for r in rows if r["failure"] and not r["label_failure"])
+    return {"eps_fixed": s["eps_fixed"], "failures": s["failures"], "n_failures": s["n_failures"],
+            "detector_only_failures": own / len(rows) if rows else math.nan}
 
 
 def run_robustness(dataset_dir: str | Path, detect_fn: Callable[[np.ndarray], RowDetection],
                    out_dir: str | Path, shifts: list[str] | None = None,
                    severities: tuple[int, ...] = SEVERITIES, n: int | None = None, seed: int = 0,
-                   progress: bool = True, description: str = "") -> dict:
-    """Score ``detect_fn`` (BGR image -> RowDetection) clean and under each shift; write the files
-    listed in the module docstring to ``out_dir``; return results.json's dict."""
+                   progress: bool = True, description: str = "",
+                   label_fn: Callable[[np.ndarray], RowDetection] | None = None) -> dict:
+    """Score ``detect_fn`` (BGR image -> RowDetection) clean and under each shift, and with
+    ``label_fn`` (512 x 512 float mask -> RowDetection) the scan on each image's own true label;
+    write the files listed in the module docstring to ``out_dir``; return results.json's dict."""
     names = list(SHIFTS) if not shifts else list(shifts)
     for name in names:
         if name not in SHIFTS:
@@ -89,6 +113,7 @@ def run_robustness(dataset_dir: str | Path, detect_fn: Callable[[np.ndarray], Ro
 
     rows: list[dict] = []
     lost: dict[str, int] = {}
+    clean_label: dict[int, dict] = {}  # the unmoved label's scan, shared by the non-geometric shifts
     t0 = time.perf_counter()
     jobs = [("clean", 0)] + [(name, s) for name in names for s in severities]
     bar = tqdm(total=len(jobs) * len(data), desc="robustness", unit="img", disable=not progress)
@@ -107,15 +132,26 @@ def run_robustness(dataset_dir: str | Path, detect_fn: Callable[[np.ndarray], Ro
                     except LabelError:
                         lost[f"{name}/{sev}"] = lost.get(f"{name}/{sev}", 0) + 1
                         continue
-            rows.append({"shift": name, "severity": sev, "image": stem, **_score(detect_fn, img, gt)})
+            row = {"shift": name, "severity": sev, "image": stem, **_score(detect_fn, img, gt)}
+            if label_fn is not None:
+                if name != "clean" and SHIFTS[name].kind == "geometric":
+                    row.update(_label_score(label_fn, lab2, gt))
+                else:
+                    if i not in clean_label:
+                        clean_label[i] = _label_score(label_fn, lab, gt0)
+                    row.update(clean_label[i])
+            rows.append(row)
     bar.close()
     elapsed = time.perf_counter() - t0
     with open(out / "per_image.csv", "w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=FIELDS)
+        w = csv.DictWriter(f, fieldnames=FIELDS if label_fn is not None else FIELDS[:10])
         w.writeheader()
         w.writerows(rows)
 
-    clean = _summary([r for r in rows if r["shift"] == "clean"])
+    clean_rows = [r for r in rows if r["shift"] == "clean"]
+    clean = _summary(clean_rows)
+    if label_fn is not None:
+        clean["label_scan"] = _label_summary(clean_rows)
     table: dict[str, dict[str, dict]] = {}
     for name in names:
         table[name] = {}
@@ -124,6 +160,8 @@ def run_robustness(dataset_dir: str | Path, detect_fn: Callable[[np.ndarray], Ro
             if sel:
                 s = _summary(sel)
                 s["n_label_lost"] = lost.get(f"{name}/{sev}", 0)
+                if label_fn is not None:
+                    s["label_scan"] = _label_summary(sel)
                 table[name][str(sev)] = s
     per_sev = {}
     for sev in severities:
@@ -139,6 +177,9 @@ def run_robustness(dataset_dir: str | Path, detect_fn: Callable[[np.ndarray], Ro
             "max_eps_fixed_drop": float(max(clean["eps_fixed"] - v["eps_fixed"] for v in vals)),
             "mean_offset_median": float(np.mean([v["offset_median"] for v in vals])),
             "worst_shift": worst[0], "worst_eps_fixed": worst[1]["eps_fixed"]}
+        if label_fn is not None:
+            per_sev[str(sev)]["label_scan_mean_failures"] = float(np.mean(
+                [v["label_scan"]["failures"] for v in vals]))
     results = {"dataset": str(dataset_dir), "detector": description, "n_images": len(data),
                "seed": seed, "seconds": elapsed, "clean": clean, "shifts": table, "summary": per_sev,
                "suite": {nm: {"kind": SHIFTS[nm].kind, "levels": [str(v) for v in SHIFTS[nm].levels],
@@ -170,14 +211,29 @@ def _table(res: dict, names: list[str], severities) -> str:
                          f"{_pct(s['max_failures'])} % | {100 * s['max_eps_fixed_drop']:.2f} pt | "
                          f"{s['worst_shift']} ({_pct(s['worst_eps_fixed'])} %) |")
     head = " | ".join(f"sev {s}" for s in severities)
-    for title, key, fmt in [("eps_fixed (%)", "eps_fixed", _pct), ("failures (%)", "failures", _pct),
-                            ("median dtheta (deg)", "theta_median", lambda v: f"{v:.2f}"),
-                            ("median dP (px)", "offset_median", lambda v: f"{v:.1f}")]:
+    sections = [("eps_fixed (%)", ("eps_fixed",), _pct), ("failures (%)", ("failures",), _pct),
+                ("median dtheta (deg)", ("theta_median",), lambda v: f"{v:.2f}"),
+                ("median dP (px)", ("offset_median",), lambda v: f"{v:.1f}")]
+    if "label_scan" in c:
+        ls = c["label_scan"]
+        lines[6:6] = [f"The same scan on the true labels, clean: failures {_pct(ls['failures'])} %, "
+                      f"eps_fixed {_pct(ls['eps_fixed'])} %", ""]
+        sections += [("failures of the same scan on the shift's own true label (%): the scan's or the "
+                      "benchmark's share", ("label_scan", "failures"), _pct),
+                     ("failures where the scan on the true label holds a row (%): the detector's share",
+                      ("label_scan", "detector_only_failures"), _pct)]
+
+    def get(cell, keys):
+        for k in keys:
+            cell = cell[k]
+        return cell
+
+    for title, keys, fmt in sections:
         lines += ["", f"## {title}", "", f"| shift | levels | {head} |",
                   "|---|---|" + "---|" * len(severities)]
         for nm in names:
             levels = ", ".join(res["suite"][nm]["levels"])
-            cells = [fmt(res["shifts"][nm][str(s)][key]) if str(s) in res["shifts"][nm] else "-"
+            cells = [fmt(get(res["shifts"][nm][str(s)], keys)) if str(s) in res["shifts"][nm] else "-"
                      for s in severities]
             lines.append(f"| {nm} | {levels} ({res['suite'][nm]['unit']}) | " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"

@@ -94,3 +94,48 @@ def test_killed_evaluate_keeps_its_per_image_rows(crdld_dir, tmp_path):
                             out / "per_image.csv", 3)
     lines = text.splitlines()
     assert lines[0].startswith("image,class") and 4 <= len(lines) < 61 and text.endswith("\n")
+
+
+POSE_DIR = REPO / "test" / "fixtures" / "crdld_pose"
+
+
+def test_robustness_scores_the_nodes_scan_and_the_true_labels(tmp_path, capsys):
+    """`croprow robustness` scans with the nodes' scan by default and also scans each shifted
+    image's own true label: CRDLD v1 val 76.jpg at camera height x0.65 is a row the paper's scan
+    misses even on the true label (`--scan paper`), the nodes' scan holds it."""
+    import json
+
+    args = ["robustness", "--dataset", str(POSE_DIR), "--detector", "exg", "--shifts", "camera_height_down",
+            "--severities", "3"]
+    for scan, label_failures in ((None, 0.0), ("paper", 1.0), ("nodes", 0.0)):
+        out = tmp_path / str(scan)
+        assert main([*args, "--out", str(out), *(["--scan", scan] if scan else [])]) == 0
+        res = json.loads((out / "results.json").read_text())
+        assert res["shifts"]["camera_height_down"]["3"]["label_scan"]["failures"] == label_failures
+        assert f"{scan or 'nodes'}'s scan" in res["detector"]
+    assert "the scan on the true labels: mean failures" in capsys.readouterr().out
+
+
+def test_detect_masks_with_the_nodes_scan(tmp_path):
+    """`--scan nodes` on mask files: the moved true label of 76.jpg (camera x0.65) holds a row
+    for the nodes' scan and none for the paper's (the default of detect)."""
+    import cv2
+    import numpy as np
+
+    from croprow_ros1.evaluation.ground_truth import binarize_label, load_label
+    from croprow_ros1.evaluation.shifts import apply_shift
+    from croprow_ros1.perception.imageio import read_color
+
+    lab = binarize_label(load_label(POSE_DIR / "label" / "76.jpg"))
+    img, moved = apply_shift("camera_height_down", 3, read_color(POSE_DIR / "image" / "76.jpg"), lab,
+                             np.random.default_rng(0))
+    for sub, arr in (("image", img), ("label", moved * 255)):
+        (tmp_path / sub).mkdir()
+        cv2.imwrite(str(tmp_path / sub / "76.png"), arr)
+    valid = {}
+    for scan in ("paper", "nodes"):
+        out = tmp_path / f"{scan}.csv"
+        assert main(["detect", "--images", str(tmp_path / "image"), "--masks", str(tmp_path / "label"),
+                     "--out", str(out), "--scan", scan]) == 0
+        valid[scan] = out.read_text().splitlines()[1].split(",")[1]
+    assert valid == {"paper": "0", "nodes": "1"}

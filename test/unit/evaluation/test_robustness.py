@@ -1,6 +1,7 @@
 """Shift suite, shift benchmark and the no-row set."""
 
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -10,6 +11,7 @@ from croprow_ros1.evaluation.norow import make_no_row_set, score_no_row
 from croprow_ros1.evaluation.robustness import run_robustness, subsample
 from croprow_ros1.evaluation.shifts import SHIFTS, apply_shift
 from croprow_ros1.perception.baseline_exg import detect_exg
+from croprow_ros1.perception.detection import RowDetection
 from croprow_ros1.perception.imageio import list_images, read_color
 
 
@@ -76,6 +78,49 @@ def test_robustness_counts_a_blind_detector_as_failing(crdld_dir, tmp_path):
     res = run_robustness(crdld_dir, lambda bgr: RowDetection.invalid(), tmp_path, shifts=["jpeg"],
                          severities=(2,), n=2, progress=False)
     assert res["clean"]["failures"] == 1.0 and res["shifts"]["jpeg"]["2"]["failures"] == 1.0
+
+
+POSE_DIR = Path(__file__).resolve().parents[2] / "fixtures" / "crdld_pose"
+
+
+def test_the_scan_on_the_true_label_separates_the_scan_from_the_detector(tmp_path):
+    """CRDLD v1 val 76.jpg, camera 0.65 x lower: the central row runs at 6.9 deg to x = 441 at
+    the bottom. The paper's scan finds no row even on the moved true label (the slanted line
+    gives the top band's best anchor column 22 row pixels, threshold 40; below it the row has
+    left the anchor columns): a failure no network could remove. The nodes' scan (wide search)
+    holds it; a detector that reports the true row scores no failure."""
+    from croprow_ros1.perception.pipeline import PerceptionConfig, RowPerception
+    from croprow_ros1.perception.scan import ScanParams, triangle_scan
+
+    nodes = RowPerception(PerceptionConfig(detector="mask", scan=ScanParams(wide_search=True)))
+    kw = dict(shifts=["camera_height_down", "contrast"], severities=(3,), progress=False)
+    paper = run_robustness(POSE_DIR, lambda bgr: RowDetection.invalid(), tmp_path / "p",
+                           label_fn=lambda m: triangle_scan(m, ScanParams()), **kw)
+    cell = paper["shifts"]["camera_height_down"]["3"]
+    assert cell["failures"] == 1.0
+    assert cell["label_scan"]["failures"] == 1.0 and cell["label_scan"]["detector_only_failures"] == 0.0
+    # unmoved (photometric shift, clean): the paper's scan holds the true label's row
+    assert paper["shifts"]["contrast"]["3"]["label_scan"]["failures"] == 0.0
+    assert paper["clean"]["label_scan"]["failures"] == 0.0
+    held = run_robustness(POSE_DIR, lambda bgr: RowDetection.invalid(), tmp_path / "n",
+                          label_fn=nodes.detect_mask, **kw)
+    cell = held["shifts"]["camera_height_down"]["3"]
+    assert cell["label_scan"]["failures"] == 0.0 and cell["label_scan"]["detector_only_failures"] == 1.0
+    text = (tmp_path / "n" / "table.md").read_text()
+    assert "the detector's share" in text
+    assert "label_failure" in (tmp_path / "n" / "per_image.csv").read_text()
+
+    # a detector that scans the moved true label itself (a perfect network): no failure at all
+    def perfect(bgr):
+        lab = binarize_label(load_label(POSE_DIR / "label" / "76.jpg"))
+        moved = apply_shift("camera_height_down", 3, read_color(POSE_DIR / "image" / "76.jpg"), lab,
+                            np.random.default_rng(0))[1]
+        return nodes.detect_mask(moved.astype(np.float32))
+
+    ok = run_robustness(POSE_DIR, perfect, tmp_path / "q", shifts=["camera_height_down"], severities=(3,),
+                        progress=False, label_fn=nodes.detect_mask)
+    assert ok["shifts"]["camera_height_down"]["3"]["failures"] == 0.0
+    assert ok["shifts"]["camera_height_down"]["3"]["offset_max"] < 5.0
 
 
 def test_no_row_set_and_score(crdld_dir, tmp_path):
