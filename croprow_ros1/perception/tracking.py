@@ -10,8 +10,9 @@ frame, measurement noise ``measurement_px``). Each frame:
 2. otherwise the mask is searched again near the tracked line (both ends within
    ``search_px``); the strongest line there is the measurement when its line score reaches
    ``min_score_ratio`` of the frame's row (the same row is still there, only less central) or,
-   for an *established* track (the frame's own scan confirmed it in each of the last
-   ``hold_after`` frames) whose re-found line lies nearer the image centre than the frame's row
+   for an *established* track (the frame's own scan confirmed it in ``hold_after`` consecutive
+   frames, and no frame since lost it: frames in which the re-search found it keep it
+   established) whose re-found line lies nearer the image centre than the frame's row
    at both ends, of the smaller of that row's and the track's own line score (a row with gaps
    beside a dense neighbour: the scan's anchor band took the neighbour), or,
    when the frame's scan found no row (its anchor band held another row's part, e.g. a
@@ -65,7 +66,8 @@ class TrackParams:
     refine_px: float = param(4.0, "refit band of a re-scanned row (as the scan's refine_px)", "px",
                              lo=0.0)
     hold_after: int = param(15, "an established track: the frame's own scan confirmed it in this "
-                                "many consecutive frames; re-found nearer the image centre than "
+                                "many consecutive frames (re-found frames since keep it, a lost "
+                                "frame ends it); re-found nearer the image centre than "
                                 "a frame's row elsewhere (both ends), it needs min_score_ratio of "
                                 "the smaller of that row's and its own line score (a followed row "
                                 "with gaps beside a dense neighbour); 0: never", "frames", lo=0)
@@ -115,6 +117,8 @@ class RowTracker:
         self.age = 0
         self.score = 0.0                       # line sum of the last measurement
         self.confirmed = 0                     # consecutive frames the frame's scan confirmed it
+                                               # (held, not counted, through re-found frames
+                                               # once established)
 
     @property
     def active(self) -> bool:
@@ -213,6 +217,7 @@ class RowTracker:
             meas = self._refind(mask, det)
         if meas is None:
             self.misses += 1
+            self.confirmed = 0  # lost in this frame: no longer established
             self.elsewhere = self.elsewhere + 1 if det.valid else 0
             if det.valid and self.elsewhere >= p.switch_after:
                 self._start(det)  # the robot is at another row now
@@ -226,7 +231,15 @@ class RowTracker:
                            confidence=det.confidence, tracked=False, **raw)
         self._correct(meas[0], meas[1])
         self.score = float(meas[3])
-        self.confirmed = self.confirmed + 1 if own else 0
+        if own:
+            self.confirmed += 1
+        elif self.confirmed < p.hold_after:
+            # a young track re-found is not confirmed: its count starts again. An established one
+            # stays established while the re-search finds it with the scan's contrast: a
+            # followed row in the robot's shadow at dusk scored 287 -> 140 over 14 re-found
+            # frames beside the scan's weak cross line, then a sunlit neighbour of 427 took the
+            # track and the robot (fuzz scenario heavy, seed 1000). A lost frame ends it (above).
+            self.confirmed = 0
         top, bottom = float(self.state[0]), float(self.state[1])
         out = RowDetection.from_points(top, 0.0, bottom, float(det.height - 1), width=det.width,
                                        height=det.height, shifts=det.shifts, eor_raw=det.eor_raw,
