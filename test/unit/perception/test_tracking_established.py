@@ -60,13 +60,37 @@ def test_a_young_track_moves_to_the_frames_row_as_before(frames):
     assert out.valid and abs(out.bottom_x - 40) < 6   # switch_after 1: the track moved
 
 
-def test_a_neighbour_seen_in_between_resets_the_confirmation_count():
+def refound_frame(tracker: RowTracker, m: np.ndarray) -> None:
+    """A frame whose scan found no row: the tracker's re-search keeps the track (re-found)."""
+    out = tracker.update(m, RowDetection.invalid())
+    assert out.valid and out.tracked
+
+
+def test_re_found_frames_keep_an_established_track_established():
+    # the followed row in the robot's shadow: the scan misses it for frames on end, the re-search
+    # finds it each time; then the scan takes a dense neighbour: the track stays
     tracker, m = RowTracker(), field(256.0)
     follow(tracker, m, 256.0, TrackParams().hold_after)
-    # a frame without the own scan's confirmation (the scan found no row: re-found, not
-    # confirmed) restarts the count
-    none = RowDetection.invalid()
-    assert tracker.update(m, none).valid
+    for _ in range(20):
+        refound_frame(tracker, m)
+    out = tracker.update(m, row_at(m, 150.0, 40.0))
+    assert out.valid and abs(out.bottom_x - 256) < 6
+
+
+def test_a_re_found_frame_restarts_a_young_tracks_count():
+    tracker, m = RowTracker(), field(256.0)
+    follow(tracker, m, 256.0, TrackParams().hold_after - 1)
+    refound_frame(tracker, m)      # not yet established: the count starts again
+    follow(tracker, m, 256.0, TrackParams().hold_after - 1)
+    out = tracker.update(m, row_at(m, 150.0, 40.0))
+    assert abs(out.bottom_x - 40) < 6
+
+
+def test_a_lost_frame_ends_the_established_state():
+    tracker, m = RowTracker(), field(256.0)
+    follow(tracker, m, 256.0, 3 * TrackParams().hold_after)
+    empty = np.zeros((H, H), np.float32)          # nothing near the track, no row elsewhere
+    assert not tracker.update(empty, RowDetection.invalid()).valid
     follow(tracker, m, 256.0, TrackParams().hold_after - 1)
     out = tracker.update(m, row_at(m, 150.0, 40.0))
     assert abs(out.bottom_x - 40) < 6
