@@ -236,7 +236,7 @@ def _cmd_robustness(a) -> int:
     masks = _mask_perception(a, masks=True)
     label_scan = _scan_params(a, masks=True)
     label_fn = masks.detect_mask if masks is not None else (lambda m: triangle_scan(m, label_scan))
-    res = run_robustness(a.dataset, lambda bgr: perception.detect_image(bgr)[1], a.out, shifts=shifts,
+    res = run_robustness(a.dataset, perception.detect_image, a.out, shifts=shifts,  # (mask, row)
                          severities=severities, n=a.n, seed=a.seed, label_fn=label_fn,
                          description=f"{model_description(perception)}, {a.scan}'s scan, "
                                      f"refine {_scan_params(a).refine_px} px")

@@ -18,6 +18,10 @@ With ``label_fn`` (mask -> RowDetection: the same scan on a mask) each shifted i
 label is scanned too (``label_*`` columns, a ``label_scan`` summary per shift): a failure there is
 the scan's or the benchmark's (a row the scan cannot represent, a ground truth it cannot score),
 not the network's; the network's share is the failures where the label scan holds a row.
+A ``detect_fn`` that returns ``(mask, RowDetection)`` also gets ``row_recall`` per image: the
+share of the true central row's labelled image rows on which the mask shows it (``mask_row_recall``);
+low on the detector's own failures means the network did not paint the row, high that the scan
+missed a row the mask holds.
 """
 
 from __future__ import annotations
@@ -33,16 +37,18 @@ import cv2
 import numpy as np
 from tqdm import tqdm
 
+from .. import SCAN_SIZE
 from ..perception.detection import RowDetection
+from ..perception.scan import prepare_mask, row_support
 from .ground_truth import LabelError, binarize_label, central_row_from_label, load_label
 from .metric import summarize
 from .report import detect_and_score, list_pairs
 from .shifts import SEVERITIES, SHIFTS, apply_shift
 
-__all__ = ["run_robustness", "subsample"]
+__all__ = ["mask_row_recall", "run_robustness", "subsample"]
 
 FIELDS = ("shift", "severity", "image", "valid", "confidence", "shifts", "dtheta", "dp", "failure", "error",
-          "label_valid", "label_dtheta", "label_dp", "label_failure")
+          "label_valid", "label_dtheta", "label_dp", "label_failure", "row_recall")
 
 
 def subsample(pairs: list, n: int | None) -> list:
@@ -63,6 +69,15 @@ def _score(detect_fn, bgr, gt) -> dict:
             "dp": None if fail else round(dp, 3), "failure": int(fail), "error": err}
 
 
+def mask_row_recall(mask: np.ndarray, gt) -> float:
+    """Share of the true central row's labelled image rows (its extent y0..y1) on which the mask
+    reaches the scan's support level within its half width of the row (``scan.row_support``)."""
+    c = gt.central
+    y0 = int(np.clip(math.floor(c.y0), 0, SCAN_SIZE - 1))
+    y1 = int(np.clip(math.ceil(c.y1), 0, SCAN_SIZE - 1))
+    return row_support(prepare_mask(mask), gt.top_x, gt.bottom_x, y0, y1 + 1)
+
+
 def _label_score(label_fn, lab, gt) -> dict:
     """The scan on the image's own true label (0/1 mask), scored against that label's row."""
     s = _score(lambda m: label_fn(m.astype(np.float32)), lab, gt)
@@ -80,9 +95,11 @@ def _label_summary(rows: list[dict]) -> dict:
     """The label scan's eps_fixed and failures, and the failures of the detector where the label
     scan held a row (the network's share)."""
     s = _summary(rows, "label_")
-    own = sum(1 for r in rows if r["failure"] and not r["label_failure"])
+    own = [r for r in rows if r["failure"] and not r["label_failure"]]
+    recall = [r["row_recall"] for r in own if r.get("row_recall") is not None]
     return {"eps_fixed": s["eps_fixed"], "failures": s["failures"], "n_failures": s["n_failures"],
-            "detector_only_failures": own / len(rows) if rows else math.nan}
+            "detector_only_failures": len(own) / len(rows) if rows else math.nan,
+            "detector_only_row_recall_median": float(np.median(recall)) if recall else math.nan}
 
 
 def run_robustness(dataset_dir: str | Path, detect_fn: Callable[[np.ndarray], RowDetection],
@@ -90,8 +107,9 @@ def run_robustness(dataset_dir: str | Path, detect_fn: Callable[[np.ndarray], Ro
                    severities: tuple[int, ...] = SEVERITIES, n: int | None = None, seed: int = 0,
                    progress: bool = True, description: str = "",
                    label_fn: Callable[[np.ndarray], RowDetection] | None = None) -> dict:
-    """Score ``detect_fn`` (BGR image -> RowDetection) clean and under each shift, and with
-    ``label_fn`` (512 x 512 float mask -> RowDetection) the scan on each image's own true label;
+    """Score ``detect_fn`` (BGR image -> RowDetection, or (mask, RowDetection)) clean and under
+    each shift, and with ``label_fn`` (512 x 512 float mask -> RowDetection) the scan on each
+    image's own true label;
     write the files listed in the module docstring to ``out_dir``; return results.json's dict."""
     names = list(SHIFTS) if not shifts else list(shifts)
     for name in names:
@@ -114,6 +132,15 @@ def run_robustness(dataset_dir: str | Path, detect_fn: Callable[[np.ndarray], Ro
     rows: list[dict] = []
     lost: dict[str, int] = {}
     clean_label: dict[int, dict] = {}  # the unmoved label's scan, shared by the non-geometric shifts
+    last_mask: list = []
+
+    def detect(img):
+        out = detect_fn(img)
+        if isinstance(out, tuple):
+            mask, out = out
+            last_mask.append(mask)
+        return out
+
     t0 = time.perf_counter()
     jobs = [("clean", 0)] + [(name, s) for name in names for s in severities]
     bar = tqdm(total=len(jobs) * len(data), desc="robustness", unit="img", disable=not progress)
@@ -132,7 +159,8 @@ def run_robustness(dataset_dir: str | Path, detect_fn: Callable[[np.ndarray], Ro
                     except LabelError:
                         lost[f"{name}/{sev}"] = lost.get(f"{name}/{sev}", 0) + 1
                         continue
-            row = {"shift": name, "severity": sev, "image": stem, **_score(detect_fn, img, gt)}
+            last_mask.clear()
+            row = {"shift": name, "severity": sev, "image": stem, **_score(detect, img, gt)}
             if label_fn is not None:
                 if name != "clean" and SHIFTS[name].kind == "geometric":
                     row.update(_label_score(label_fn, lab2, gt))
@@ -140,11 +168,13 @@ def run_robustness(dataset_dir: str | Path, detect_fn: Callable[[np.ndarray], Ro
                     if i not in clean_label:
                         clean_label[i] = _label_score(label_fn, lab, gt0)
                     row.update(clean_label[i])
+            if last_mask and last_mask[0] is not None:
+                row["row_recall"] = round(mask_row_recall(last_mask[0], gt), 3)
             rows.append(row)
     bar.close()
     elapsed = time.perf_counter() - t0
     with open(out / "per_image.csv", "w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=FIELDS if label_fn is not None else FIELDS[:10])
+        w = csv.DictWriter(f, fieldnames=[k for k in FIELDS if any(k in r for r in rows)])
         w.writeheader()
         w.writerows(rows)
 
@@ -222,6 +252,12 @@ def _table(res: dict, names: list[str], severities) -> str:
                       "benchmark's share", ("label_scan", "failures"), _pct),
                      ("failures where the scan on the true label holds a row (%): the detector's share",
                       ("label_scan", "detector_only_failures"), _pct)]
+        if any(math.isfinite(v["label_scan"]["detector_only_row_recall_median"])
+               for t in res["shifts"].values() for v in t.values()):
+            sections += [("median row recall of the mask on the detector's own failures (share of the "
+                          "true row's image rows the mask shows; - : none)",
+                          ("label_scan", "detector_only_row_recall_median"), lambda v: f"{v:.2f}"
+                          if math.isfinite(v) else "-")]
 
     def get(cell, keys):
         for k in keys:

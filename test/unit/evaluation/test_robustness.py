@@ -123,6 +123,28 @@ def test_the_scan_on_the_true_label_separates_the_scan_from_the_detector(tmp_pat
     assert ok["shifts"]["camera_height_down"]["3"]["offset_max"] < 5.0
 
 
+def test_row_recall_tells_a_mask_without_the_row_from_one_the_scan_missed(tmp_path):
+    """A detector that returns its mask gets the mask's recall of the true row per image: the moved
+    true label as the mask shows the row on (nearly) all its rows, an empty mask on none; the
+    detector's own failures report their median recall."""
+    from croprow_ros1.perception.pipeline import PerceptionConfig, RowPerception
+    from croprow_ros1.perception.scan import ScanParams
+
+    nodes = RowPerception(PerceptionConfig(detector="mask", scan=ScanParams(wide_search=True)))
+    lab = binarize_label(load_label(POSE_DIR / "label" / "76.jpg"))
+    moved = apply_shift("camera_height_down", 3, read_color(POSE_DIR / "image" / "76.jpg"), lab,
+                        np.random.default_rng(0))[1].astype(np.float32)
+    kw = dict(shifts=["camera_height_down"], severities=(3,), progress=False, label_fn=nodes.detect_mask)
+    seen = run_robustness(POSE_DIR, lambda bgr: (moved, RowDetection.invalid()), tmp_path / "a", **kw)
+    blind = run_robustness(POSE_DIR, lambda bgr: (np.zeros_like(moved), RowDetection.invalid()),
+                           tmp_path / "b", **kw)
+    a, b = (r["shifts"]["camera_height_down"]["3"]["label_scan"] for r in (seen, blind))
+    assert a["detector_only_failures"] == b["detector_only_failures"] == 1.0
+    assert a["detector_only_row_recall_median"] > 0.95 and b["detector_only_row_recall_median"] == 0.0
+    assert "median row recall" in (tmp_path / "a" / "table.md").read_text()
+    assert "row_recall" in (tmp_path / "a" / "per_image.csv").read_text()
+
+
 def test_no_row_set_and_score(crdld_dir, tmp_path):
     paths = make_no_row_set(tmp_path / "nr", crdld_dir / "image", n_per_kind=1, seed=1)
     assert len(paths) == 8 and all(p.stat().st_size > 0 for p in paths)
