@@ -246,7 +246,8 @@ def _cmd_robustness(a) -> int:
     for sev, s in res["summary"].items():
         print(f"severity {sev}: mean eps_fixed {100 * s['mean_eps_fixed']:.2f} %, mean failures "
               f"{100 * s['mean_failures']:.2f} %, worst failures {100 * s['max_failures']:.2f} %, "
-              f"largest drop {100 * s['max_eps_fixed_drop']:.2f} pt, worst shift {s['worst_shift']}; "
+              f"largest drop {100 * s['max_eps_fixed_drop']:.2f} pt, worst shift {s['worst_shift']}, "
+              f"mean wrong rows steered by {100 * s['mean_confident_wrong']:.2f} %; "
               f"the scan on the true labels: mean failures {100 * s['label_scan_mean_failures']:.2f} %")
     print(f"table: {Path(a.out) / 'table.md'}, plot: {Path(a.out) / 'robustness.png'}")
     return 0

@@ -13,6 +13,9 @@ at severities 1-3, and writes to ``out_dir``:
 A failure is an image without a valid row (the robot would stop), scored as the maximum error
 (``metric.summarize``). Geometric shifts move the label with the image; an image whose moved
 label holds no usable central row is left out of that shift (counted in ``n_label_lost``).
+``confident_wrong`` per shift: the share of images with a row the state machine would steer by
+(valid, confidence >= its default ``min_confidence``) that is wrong (``reliability``'s rule: off
+by more than 5 deg or 30 px): a scan that always reports some row has few failures, and these.
 
 With ``label_fn`` (mask -> RowDetection: the same scan on a mask) each shifted image's own true
 label is scanned too (``label_*`` columns, a ``label_scan`` summary per shift): a failure there is
@@ -42,6 +45,7 @@ from ..perception.detection import RowDetection
 from ..perception.scan import prepare_mask, row_support
 from .ground_truth import LabelError, binarize_label, central_row_from_label, load_label
 from .metric import summarize
+from .reliability import WRONG_P_PX, WRONG_THETA_DEG
 from .report import detect_and_score, list_pairs
 from .shifts import SEVERITIES, SHIFTS, apply_shift
 
@@ -85,10 +89,23 @@ def _label_score(label_fn, lab, gt) -> dict:
             "label_failure": s["failure"]}
 
 
+def _steer_confidence() -> float:
+    """The state machine's default min_confidence: a row at or above it is steered by."""
+    from ..control.params import StateMachineParams
+
+    return StateMachineParams().min_confidence
+
+
 def _summary(rows: list[dict], prefix: str = "") -> dict:
     t = np.array([math.nan if r[prefix + "dtheta"] is None else r[prefix + "dtheta"] for r in rows], float)
     p = np.array([math.nan if r[prefix + "dp"] is None else r[prefix + "dp"] for r in rows], float)
-    return summarize(t, p)
+    out = summarize(t, p)
+    if not prefix:
+        steer = _steer_confidence()
+        wrong = [r for r in rows if r["valid"] and r["confidence"] >= steer and r["dtheta"] is not None
+                 and (r["dtheta"] > WRONG_THETA_DEG or r["dp"] > WRONG_P_PX)]
+        out["confident_wrong"] = len(wrong) / len(rows) if rows else math.nan
+    return out
 
 
 def _label_summary(rows: list[dict]) -> dict:
@@ -206,6 +223,7 @@ def run_robustness(dataset_dir: str | Path, detect_fn: Callable[[np.ndarray], Ro
             "max_failures": float(max(v["failures"] for v in vals)),
             "max_eps_fixed_drop": float(max(clean["eps_fixed"] - v["eps_fixed"] for v in vals)),
             "mean_offset_median": float(np.mean([v["offset_median"] for v in vals])),
+            "mean_confident_wrong": float(np.mean([v["confident_wrong"] for v in vals])),
             "worst_shift": worst[0], "worst_eps_fixed": worst[1]["eps_fixed"]}
         if label_fn is not None:
             per_sev[str(sev)]["label_scan_mean_failures"] = float(np.mean(
@@ -230,18 +248,22 @@ def _table(res: dict, names: list[str], severities) -> str:
     lines = [f"# Shift benchmark: {res['dataset']} ({res['n_images']} images)", "",
              f"Detector: {res['detector'] or '-'}", "",
              f"Clean: eps_fixed {_pct(c['eps_fixed'])} %, failures {_pct(c['failures'])} %, "
-             f"median {c['theta_median']:.2f} deg / {c['offset_median']:.1f} px", ""]
+             f"median {c['theta_median']:.2f} deg / {c['offset_median']:.1f} px, "
+             f"wrong rows steered by {_pct(c['confident_wrong'])} %", ""]
     lines += ["| severity | mean eps_fixed | mean failures | worst failures | largest eps_fixed drop "
-              "| worst shift |",
-              "|---|---|---|---|---|---|"]
+              "| worst shift | mean wrong rows steered by |",
+              "|---|---|---|---|---|---|---|"]
     for sev in severities:
         s = res["summary"].get(str(sev))
         if s:
             lines.append(f"| {sev} | {_pct(s['mean_eps_fixed'])} % | {_pct(s['mean_failures'])} % | "
                          f"{_pct(s['max_failures'])} % | {100 * s['max_eps_fixed_drop']:.2f} pt | "
-                         f"{s['worst_shift']} ({_pct(s['worst_eps_fixed'])} %) |")
+                         f"{s['worst_shift']} ({_pct(s['worst_eps_fixed'])} %) | "
+                         f"{_pct(s['mean_confident_wrong'])} % |")
     head = " | ".join(f"sev {s}" for s in severities)
     sections = [("eps_fixed (%)", ("eps_fixed",), _pct), ("failures (%)", ("failures",), _pct),
+                (f"wrong rows steered by (%): valid, confidence >= {_steer_confidence():g}, off by more "
+                 f"than {WRONG_THETA_DEG:g} deg or {WRONG_P_PX:g} px", ("confident_wrong",), _pct),
                 ("median dtheta (deg)", ("theta_median",), lambda v: f"{v:.2f}"),
                 ("median dP (px)", ("offset_median",), lambda v: f"{v:.1f}")]
     if "label_scan" in c:

@@ -123,6 +123,26 @@ def test_the_scan_on_the_true_label_separates_the_scan_from_the_detector(tmp_pat
     assert ok["shifts"]["camera_height_down"]["3"]["offset_max"] < 5.0
 
 
+@pytest.mark.parametrize("bottom, confidence, wrong", [(480.0, 1.0, 1.0), (480.0, 0.29, 0.0),
+                                                     (None, 1.0, 0.0)])
+def test_confident_wrong_counts_wrong_rows_the_state_machine_would_steer_by(
+        tmp_path, bottom, confidence, wrong):
+    """A row far off the true one at or above the state machine's min_confidence (0.3) is a wrong
+    row steered by; below it, or the true row itself, is not."""
+    lab = binarize_label(load_label(POSE_DIR / "label" / "76.jpg"))
+    gt = central_row_from_label(lab)
+    top, bot = (gt.top_x, gt.bottom_x) if bottom is None else (gt.top_x, bottom)
+
+    def det(bgr):
+        return RowDetection.from_points(top, 0.0, bot, 511.0, confidence=confidence)
+
+    res = run_robustness(POSE_DIR, det, tmp_path, shifts=["contrast"], severities=(2,), progress=False)
+    assert res["clean"]["confident_wrong"] == wrong
+    assert res["shifts"]["contrast"]["2"]["confident_wrong"] == wrong
+    assert res["summary"]["2"]["mean_confident_wrong"] == wrong
+    assert "wrong rows steered by" in (tmp_path / "table.md").read_text()
+
+
 def test_row_recall_tells_a_mask_without_the_row_from_one_the_scan_missed(tmp_path):
     """A detector that returns its mask gets the mask's recall of the true row per image: the moved
     true label as the mask shows the row on (nearly) all its rows, an empty mask on none; the
