@@ -67,6 +67,29 @@ def write_frames_csv(results, scenario: Scenario, path: Path) -> None:
                             f"{math.degrees(f.heading):.3f}", f.row])
 
 
+def write_exits_csv(results, path: Path) -> None:
+    """One line per trial: its end state and, for an exit on a row line, where the displacement
+    after the halt came from (``loop.ExitDecomposition``: the line's offset and heading error
+    against the true row at the halt, the robot's tracking error on odometry and the odometry's
+    drift during the exit; cm, deg, 1/m, left +)."""
+    with open(path, "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(["trial", "final_state", "start_to_end_m", "start_lateral_cm",
+                    "start_heading_deg", "line_offset_cm", "line_heading_deg", "curvature",
+                    "tracking_cm", "drift_cm", "final_cm", "final_heading_deg"])
+        for i, tr in enumerate(results):
+            d = tr.exit
+            h = math.degrees(tr.frames[-1].heading) if tr.frames else math.nan
+            if d is None:
+                w.writerow([i, tr.final_state] + [""] * 9 + [f"{h:.3f}"])
+                continue
+            w.writerow([i, tr.final_state, f"{d.start_to_end:.3f}", f"{100 * d.start_lateral:.2f}",
+                        f"{math.degrees(d.start_heading):.3f}", f"{100 * d.line_offset:.2f}",
+                        f"{math.degrees(d.line_heading):.3f}", f"{d.curvature:.5f}",
+                        f"{100 * d.tracking:.2f}", f"{100 * d.drift:.2f}", f"{100 * d.final:.2f}",
+                        f"{h:.3f}"])
+
+
 def save_frames(result, out: Path, every: int = 10) -> int:
     """Overlay PNGs (camera frame, mask, detected row, true row, state) of one trial."""
     out.mkdir(parents=True, exist_ok=True)
@@ -174,10 +197,21 @@ def exit_experiment(scenario: Scenario, trials: int, seed: int, perception: str 
                                if not f.valid and f.state == RowState.FOLLOWING.value)),
         "render_fps": sum(tr.renders for tr in results) / max(1e-9, sum(tr.render_s for tr in results)),
     }
+    # the decomposition (exits on a row line): the line's error, the robot's tracking, the drift
+    dec = np.array([tr.exit for tr in done if tr.exit is not None], float).reshape(-1, 9)
+    summary.update({
+        "line_exits": int(dec.shape[0]),
+        "line_offset_cm_mean": stat(np.abs(100 * dec[:, 3]), np.mean),
+        "line_heading_deg_mean": stat(np.abs(np.degrees(dec[:, 4])), np.mean),
+        "tracking_cm_mean": stat(np.abs(100 * dec[:, 6]), np.mean),
+        "drift_cm_mean": stat(100 * dec[:, 7], np.mean),
+        "bent_exits": int(np.sum(dec[:, 5] != 0.0)),
+    })
     if out is not None:
         out = Path(out)
         out.mkdir(parents=True, exist_ok=True)
         (out / "summary.json").write_text(json.dumps(summary, indent=1))
+        write_exits_csv(results, out / "exits.csv")
         _plot_exit(done, summary, scenario, out / "exit.png")
         write_frames_csv(results, scenario, out / "frames.csv")
         if frames:

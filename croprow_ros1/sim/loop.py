@@ -11,6 +11,7 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import numpy as np
 
@@ -76,6 +77,34 @@ class Frame:
     eor: bool = False      # the row's end in the exit band (the state machine's eor_in_band)
 
 
+class ExitDecomposition(NamedTuple):
+    """Where an exit's displacement after the halt comes from [m, rad; left +], judged in the
+    true frame: the exit line (the state machine's row line, placed in the true frame by the
+    odometry-to-true transform at the exit's start) against the true row line at the halt's
+    place (``line_offset``, ``line_heading``: the fit's error), and what the robot adds to it
+    (``final - line_offset`` = ``tracking``, its offset from the line on odometry, plus
+    ``drift``, the odometry's drift during the exit)."""
+
+    start_to_end: float    # [m] row length left at the exit's start
+    start_lateral: float   # robot's true offset at the exit's start
+    start_heading: float
+    line_offset: float     # the exit line's offset from the true row line at the halt
+    line_heading: float    # its heading error there
+    curvature: float       # the exit line's bend [1/m] (0: straight)
+    tracking: float        # the robot's offset from the exit line at the halt, on odometry
+    drift: float           # the odometry's drift during the exit (the rest)
+    final: float           # the robot's true offset after the halt
+
+
+def _to_frame(ref_a, ref_b, x: float, y: float, yaw: float) -> tuple[float, float, float]:
+    """A pose given in the frame of pose ``ref_b`` taken to the frame of ``ref_a`` (the same
+    physical pose seen in two frames, e.g. true and odometry)."""
+    dth = ref_a[2] - ref_b[2]
+    dx, dy = x - ref_b[0], y - ref_b[1]
+    c, s = math.cos(dth), math.sin(dth)
+    return ref_a[0] + c * dx - s * dy, ref_a[1] + s * dx + c * dy, yaw + dth
+
+
 @dataclass
 class TrialResult:
     frames: list[Frame] = field(default_factory=list)
@@ -86,6 +115,9 @@ class TrialResult:
     start: tuple = ()
     images: list = field(default_factory=list)
     transitions: list = field(default_factory=list)
+    #: at the exit's start: (true pose, odometry pose, the state machine's exit line or None)
+    exit_start: tuple | None = None
+    exit: ExitDecomposition | None = None  # where the exit's displacement came from
 
 
 def row_line_offsets(fld: Field, pose) -> tuple[float, float, float]:
@@ -168,6 +200,8 @@ def run_trial(scenario: Scenario, seed: int, perception, kind: str = "unet", law
         else:
             dth = dp = math.nan
         state = sm.state.value
+        if state == RowState.EXITING.value and res.exit_start is None:
+            res.exit_start = (pose, robot.odom, getattr(sm, "exit_line", None))
         res.frames.append(Frame(t, pose, s, lat, head, state, bool(det.valid), dth, dp,
                                 gt is not None, (cmd.v, cmd.omega), row, sm.eor_in_band(det)))
         if keep_images and len(res.images) < keep_images:
@@ -186,8 +220,48 @@ def run_trial(scenario: Scenario, seed: int, perception, kind: str = "unet", law
         robot.step(dt)
         k += 1
     res.final_state = sm.state.value
+    if mode == "exit":
+        res.exit = exit_decomposition(res, fld, robot.odom)
     res.transitions = list(sm.transitions)
     return res
+
+
+def exit_decomposition(res: TrialResult, fld: Field, odom_end) -> ExitDecomposition | None:
+    """``ExitDecomposition`` of a trial that exited on a row line (None otherwise);
+    ``odom_end``: the odometry pose at the halt."""
+    if res.exit_start is None or res.exit_start[2] is None or not res.frames:
+        return None
+    true0, odom0, line = res.exit_start
+    s0, lat0, head0 = row_line_offsets(fld, true0)
+    end = res.frames[-1]
+    # the true halt pose in the odometry frame of the exit's start: its offset from the line
+    # there is the robot's offset from the line, had the odometry not drifted since
+    _, e_true, _ = line.offset(*_to_frame(odom0, true0, *end.pose))
+    _, e_odom, _ = line.offset(*odom_end)
+    # the line's own point and direction level with the halt, in the true frame
+    along, _, _ = line.offset(*_to_frame(odom0, true0, *end.pose))
+    lx, ly, lh = _line_pose(line, along)
+    _, lat_l, head_l = row_line_offsets(fld, _to_frame(true0, odom0, lx, ly, lh))
+    row = int(np.argmin(np.abs(fld.offsets - lat_l)))
+    lat_l -= float(fld.offsets[row])
+    lat0 -= float(fld.offsets[int(np.argmin(np.abs(fld.offsets - lat0)))])
+    return ExitDecomposition(fld.cfg.row_length - s0, lat0, head0,
+                             lat_l, head_l, line.curvature, e_odom, e_true - e_odom, end.lateral)
+
+
+def _line_pose(line, along: float) -> tuple[float, float, float]:
+    """(x, y, heading) of a ``RowLine`` ``along`` metres from its point (arc, then straight)."""
+    k, arc = line.curvature, max(0.0, line.length)
+    if k != 0.0 and arc > 0.0 and along <= arc:
+        h = line.heading + k * along
+        return (line.x + (math.sin(h) - math.sin(line.heading)) / k,
+                line.y - (math.cos(h) - math.cos(line.heading)) / k, h)
+    if k != 0.0 and arc > 0.0:
+        x, y, h = line.end
+        along -= arc
+    else:
+        x, y, h = line.x, line.y, line.heading
+    return x + along * math.cos(h), y + along * math.sin(h), h
 
 
 def _drop_exit_confirmation(res: TrialResult) -> None:
