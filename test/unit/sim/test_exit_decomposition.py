@@ -51,6 +51,11 @@ def test_bent_line_judged_at_the_halt():
     assert d.line_offset == pytest.approx(0.04, abs=5e-4)
     assert d.line_heading == pytest.approx(0.02, abs=1e-6)
     assert d.curvature == 0.01 and d.drift == pytest.approx(0.0, abs=1e-9)
+    # a halt on the arc: k s^2 / 2 at s = 1 m
+    fld, tr = _trial(true0, odom0, line, (5.0, 0.0, 0.0))
+    d = exit_decomposition(tr, fld, (5.0, 0.0, 0.0))
+    assert d.line_offset == pytest.approx(0.005, abs=5e-5)
+    assert d.line_heading == pytest.approx(0.01, abs=1e-6)
 
 
 def test_no_line_no_decomposition():
