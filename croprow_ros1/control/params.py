@@ -241,11 +241,32 @@ class ExitParams:
                                 lo=0.0, hi=20.0, lo_open=True, tunable=True)
     hold_max_omega: float = param(0.5, "line/hold exit: |omega| limit", "rad/s", lo=0.0,
                                   hi=HUSKY_MAX_OMEGA, lo_open=True)
-    line_distance: float = param(5.0, "line exit: the row line is fitted to the good rows seen "
-                                      "within this distance (odometry) before the exit's start: "
-                                      "as much of the row as odometry drift allows (the last "
-                                      "metres before a row's end, its end in view, are the "
-                                      "least accurate)", "m", lo=0.2, hi=50.0, tunable=True)
+    line_distance: float = param(5.0, "line exit on a short row (its rows spanning less than "
+                                      "line_curve_span): the straight row line is fitted to "
+                                      "the good rows seen within this distance (odometry) "
+                                      "before the exit's start (the last metres before a "
+                                      "row's end, its end in view, are the least accurate)",
+                                 "m", lo=0.2, hi=50.0, tunable=True)
+    line_curve_distance: float = param(12.0, "line exit: the row's bend and its direction at "
+                                             "the robot come from a parabola through the good "
+                                             "rows seen within this distance (odometry) before "
+                                             "the exit's start: its curvature error falls as "
+                                             "the span^-2.5, and its tangent at the robot has "
+                                             "no lag (the straight line through line_distance "
+                                             "lags a bend and the odometry's yaw drift, which "
+                                             "bends a straight row in the odometry frame, by "
+                                             "half its length)", "m", lo=0.2, hi=100.0,
+                                        tunable=True)
+    line_curve_span: float = param(6.0, "line exit: a parabola through rows spanning at least "
+                                        "this far along the row is trusted alone: its bend "
+                                        "(radius up to line_max_radius) without the rows' "
+                                        "direction agreeing, else its tangent at the robot; a "
+                                        "shorter span (a short row) bends only with the "
+                                        "directions' agreement and is otherwise the straight "
+                                        "line through line_distance (over 4.5 m the U-Net's "
+                                        "rows bend a straight row's parabola by up to 0.01 "
+                                        "1/m, over 8-12 m by 0.004)", "m", lo=0.5, hi=100.0,
+                                    tunable=True)
     line_segment: float = param(0.5, "line exit: each row's ground segment runs this far beyond "
                                      "its bottom point P_r (the nearest, most accurate part; "
                                      "never beyond the row's measured end)", "m", lo=0.05,
@@ -284,10 +305,12 @@ class ExitParams:
                                               "robot's yaw at the exit's start is doubtful: hold "
                                               "instead", "deg", lo=0.0, hi=90.0, lo_open=True)
     line_max_radius: float = param(100.0, "line exit: a row fitted with a bend of at most this "
-                                          "radius is followed on its bend (a parabola through "
-                                          "the same segments) up to its measured end, then "
-                                          "straight on its tangent; a larger radius (odometry "
-                                          "drift, noise) is taken as straight; 0: never bend",
+                                          "radius is followed on its bend (the parabola through "
+                                          "line_curve_distance) up to its measured end (the end "
+                                          "of row on the ground, else the farthest row point "
+                                          "seen), then straight on its tangent; a larger "
+                                          "radius (odometry drift, noise) is taken as "
+                                          "straight; 0: never bend",
                                    "m", lo=0.0, hi=10000.0, tunable=True)
     distance: float = param(3.0, "exit manoeuvre distance until HALTED (wheel odometry while "
                                  "fresh, else v*t; 3 m: base_link starts ~1.9 m before the row's "

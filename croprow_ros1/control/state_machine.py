@@ -90,6 +90,7 @@ from .exit import (
     circular_mean,
     direction_curvature,
     fit_row_curve,
+    fit_row_line,
     followed_row_segments,
     row_end_ahead,
     row_segment_on_ground,
@@ -627,42 +628,66 @@ class RowStateMachine:
                                               for px, py in seg)))
 
     def _fit_exit_line(self, pose) -> tuple[RowLine | None, str]:
-        """The row line for the line exit (None, and why not, when it is not used): fitted to
-        the ground segments of the good rows seen within ``exit.line_distance`` of the robot's
-        position; doubtful (None)
-        when it lies more than ``line_max_offset`` from the robot or ``line_max_heading_deg``
+        """The row line for the line exit (None, and why not, when it is not used), from the
+        ground segments of the followed row's good rows seen within ``exit.line_curve_distance``
+        of the robot's position: a parabola through them (``fit_row_curve``), evaluated level
+        with the robot. A bend (radius at most ``line_max_radius``) is followed from there up
+        to the row's measured end; otherwise the line is straight on the parabola's tangent
+        there when the rows span ``line_curve_span`` (a long row: no lag behind a bend or the
+        odometry's yaw drift), else the straight line through the rows of the last
+        ``line_distance`` (a short row: a parabola over a few metres is too noisy). On a short
+        span a bend also needs the rows' own directions to turn with it. Doubtful (None) when
+        the line lies more than ``line_max_offset`` from the robot or ``line_max_heading_deg``
         off its yaw."""
         ep = self.params.exit
         if ep.mode != "line" or pose is None:
             return None, ""
-        hist = [(q, seg) for q, seg in self._line_hist
-                if math.hypot(pose[0] - q[0], pose[1] - q[1]) <= ep.line_distance]
-        segs = followed_row_segments([seg for _, seg in hist], ep.line_row_jump)
+
+        def followed(dist: float) -> list:
+            return followed_row_segments(
+                [seg for q, seg in self._line_hist
+                 if math.hypot(pose[0] - q[0], pose[1] - q[1]) <= dist], ep.line_row_jump)
+
+        segs = followed(max(ep.line_curve_distance, ep.line_distance))
+        short = followed(ep.line_distance)
         self._line_hist.clear()  # the next row's exit fits the next row's segments
         curve = fit_row_curve(segs)
         if curve is None:
             return None, f"; no row line: {len(segs)} good rows on the ground"
-        # the row at the robot: the fitted line's point level with it, or on a bend (radius at
-        # most line_max_radius) the parabola's point, direction and bend there, bent up to the
-        # farthest row point seen (the row's measured end)
         s0 = curve.along(pose[0], pose[1])
         x, y, h, kappa = curve.point(s0)
-        # a bend is the row's when the rows seen turned with it: the segments' own directions
-        # over the window (``direction_curvature``) turn the same way by at least
-        # BEND_AGREEMENT of it (the U-Net's errors in the last metres before a straight row's
-        # end bend a parabola through the segments' points too). The robot's odometry path
+        long_span = curve.s_max - curve.s_min >= ep.line_curve_span
+        # on a short span a bend is the row's when the rows seen turned with it: the segments'
+        # own directions over the window (``direction_curvature``) turn the same way by at
+        # least BEND_AGREEMENT of it (the U-Net's errors in the last metres before a straight
+        # row's end bend a parabola over 4.5 m by up to 0.01 1/m). The robot's odometry path
         # was the test before: a robot still converging onto its row after a large start turns
         # its path either way (a 35 m right bend taken as straight: 11.4 cm off after the
-        # halt; a straight row taken for a 78 m bend: 2.5 cm)
-        turn = direction_curvature(segs, curve.line)
-        bent = (ep.line_max_radius > 0 and abs(kappa) * ep.line_max_radius >= 1.0
-                and turn * kappa > 0 and abs(turn) >= BEND_AGREEMENT * abs(kappa))
-        if not bent:
-            ln = curve.line
-            line = RowLine(ln.x + s0 * math.cos(ln.heading), ln.y + s0 * math.sin(ln.heading),
-                           ln.heading)
+        # halt; a straight row taken for a 78 m bend: 2.5 cm). Over a long span the parabola
+        # resolves the bend alone (the directions read 0.45-0.95 of a true bend)
+        bent = ep.line_max_radius > 0 and abs(kappa) * ep.line_max_radius >= 1.0
+        if bent and not long_span:
+            turn = direction_curvature(segs, curve.line)
+            bent = turn * kappa > 0 and abs(turn) >= BEND_AGREEMENT * abs(kappa)
+        line = None
+        if bent:
+            # up to the row's measured end: the end of row on the ground (the rows' segments
+            # stop short of it, line_segment beyond their bottom points), else the farthest
+            # row point seen
+            arc = curve.s_max - s0
+            if math.isfinite(self._end_ahead):
+                arc = max(arc, self._end_ahead)
+            line = RowLine(x, y, h, kappa, max(0.0, arc))
+        elif long_span:
+            line = RowLine(x, y, h)
         else:
-            line = RowLine(x, y, h, kappa, max(0.0, curve.s_max - s0))
+            chord = fit_row_line(short)
+            if chord is None:
+                return None, f"; no row line: {len(short)} good rows on the ground"
+            a = ((pose[0] - chord.x) * math.cos(chord.heading)
+                 + (pose[1] - chord.y) * math.sin(chord.heading))
+            line = RowLine(chord.x + a * math.cos(chord.heading),
+                           chord.y + a * math.sin(chord.heading), chord.heading)
         _, e, herr = line.offset(*pose)
         if abs(e) > ep.line_max_offset or abs(herr) > math.radians(ep.line_max_heading_deg):
             return None, (f"; row line doubtful: robot {100 * e:+.1f} cm, "
