@@ -306,9 +306,8 @@ class ExitParams:
                                               "instead", "deg", lo=0.0, hi=90.0, lo_open=True)
     line_max_radius: float = param(100.0, "line exit: a row fitted with a bend of at most this "
                                           "radius is followed on its bend (the parabola through "
-                                          "line_curve_distance) up to its measured end (the end "
-                                          "of row on the ground, else the farthest row point "
-                                          "seen), then straight on its tangent; a larger "
+                                          "line_curve_distance) up to the farthest row point "
+                                          "seen, then straight on its tangent; a larger "
                                           "radius (odometry drift, noise) is taken as "
                                           "straight; 0: never bend",
                                    "m", lo=0.0, hi=10000.0, tunable=True)

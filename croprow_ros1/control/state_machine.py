@@ -632,7 +632,7 @@ class RowStateMachine:
         ground segments of the followed row's good rows seen within ``exit.line_curve_distance``
         of the robot's position: a parabola through them (``fit_row_curve``), evaluated level
         with the robot. A bend (radius at most ``line_max_radius``) is followed from there up
-        to the row's measured end; otherwise the line is straight on the parabola's tangent
+        to the farthest row point seen; otherwise the line is straight on the parabola's tangent
         there when the rows span ``line_curve_span`` (a long row: no lag behind a bend or the
         odometry's yaw drift), else the straight line through the rows of the last
         ``line_distance`` (a short row: a parabola over a few metres is too noisy). On a short
@@ -671,13 +671,10 @@ class RowStateMachine:
             bent = turn * kappa > 0 and abs(turn) >= BEND_AGREEMENT * abs(kappa)
         line = None
         if bent:
-            # up to the row's measured end: the end of row on the ground (the rows' segments
-            # stop short of it, line_segment beyond their bottom points), else the farthest
-            # row point seen
-            arc = curve.s_max - s0
-            if math.isfinite(self._end_ahead):
-                arc = max(arc, self._end_ahead)
-            line = RowLine(x, y, h, kappa, max(0.0, arc))
+            # up to the farthest row point seen; beyond it to the end of row on the ground
+            # (0.2 m too far: the filtered end lags) was tried: it carried the parabola's
+            # curvature error and false bends 0.4 m further (docs/sim.md "Long and curved rows")
+            line = RowLine(x, y, h, kappa, max(0.0, curve.s_max - s0))
         elif long_span:
             line = RowLine(x, y, h)
         else:

@@ -101,11 +101,11 @@ def seen_on_arc(pose, R, look=1.3):
     return RowDetection.from_points(ax, ay, bx, by, confidence=1.0)
 
 
-def drive_arc(R, row_end=7.0, line_max_radius=100.0, confirm_before=1.5):
+def drive_arc(R, row_end=7.0, line_max_radius=100.0):
     """Follow the row on the circle of radius R (an ideal controller: the bend plus a small
-    correction on the true pose), its end of row (read 1.85 m ahead) confirmed
-    ``confirm_before`` m before ``row_end`` (arc length), the exit on odometry. Returns
-    (machine, final pose against the tangent at the row's end: along, lateral, heading)."""
+    correction on the true pose), its end of row confirmed 1.5 m before ``row_end`` (arc
+    length), the exit on odometry. Returns (machine, final pose against the tangent at the
+    row's end: along, lateral, heading)."""
     p = StateMachineParams(rate_hz=20.0, exit_confirm_frames=1,
                            exit=ExitParams(line_max_radius=line_max_radius))
     state = {}
@@ -126,7 +126,7 @@ def drive_arc(R, row_end=7.0, line_max_radius=100.0, confirm_before=1.5):
         s = R * math.atan2(pose[0] / R, (R - pose[1]) / R)  # arc length to the nearest point
         if sm.state == RowState.EXITING:
             sm.on_row(RowDetection.invalid(shifts=3), t)
-        elif s < row_end - confirm_before:
+        elif s < row_end - 1.5:
             sm.on_row(seen_on_arc(pose, R), t)
         else:
             det = seen_on_arc(pose, R)

@@ -1,12 +1,11 @@
 """Line exit on a long row: the wheel odometry's yaw-rate bias turns a straight row in the
 odometry frame (by bias / v per metre), and a straight line through the last metres lags the
 row's direction at the robot by half their length; the parabola through the last 12 m has no
-lag. A bend is followed up to the row's measured end, not the last segment's far end."""
+lag."""
 
 import math
 
 import pytest
-from test_exit_curve import drive_arc
 
 from croprow_ros1.control import ExitParams, RowState, RowStateMachine, StateMachineParams, Twist
 from croprow_ros1.control.geometry import row_line_pixels
@@ -64,14 +63,3 @@ def test_short_row_keeps_the_chord():
     sm, _ = follow_with_bias(4.5, 0.002)
     chord, _ = follow_with_bias(4.5, 0.002, ExitParams(line_curve_span=50.0))
     assert sm.exit_line == chord.exit_line
-
-
-@pytest.mark.parametrize("R", [25.0, -25.0])
-def test_bend_is_followed_up_to_the_rows_measured_end(R):
-    # the row's end 1.85 m ahead at the exit's start, where the end of row reads it
-    # (eor_filtered 250); the rows' segments end 1.56 m ahead (line_segment beyond their
-    # bottom points): bent only up to there the exit left the row 0.7 deg / 2 cm off
-    sm, (_, e, herr) = drive_arc(R, confirm_before=1.854)
-    assert sm.state == RowState.HALTED
-    assert sm.exit_line.length == pytest.approx(1.854, abs=0.02)
-    assert abs(e) < 0.005 and abs(math.degrees(herr)) < 0.1
