@@ -3,6 +3,8 @@ odometry frame (by bias / v per metre), and a straight line through the last met
 row's direction at the robot by half their length; the parabola through the last 12 m has no
 lag."""
 
+from __future__ import annotations
+
 import math
 
 import pytest
