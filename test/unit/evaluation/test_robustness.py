@@ -1,6 +1,7 @@
 """Shift suite, shift benchmark and the no-row set."""
 
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -10,6 +11,7 @@ from croprow_ros1.evaluation.norow import make_no_row_set, score_no_row
 from croprow_ros1.evaluation.robustness import run_robustness, subsample
 from croprow_ros1.evaluation.shifts import SHIFTS, apply_shift
 from croprow_ros1.perception.baseline_exg import detect_exg
+from croprow_ros1.perception.detection import RowDetection
 from croprow_ros1.perception.imageio import list_images, read_color
 
 
@@ -76,6 +78,91 @@ def test_robustness_counts_a_blind_detector_as_failing(crdld_dir, tmp_path):
     res = run_robustness(crdld_dir, lambda bgr: RowDetection.invalid(), tmp_path, shifts=["jpeg"],
                          severities=(2,), n=2, progress=False)
     assert res["clean"]["failures"] == 1.0 and res["shifts"]["jpeg"]["2"]["failures"] == 1.0
+
+
+POSE_DIR = Path(__file__).resolve().parents[2] / "fixtures" / "crdld_pose"
+
+
+def test_the_scan_on_the_true_label_separates_the_scan_from_the_detector(tmp_path):
+    """CRDLD v1 val 76.jpg, camera 0.65 x lower: the central row runs at 6.9 deg to x = 441 at
+    the bottom. The paper's scan finds no row even on the moved true label (the slanted line
+    gives the top band's best anchor column 22 row pixels, threshold 40; below it the row has
+    left the anchor columns): a failure no network could remove. The nodes' scan (wide search)
+    holds it; a detector that reports the true row scores no failure."""
+    from croprow_ros1.perception.pipeline import PerceptionConfig, RowPerception
+    from croprow_ros1.perception.scan import ScanParams, triangle_scan
+
+    nodes = RowPerception(PerceptionConfig(detector="mask", scan=ScanParams(wide_search=True)))
+    kw = dict(shifts=["camera_height_down", "contrast"], severities=(3,), progress=False)
+    paper = run_robustness(POSE_DIR, lambda bgr: RowDetection.invalid(), tmp_path / "p",
+                           label_fn=lambda m: triangle_scan(m, ScanParams()), **kw)
+    cell = paper["shifts"]["camera_height_down"]["3"]
+    assert cell["failures"] == 1.0
+    assert cell["label_scan"]["failures"] == 1.0 and cell["label_scan"]["detector_only_failures"] == 0.0
+    # unmoved (photometric shift, clean): the paper's scan holds the true label's row
+    assert paper["shifts"]["contrast"]["3"]["label_scan"]["failures"] == 0.0
+    assert paper["clean"]["label_scan"]["failures"] == 0.0
+    held = run_robustness(POSE_DIR, lambda bgr: RowDetection.invalid(), tmp_path / "n",
+                          label_fn=nodes.detect_mask, **kw)
+    cell = held["shifts"]["camera_height_down"]["3"]
+    assert cell["label_scan"]["failures"] == 0.0 and cell["label_scan"]["detector_only_failures"] == 1.0
+    text = (tmp_path / "n" / "table.md").read_text()
+    assert "the detector's share" in text
+    assert "label_failure" in (tmp_path / "n" / "per_image.csv").read_text()
+
+    # a detector that scans the moved true label itself (a perfect network): no failure at all
+    def perfect(bgr):
+        lab = binarize_label(load_label(POSE_DIR / "label" / "76.jpg"))
+        moved = apply_shift("camera_height_down", 3, read_color(POSE_DIR / "image" / "76.jpg"), lab,
+                            np.random.default_rng(0))[1]
+        return nodes.detect_mask(moved.astype(np.float32))
+
+    ok = run_robustness(POSE_DIR, perfect, tmp_path / "q", shifts=["camera_height_down"], severities=(3,),
+                        progress=False, label_fn=nodes.detect_mask)
+    assert ok["shifts"]["camera_height_down"]["3"]["failures"] == 0.0
+    assert ok["shifts"]["camera_height_down"]["3"]["offset_max"] < 5.0
+
+
+@pytest.mark.parametrize("bottom, confidence, wrong", [(480.0, 1.0, 1.0), (480.0, 0.29, 0.0),
+                                                     (None, 1.0, 0.0)])
+def test_confident_wrong_counts_wrong_rows_the_state_machine_would_steer_by(
+        tmp_path, bottom, confidence, wrong):
+    """A row far off the true one at or above the state machine's min_confidence (0.3) is a wrong
+    row steered by; below it, or the true row itself, is not."""
+    lab = binarize_label(load_label(POSE_DIR / "label" / "76.jpg"))
+    gt = central_row_from_label(lab)
+    top, bot = (gt.top_x, gt.bottom_x) if bottom is None else (gt.top_x, bottom)
+
+    def det(bgr):
+        return RowDetection.from_points(top, 0.0, bot, 511.0, confidence=confidence)
+
+    res = run_robustness(POSE_DIR, det, tmp_path, shifts=["contrast"], severities=(2,), progress=False)
+    assert res["clean"]["confident_wrong"] == wrong
+    assert res["shifts"]["contrast"]["2"]["confident_wrong"] == wrong
+    assert res["summary"]["2"]["mean_confident_wrong"] == wrong
+    assert "wrong rows steered by" in (tmp_path / "table.md").read_text()
+
+
+def test_row_recall_tells_a_mask_without_the_row_from_one_the_scan_missed(tmp_path):
+    """A detector that returns its mask gets the mask's recall of the true row per image: the moved
+    true label as the mask shows the row on (nearly) all its rows, an empty mask on none; the
+    detector's own failures report their median recall."""
+    from croprow_ros1.perception.pipeline import PerceptionConfig, RowPerception
+    from croprow_ros1.perception.scan import ScanParams
+
+    nodes = RowPerception(PerceptionConfig(detector="mask", scan=ScanParams(wide_search=True)))
+    lab = binarize_label(load_label(POSE_DIR / "label" / "76.jpg"))
+    moved = apply_shift("camera_height_down", 3, read_color(POSE_DIR / "image" / "76.jpg"), lab,
+                        np.random.default_rng(0))[1].astype(np.float32)
+    kw = dict(shifts=["camera_height_down"], severities=(3,), progress=False, label_fn=nodes.detect_mask)
+    seen = run_robustness(POSE_DIR, lambda bgr: (moved, RowDetection.invalid()), tmp_path / "a", **kw)
+    blind = run_robustness(POSE_DIR, lambda bgr: (np.zeros_like(moved), RowDetection.invalid()),
+                           tmp_path / "b", **kw)
+    a, b = (r["shifts"]["camera_height_down"]["3"]["label_scan"] for r in (seen, blind))
+    assert a["detector_only_failures"] == b["detector_only_failures"] == 1.0
+    assert a["detector_only_row_recall_median"] > 0.95 and b["detector_only_row_recall_median"] == 0.0
+    assert "median row recall" in (tmp_path / "a" / "table.md").read_text()
+    assert "row_recall" in (tmp_path / "a" / "per_image.csv").read_text()
 
 
 def test_no_row_set_and_score(crdld_dir, tmp_path):
