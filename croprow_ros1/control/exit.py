@@ -98,12 +98,21 @@ class RowLine(NamedTuple):
     @property
     def end(self) -> tuple[float, float, float]:
         """(x, y, heading) where the arc ends and the straight part begins."""
-        k, s = self.curvature, max(0.0, self.length)
-        if k == 0.0 or s == 0.0:
-            return self.x, self.y, self.heading
-        h1 = self.heading + k * s
-        return (self.x + (math.sin(h1) - math.sin(self.heading)) / k,
-                self.y - (math.cos(h1) - math.cos(self.heading)) / k, h1)
+        return self.pose_at(max(0.0, self.length) if self.curvature != 0.0 else 0.0)
+
+    def pose_at(self, along: float) -> tuple[float, float, float]:
+        """(x, y, heading) ``along`` metres of path from the point: on the arc (also before the
+        point, along < 0), then straight on from the arc's end."""
+        k, arc = self.curvature, max(0.0, self.length)
+        if k == 0.0 or arc == 0.0:
+            x, y, h = self.x, self.y, self.heading
+        else:
+            s = min(along, arc)
+            h = self.heading + k * s
+            x = self.x + (math.sin(h) - math.sin(self.heading)) / k
+            y = self.y - (math.cos(h) - math.cos(self.heading)) / k
+            along -= s
+        return x + along * math.cos(h), y + along * math.sin(h), h
 
     def offset(self, x: float, y: float, yaw: float) -> tuple[float, float, float]:
         """(along [m], cross-track error left of the path [m], heading error [rad]) of a pose

@@ -240,28 +240,13 @@ def exit_decomposition(res: TrialResult, fld: Field, odom_end) -> ExitDecomposit
     _, e_odom, _ = line.offset(*odom_end)
     # the line's own point and direction level with the halt, in the true frame
     along, _, _ = line.offset(*_to_frame(odom0, true0, *end.pose))
-    lx, ly, lh = _line_pose(line, along)
+    lx, ly, lh = line.pose_at(along)
     _, lat_l, head_l = row_line_offsets(fld, _to_frame(true0, odom0, lx, ly, lh))
     row = int(np.argmin(np.abs(fld.offsets - lat_l)))
     lat_l -= float(fld.offsets[row])
     lat0 -= float(fld.offsets[int(np.argmin(np.abs(fld.offsets - lat0)))])
     return ExitDecomposition(fld.cfg.row_length - s0, lat0, head0,
                              lat_l, head_l, line.curvature, e_odom, e_true - e_odom, end.lateral)
-
-
-def _line_pose(line, along: float) -> tuple[float, float, float]:
-    """(x, y, heading) of a ``RowLine`` ``along`` metres from its point (arc, then straight)."""
-    k, arc = line.curvature, max(0.0, line.length)
-    if k != 0.0 and arc > 0.0 and along <= arc:
-        h = line.heading + k * along
-        return (line.x + (math.sin(h) - math.sin(line.heading)) / k,
-                line.y - (math.cos(h) - math.cos(line.heading)) / k, h)
-    if k != 0.0 and arc > 0.0:
-        x, y, h = line.end
-        along -= arc
-    else:
-        x, y, h = line.x, line.y, line.heading
-    return x + along * math.cos(h), y + along * math.sin(h), h
 
 
 def _drop_exit_confirmation(res: TrialResult) -> None:

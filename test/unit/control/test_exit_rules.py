@@ -57,6 +57,23 @@ def test_bent_path_from_any_start_pose(start, k):
     assert e == pytest.approx(0.0, abs=1e-9) and herr == pytest.approx(0.0, abs=1e-9)
 
 
+@pytest.mark.parametrize("start", [(2.0, -1.0, 0.7), (-3.0, 4.0, -2.4)])
+@pytest.mark.parametrize("k", [0.05, -0.2, 1.0])
+def test_pose_at_walks_the_arc_then_the_tangent(start, k):
+    length = 1.2
+    line = RowLine(*start, curvature=k, length=length)
+    for s in (-0.5, 0.0, 0.6, length):   # on the arc, also before the point
+        assert line.pose_at(s) == pytest.approx(circle(*start, k, s))
+    ex, ey, eh = circle(*start, k, length)
+    assert line.pose_at(length + 0.7) == pytest.approx(
+        (ex + 0.7 * math.cos(eh), ey + 0.7 * math.sin(eh), eh))
+    # a straight line: the point plus along times its direction, behind the point too
+    straight = RowLine(*start)
+    for s in (-1.0, 2.5):
+        assert straight.pose_at(s) == pytest.approx(
+            (start[0] + s * math.cos(start[2]), start[1] + s * math.sin(start[2]), start[2]))
+
+
 def test_short_arc_ends_where_its_length_says():
     # an arc of 0.5 m (shorter than 1 m): its curvature up to 0.5 m, then none
     line = RowLine(0.0, 0.0, 0.0, curvature=0.1, length=0.5)
