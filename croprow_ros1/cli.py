@@ -146,7 +146,8 @@ def _sequence_fn(a, perception):
     perception.config.track = track
     from .perception.tracking import RowTracker
 
-    perception.tracker = RowTracker(track) if track is not None else None
+    # the perception's own scan settings (--scan, --refine-px) for the re-found rows' contrast
+    perception.tracker = RowTracker(track, perception.config.scan) if track is not None else None
     return lambda path: perception.process(read_color(path))
 
 
@@ -517,7 +518,9 @@ def build_parser() -> argparse.ArgumentParser:
         p.add_argument("--scan", choices=("paper", "nodes"), default=scan,
                        help="'paper': the triangle scan (with --refine-px); 'nodes': the row_detector "
                             "node's, which adds the wide search (rows at a large heading) and the "
-                            f"near-field search (curved rows) where it finds no good row (default: {scan})")
+                            "near-field search (curved rows) where it finds no good row, each image "
+                            "on its own as when the node acquires a row (no track; --sequence: "
+                            f"the node's tracking) (default: {scan})")
 
     d = sub.add_parser("detect", help="detect the central crop row in a folder of images")
     d.add_argument("--images", required=True, type=Path)

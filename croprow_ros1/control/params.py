@@ -249,7 +249,8 @@ class ExitParams:
                                  "m", lo=0.2, hi=50.0, tunable=True)
     line_curve_distance: float = param(12.0, "line exit: the row's bend and its direction at "
                                              "the robot come from a parabola through the good "
-                                             "rows seen within this distance (odometry) before "
+                                             "rows seen within this distance (odometry; at "
+                                             "least line_distance) before "
                                              "the exit's start: its curvature error falls as "
                                              "the span^-2.5, and its tangent at the robot has "
                                              "no lag (the straight line through line_distance "

@@ -196,8 +196,10 @@ class RowStateMachine:
         self._yaw_hist: deque[tuple[float, float]] = deque(maxlen=2000)  # FOLLOWING odom yaw
         self._exit_start_odom: tuple[float, float] | None = None  # odom (x, y) at the exit start
         self._row_heading: float | None = None  # the row's heading in odom (exit start)
-        # FOLLOWING this row: (odom position, ground segment of a good row in odom), line exit
-        self._line_hist: deque[tuple[tuple[float, float, float], tuple]] = deque(maxlen=3000)
+        # FOLLOWING this row (through false-end aborts; cleared when the row is done, _go):
+        # (odom position, ground segment of a good row in odom), for the line exit
+        self._line_hist: deque[tuple[tuple[float, float, float], tuple]] = deque(
+            maxlen=20000)  # a memory cap only (a robot standing still); the window is metres
         self.exit_line: RowLine | None = None  # the row line of the current (or last) line exit
         self.rows_done = 0                # rows of the field plan driven to their exit's end
         self.turns = 0                    # headland turns started
@@ -626,6 +628,11 @@ class RowStateMachine:
         c, s_ = math.cos(yaw), math.sin(yaw)
         self._line_hist.append(((x, y, yaw), tuple((x + c * px - s_ * py, y + s_ * px + c * py)
                                               for px, py in seg)))
+        # bounded by distance, not by count (a slow robot at a high frame rate keeps its window)
+        ep, hist = self.params.exit, self._line_hist
+        window = max(ep.line_curve_distance, ep.line_distance)
+        while hist and math.hypot(x - hist[0][0][0], y - hist[0][0][1]) > window:
+            hist.popleft()
 
     def _fit_exit_line(self, pose) -> tuple[RowLine | None, str]:
         """The row line for the line exit (None, and why not, when it is not used), from the
@@ -650,7 +657,6 @@ class RowStateMachine:
 
         segs = followed(max(ep.line_curve_distance, ep.line_distance))
         short = followed(ep.line_distance)
-        self._line_hist.clear()  # the next row's exit fits the next row's segments
         curve = fit_row_curve(segs)
         if curve is None:
             return None, f"; no row line: {len(segs)} good rows on the ground"
@@ -907,6 +913,11 @@ class RowStateMachine:
         if target != self._state:
             self._log(self._state, target, reason)
             self._state = target
+            if target in (RowState.TURNING, RowState.HALTED, RowState.WAITING):
+                # this row is done (or, WAITING, no longer known): the next exit fits the next
+                # row's segments. Kept through an exit aborted by a false end of row (the same
+                # row again: its next exit fits all of it, not only the frames since the abort)
+                self._line_hist.clear()
 
     def _log(self, source: RowState, target: RowState, reason: str) -> None:
         self.transitions.append(Transition(self._now, source, target, reason))

@@ -14,8 +14,9 @@ A failure is an image without a valid row (the robot would stop), scored as the 
 (``metric.summarize``). Geometric shifts move the label with the image; an image whose moved
 label holds no usable central row is left out of that shift (counted in ``n_label_lost``).
 ``confident_wrong`` per shift: the share of images with a row the state machine would steer by
-(valid, confidence >= its default ``min_confidence``) that is wrong (``reliability``'s rule: off
-by more than 5 deg or 30 px): a scan that always reports some row has few failures, and these.
+(valid, confidence >= its default ``min_confidence``, not from the fallback anchor) that is wrong
+(``reliability``'s rule: off by more than 5 deg or 30 px): a scan that always reports some row
+has few failures, and these.
 
 With ``label_fn`` (mask -> RowDetection: the same scan on a mask) each shifted image's own true
 label is scanned too (``label_*`` columns, a ``label_scan`` summary per shift): a failure there is
@@ -42,7 +43,7 @@ from tqdm import tqdm
 
 from .. import SCAN_SIZE
 from ..perception.detection import RowDetection
-from ..perception.scan import prepare_mask, row_support
+from ..perception.scan import SHIFTS_ALL_FAILED, prepare_mask, row_support
 from .ground_truth import LabelError, binarize_label, central_row_from_label, load_label
 from .metric import summarize
 from .reliability import WRONG_P_PX, WRONG_THETA_DEG
@@ -102,7 +103,9 @@ def _summary(rows: list[dict], prefix: str = "") -> dict:
     out = summarize(t, p)
     if not prefix:
         steer = _steer_confidence()
-        wrong = [r for r in rows if r["valid"] and r["confidence"] >= steer and r["dtheta"] is not None
+        # the state machine never steers by a row from the fallback anchor (--paper-fallback)
+        wrong = [r for r in rows if r["valid"] and r["confidence"] >= steer
+                 and r.get("shifts") != SHIFTS_ALL_FAILED and r["dtheta"] is not None
                  and (r["dtheta"] > WRONG_THETA_DEG or r["dp"] > WRONG_P_PX)]
         out["confident_wrong"] = len(wrong) / len(rows) if rows else math.nan
     return out

@@ -171,6 +171,7 @@ def run_trial(scenario: Scenario, seed: int, perception, kind: str = "unet", law
     L = scenario.field.row_length
     t_max = (L - scenario.start.along) / max(rc.v, 0.05) + (40.0 if mode == "exit" else 5.0)
     k = 0
+    state = ""
     while k * dt <= t_max:
         t = k * dt
         pose = robot.pose
@@ -199,8 +200,10 @@ def run_trial(scenario: Scenario, seed: int, perception, kind: str = "unet", law
             dp = abs(det.bottom_x - gt.bottom_x)
         else:
             dth = dp = math.nan
-        state = sm.state.value
-        if state == RowState.EXITING.value and res.exit_start is None:
+        prev, state = state, sm.state.value
+        if state == RowState.EXITING.value and prev == RowState.FOLLOWING.value:
+            # each exit started from FOLLOWING (one aborted by a false end of row is not the
+            # exit driven: the last one is); a SAFE_STOP resumed into EXITING is the same exit
             res.exit_start = (pose, robot.odom, getattr(sm, "exit_line", None))
         res.frames.append(Frame(t, pose, s, lat, head, state, bool(det.valid), dth, dp,
                                 gt is not None, (cmd.v, cmd.omega), row, sm.eor_in_band(det)))

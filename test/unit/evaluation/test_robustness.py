@@ -123,18 +123,19 @@ def test_the_scan_on_the_true_label_separates_the_scan_from_the_detector(tmp_pat
     assert ok["shifts"]["camera_height_down"]["3"]["offset_max"] < 5.0
 
 
-@pytest.mark.parametrize("bottom, confidence, wrong", [(480.0, 1.0, 1.0), (480.0, 0.29, 0.0),
-                                                     (None, 1.0, 0.0)])
+@pytest.mark.parametrize("bottom, confidence, shifts, wrong", [
+    (480.0, 1.0, 0, 1.0), (480.0, 0.29, 0, 0.0), (None, 1.0, 0, 0.0), (480.0, 1.0, 3, 0.0)])
 def test_confident_wrong_counts_wrong_rows_the_state_machine_would_steer_by(
-        tmp_path, bottom, confidence, wrong):
+        tmp_path, bottom, confidence, shifts, wrong):
     """A row far off the true one at or above the state machine's min_confidence (0.3) is a wrong
-    row steered by; below it, or the true row itself, is not."""
+    row steered by; below it, the true row itself, or a row from the fallback anchor (shifts 3,
+    the paper's scoring: valid, never steered by) is not."""
     lab = binarize_label(load_label(POSE_DIR / "label" / "76.jpg"))
     gt = central_row_from_label(lab)
     top, bot = (gt.top_x, gt.bottom_x) if bottom is None else (gt.top_x, bottom)
 
     def det(bgr):
-        return RowDetection.from_points(top, 0.0, bot, 511.0, confidence=confidence)
+        return RowDetection.from_points(top, 0.0, bot, 511.0, confidence=confidence, shifts=shifts)
 
     res = run_robustness(POSE_DIR, det, tmp_path, shifts=["contrast"], severities=(2,), progress=False)
     assert res["clean"]["confident_wrong"] == wrong

@@ -61,3 +61,48 @@ def test_bent_line_judged_at_the_halt():
 def test_no_line_no_decomposition():
     fld, tr = _trial((4.0, 0.0, 0.0), (0.0, 0.0, 0.0), None, (7.0, 0.0, 0.0))
     assert exit_decomposition(tr, fld, (3.0, 0.0, 0.0)) is None
+
+
+class _FalseEndMachine:
+    """A state machine script: FOLLOWING, an exit on line A (frames 5-7) aborted by a false end
+    of row, FOLLOWING again, the exit driven on line B (frames 12-19), HALTED."""
+
+    A = RowLine(0.0, 0.30, 0.0)   # the aborted exit's line, 30 cm left of the row
+    B = RowLine(0.0, 0.00, 0.0)   # the exit driven: the row itself
+
+    def __init__(self, *a, **kw):
+        self.k, self.transitions, self.exit_line = -1, [], None
+
+    def on_odom(self, *a, **kw):
+        pass
+
+    def on_row(self, det, t):
+        self.k += 1
+        self.exit_line = self.A if 5 <= self.k < 12 else (self.B if self.k >= 12 else None)
+
+    @property
+    def state(self):
+        from croprow_ros1.control.state_machine import RowState
+        if 5 <= self.k < 8 or 12 <= self.k < 20:
+            return RowState.EXITING
+        return RowState.HALTED if self.k >= 20 else RowState.FOLLOWING
+
+    def command(self, t):
+        from croprow_ros1.control import Twist
+        return Twist(0.0, 0.0) if self.k >= 19 else Twist(0.5, 0.0)
+
+    def eor_in_band(self, det):
+        return False
+
+
+def test_an_exit_aborted_by_a_false_end_is_not_the_one_judged(monkeypatch):
+    # (a script stands in for the state machine: the closed loop's false ends are rare and
+    # depend on the network; the loop's bookkeeping is what is tested)
+    from croprow_ros1.sim import loop
+    from croprow_ros1.sim.scenario import scenario_from_dict
+
+    monkeypatch.setattr(loop, "RowStateMachine", _FalseEndMachine)
+    sc = scenario_from_dict({"start": {"lateral": [0.0, 0.0], "heading_deg": [0.0, 0.0]}})
+    res = loop.run_trial(sc, 0, loop.make_perception("oracle"), "oracle", "ibvs", "exit")
+    assert res.exit_start[2] == _FalseEndMachine.B
+    assert abs(res.exit.line_offset) < 0.01   # judged against line B (line A: 30 cm)
