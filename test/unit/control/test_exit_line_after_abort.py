@@ -1,7 +1,8 @@
 """A false end of row aborts the exit back to FOLLOWING on the same row: the next exit's row line
-is fitted to the whole row followed, not only to the frames since the abort (a wide-angle camera
-near the row's end: the few frames after the abort, the end in view, set the second exit's line
-4 deg off and it halted 12 cm off its row)."""
+is fitted to the whole row followed, not only to the few frames since the abort (before, the
+history was cleared when the first exit started). Seen in the lead's held-out fuzz (a wide-angle
+camera, seed 2002), whose second exit still has no line: its two newest rows, at the row's end,
+lean off the row before them and the followed-row cut keeps those two (docs/sim.md)."""
 
 from __future__ import annotations
 

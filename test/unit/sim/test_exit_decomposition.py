@@ -103,6 +103,6 @@ def test_an_exit_aborted_by_a_false_end_is_not_the_one_judged(monkeypatch):
 
     monkeypatch.setattr(loop, "RowStateMachine", _FalseEndMachine)
     sc = scenario_from_dict({"start": {"lateral": [0.0, 0.0], "heading_deg": [0.0, 0.0]}})
-    res = loop.run_trial(sc, 0, loop.make_perception("oracle"), "oracle", "ibvs", "exit")
+    res = loop.run_trial(sc, 0, loop.make_perception("oracle"), "oracle", "p", "exit")
     assert res.exit_start[2] == _FalseEndMachine.B
     assert abs(res.exit.line_offset) < 0.01   # judged against line B (line A: 30 cm)
