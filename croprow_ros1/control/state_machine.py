@@ -629,10 +629,15 @@ class RowStateMachine:
         self._line_hist.append(((x, y, yaw), tuple((x + c * px - s_ * py, y + s_ * px + c * py)
                                               for px, py in seg)))
         # bounded by distance, not by count (a slow robot at a high frame rate keeps its window)
-        ep, hist = self.params.exit, self._line_hist
-        window = max(ep.line_curve_distance, ep.line_distance)
+        hist, window = self._line_hist, self._line_window
         while hist and math.hypot(x - hist[0][0][0], y - hist[0][0][1]) > window:
             hist.popleft()
+
+    @property
+    def _line_window(self) -> float:
+        """How far back (odometry) the line exit's rows reach [m]."""
+        ep = self.params.exit
+        return max(ep.line_curve_distance, ep.line_distance)
 
     def _fit_exit_line(self, pose) -> tuple[RowLine | None, str]:
         """The row line for the line exit (None, and why not, when it is not used), from the
@@ -655,8 +660,7 @@ class RowStateMachine:
                 [seg for q, seg in self._line_hist
                  if math.hypot(pose[0] - q[0], pose[1] - q[1]) <= dist], ep.line_row_jump)
 
-        segs = followed(max(ep.line_curve_distance, ep.line_distance))
-        short = followed(ep.line_distance)
+        segs = followed(self._line_window)
         curve = fit_row_curve(segs)
         if curve is None:
             return None, f"; no row line: {len(segs)} good rows on the ground"
@@ -675,7 +679,6 @@ class RowStateMachine:
         if bent and not long_span:
             turn = direction_curvature(segs, curve.line)
             bent = turn * kappa > 0 and abs(turn) >= BEND_AGREEMENT * abs(kappa)
-        line = None
         if bent:
             # up to the farthest row point seen; beyond it to the end of row on the ground
             # (0.2 m too far: the filtered end lags) was tried: it carried the parabola's
@@ -684,13 +687,11 @@ class RowStateMachine:
         elif long_span:
             line = RowLine(x, y, h)
         else:
+            short = followed(ep.line_distance)
             chord = fit_row_line(short)
             if chord is None:
                 return None, f"; no row line: {len(short)} good rows on the ground"
-            a = ((pose[0] - chord.x) * math.cos(chord.heading)
-                 + (pose[1] - chord.y) * math.sin(chord.heading))
-            line = RowLine(chord.x + a * math.cos(chord.heading),
-                           chord.y + a * math.sin(chord.heading), chord.heading)
+            line = RowLine(*chord.pose_at(chord.offset(pose[0], pose[1], 0.0)[0]))  # level with it
         _, e, herr = line.offset(*pose)
         if abs(e) > ep.line_max_offset or abs(herr) > math.radians(ep.line_max_heading_deg):
             return None, (f"; row line doubtful: robot {100 * e:+.1f} cm, "

@@ -25,6 +25,11 @@ BINS = (0.0, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 1.0001)
 THRESHOLDS = (0.0, 0.1, 0.2, 0.25, 0.3, 0.35, 0.4, 0.5, 0.6)
 
 
+def is_wrong(dtheta: float, dp: float) -> bool:
+    """A valid row off the true one by more than WRONG_THETA_DEG or WRONG_P_PX."""
+    return dtheta > WRONG_THETA_DEG or dp > WRONG_P_PX
+
+
 def load_rows(csv_paths: list[str | Path]) -> list[dict]:
     """Valid rows of robustness per_image.csv files: confidence, wrong, dtheta, dp, shift."""
     out = []
@@ -35,7 +40,7 @@ def load_rows(csv_paths: list[str | Path]) -> list[dict]:
                     continue
                 dth, dp = float(r["dtheta"]), float(r["dp"])
                 out.append({"confidence": float(r["confidence"]), "dtheta": dth, "dp": dp,
-                            "wrong": dth > WRONG_THETA_DEG or dp > WRONG_P_PX,
+                            "wrong": is_wrong(dth, dp),
                             "shift": r["shift"], "severity": int(r["severity"])})
     return out
 

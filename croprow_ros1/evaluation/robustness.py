@@ -46,7 +46,7 @@ from ..perception.detection import RowDetection
 from ..perception.scan import SHIFTS_ALL_FAILED, prepare_mask, row_support
 from .ground_truth import LabelError, binarize_label, central_row_from_label, load_label
 from .metric import summarize
-from .reliability import WRONG_P_PX, WRONG_THETA_DEG
+from .reliability import WRONG_P_PX, WRONG_THETA_DEG, is_wrong
 from .report import detect_and_score, list_pairs
 from .shifts import SEVERITIES, SHIFTS, apply_shift
 
@@ -106,7 +106,7 @@ def _summary(rows: list[dict], prefix: str = "") -> dict:
         # the state machine never steers by a row from the fallback anchor (--paper-fallback)
         wrong = [r for r in rows if r["valid"] and r["confidence"] >= steer
                  and r.get("shifts") != SHIFTS_ALL_FAILED and r["dtheta"] is not None
-                 and (r["dtheta"] > WRONG_THETA_DEG or r["dp"] > WRONG_P_PX)]
+                 and is_wrong(r["dtheta"], r["dp"])]
         out["confident_wrong"] = len(wrong) / len(rows) if rows else math.nan
     return out
 
@@ -253,6 +253,10 @@ def _table(res: dict, names: list[str], severities) -> str:
              f"Clean: eps_fixed {_pct(c['eps_fixed'])} %, failures {_pct(c['failures'])} %, "
              f"median {c['theta_median']:.2f} deg / {c['offset_median']:.1f} px, "
              f"wrong rows steered by {_pct(c['confident_wrong'])} %", ""]
+    if "label_scan" in c:
+        ls = c["label_scan"]
+        lines += [f"The same scan on the true labels, clean: failures {_pct(ls['failures'])} %, "
+                  f"eps_fixed {_pct(ls['eps_fixed'])} %", ""]
     lines += ["| severity | mean eps_fixed | mean failures | worst failures | largest eps_fixed drop "
               "| worst shift | mean wrong rows steered by |",
               "|---|---|---|---|---|---|---|"]
@@ -270,9 +274,6 @@ def _table(res: dict, names: list[str], severities) -> str:
                 ("median dtheta (deg)", ("theta_median",), lambda v: f"{v:.2f}"),
                 ("median dP (px)", ("offset_median",), lambda v: f"{v:.1f}")]
     if "label_scan" in c:
-        ls = c["label_scan"]
-        lines[6:6] = [f"The same scan on the true labels, clean: failures {_pct(ls['failures'])} %, "
-                      f"eps_fixed {_pct(ls['eps_fixed'])} %", ""]
         sections += [("failures of the same scan on the shift's own true label (%): the scan's or the "
                       "benchmark's share", ("label_scan", "failures"), _pct),
                      ("failures where the scan on the true label holds a row (%): the detector's share",

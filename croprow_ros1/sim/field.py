@@ -91,6 +91,11 @@ class Field:
         lat = R - (dx * math.sin(phi) - dy * math.cos(phi))
         return R * phi, lat, phi
 
+    def nearest_row(self, lateral: float) -> tuple[int, float]:
+        """(index of the row nearest to ``lateral`` [m] from the central row, the offset from it)."""
+        row = int(np.argmin(np.abs(self.offsets - lateral)))
+        return row, lateral - float(self.offsets[row])
+
     def pose_in_row(self, pose, row: int | None = None) -> tuple[float, float, float]:
         """(s along the row, lateral offset [m, left +], heading [rad]) of a robot pose
         relative to row ``row`` (default: the central row)."""

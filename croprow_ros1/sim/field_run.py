@@ -181,9 +181,8 @@ def run_field_trial(scenario: Scenario, seed: int, perception, kind: str = "unet
         robot.command(cmd.v, cmd.omega, t)
         state = sm.state
         s, lat, _ = fld.pose_in_row(pose)
-        row = int(np.argmin(np.abs(fld.offsets - lat)))
-        res.frames.append(FieldFrame(t, pose, state.value, (cmd.v, cmd.omega), row,
-                                     lat - float(fld.offsets[row]), s))
+        row, lat = fld.nearest_row(lat)
+        res.frames.append(FieldFrame(t, pose, state.value, (cmd.v, cmd.omega), row, lat, s))
         if state != prev_state:
             if state == RowState.EXITING and prev_state == RowState.FOLLOWING:
                 # TurnParams.row_end_ahead places the row ends for the turn's footprint checks

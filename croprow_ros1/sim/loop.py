@@ -193,8 +193,7 @@ def run_trial(scenario: Scenario, seed: int, perception, kind: str = "unet", law
         cmd = sm.command(t)
         robot.command(cmd.v, cmd.omega, t)
         s, lat, head = row_line_offsets(fld, pose)
-        row = int(np.argmin(np.abs(fld.offsets - lat)))
-        lat -= float(fld.offsets[row])
+        row, lat = fld.nearest_row(lat)
         if det.valid and gt is not None:
             dth = abs(det.heading_error_deg - gt.heading_error_deg)
             dp = abs(det.bottom_x - gt.bottom_x)
@@ -239,15 +238,13 @@ def exit_decomposition(res: TrialResult, fld: Field, odom_end) -> ExitDecomposit
     end = res.frames[-1]
     # the true halt pose in the odometry frame of the exit's start: its offset from the line
     # there is the robot's offset from the line, had the odometry not drifted since
-    _, e_true, _ = line.offset(*_to_frame(odom0, true0, *end.pose))
+    along, e_true, _ = line.offset(*_to_frame(odom0, true0, *end.pose))
     _, e_odom, _ = line.offset(*odom_end)
     # the line's own point and direction level with the halt, in the true frame
-    along, _, _ = line.offset(*_to_frame(odom0, true0, *end.pose))
     lx, ly, lh = line.pose_at(along)
     _, lat_l, head_l = row_line_offsets(fld, _to_frame(true0, odom0, lx, ly, lh))
-    row = int(np.argmin(np.abs(fld.offsets - lat_l)))
-    lat_l -= float(fld.offsets[row])
-    lat0 -= float(fld.offsets[int(np.argmin(np.abs(fld.offsets - lat0)))])
+    lat_l = fld.nearest_row(lat_l)[1]
+    lat0 = fld.nearest_row(lat0)[1]
     return ExitDecomposition(fld.cfg.row_length - s0, lat0, head0,
                              lat_l, head_l, line.curvature, e_odom, e_true - e_odom, end.lateral)
 
