@@ -489,13 +489,14 @@ class StateMachineParams:
     abort_frames: int = param(3, "consecutive good full-length rows (shifts 0) while EXITING -> "
                                  "FOLLOWING (a false end of row)", "frames", lo=1)
     abort_past_end: float = param(0.0, "the false-end abort (abort_frames full rows while "
-                                       "EXITING) only while base_link has driven less than the "
-                                       "row's end ahead at the exit's start (on the ground; "
-                                       "unmeasured: turn.row_end_ahead) plus this: a gap shorter "
-                                       "than the camera's look-ahead shows its rows again before "
-                                       "the robot reaches it; rows that appear once the robot is "
-                                       "past the end it measured are the headland's (weeds, "
-                                       "the next field, a false detection): the exit goes on",
+                                       "EXITING) only until the camera's nearest ground (the "
+                                       "image's bottom edge) has passed the row's end measured "
+                                       "at the exit's start by this (unmeasured end: until "
+                                       "base_link has driven turn.row_end_ahead plus this): a "
+                                       "gap shorter than the camera's look-ahead shows its rows "
+                                       "from the exit's start; rows first seen with the whole "
+                                       "view past the end are the headland's (weeds, the next "
+                                       "field, a false detection on bare soil): the exit goes on",
                                   "m", lo=0.0, hi=50.0)
     odom_timeout: float = param(0.5, "odometry older than this is not used (exit distance by "
                                      "v*t, no heading hold)", "s", lo=0.0, hi=5.0, lo_open=True)

@@ -20,10 +20,12 @@ is the fraction of good rows among the CropRows that arrived in the last ``good_
                           confirmed
 - EXITING   -> FOLLOWING  ``abort_frames`` consecutive good full-length rows (shifts 0: the
                           anchor band at the image top finds the row): the rows continue ahead,
-                          the end of row was false (a gap); only while base_link has not passed
-                          the row's end measured at the exit's start (``abort_limit``: a gap
-                          shorter than the look-ahead shows its rows before the robot reaches
-                          it); past it, rows ahead are the headland's and the exit goes on
+                          the end of row was false (a gap); only until the camera's nearest
+                          ground (the image's bottom edge) reaches the row's end measured at
+                          the exit's start (``abort_limit``: a gap shorter than the look-ahead
+                          shows its rows in the top band from the exit's start); rows first
+                          seen with the whole view past it are the headland's (weeds, false
+                          detections on bare soil) and the exit goes on
 - EXITING   -> HALTED     ``exit.distance`` travelled (wheel odometry while it is fresh, else
                           v*t of the commands) or ``exit.duration`` elapsed (stopped time excluded),
                           after the field plan's last row (``turn.rows``), or when no headland
@@ -95,6 +97,7 @@ from .exit import (
     row_end_ahead,
     row_segment_on_ground,
 )
+from .ground import pixel_to_ground
 from .headland_turn import LineHold, TurnPlan, TurnTracker, plan_turn, row_in_base_link
 from .params import CameraIntrinsics, CameraMounting, StateMachineParams
 from .twist import ZERO, Twist, safe_twist
@@ -432,15 +435,29 @@ class RowStateMachine:
     @property
     def abort_limit(self) -> float:
         """Exit distance [m] up to which full rows ahead abort the exit as a false end of row:
-        the row's end ahead of base_link at the exit's start (measured on the ground, else the
-        nominal ``turn.row_end_ahead``) plus ``abort_past_end``."""
-        end = self._end_ahead if math.isfinite(self._end_ahead) else self.params.turn.row_end_ahead
+        until the camera's nearest ground (the image's bottom edge, ``view_near``) reaches the
+        row's end measured on the ground at the exit's start, plus ``abort_past_end``. A gap's
+        rows show in the image's top band from the exit's start (gaps up to the look-ahead
+        minus ``view_near``, about 3.4 m with the default camera); rows first seen when the
+        whole view lies past the end are the headland's (weeds, a false detection). Unmeasured
+        end: base_link's distance to the nominal ``turn.row_end_ahead``."""
+        if math.isfinite(self._end_ahead):
+            end = max(0.0, self._end_ahead - self.view_near)
+        else:
+            end = self.params.turn.row_end_ahead
         return end + self.params.abort_past_end
 
     @property
+    def view_near(self) -> float:
+        """Ground distance [m] ahead of base_link of the image's bottom edge (centre column);
+        0 when that pixel does not reach the ground."""
+        g = pixel_to_ground(self.camera.cx, self.camera.height - 0.5, self.mounting, self.camera)
+        return max(0.0, g[0]) if g is not None and math.isfinite(g[0]) else 0.0
+
+    @property
     def past_row_end(self) -> bool:
-        """EXITING with base_link past the row's end it measured (``abort_limit``): rows seen
-        now lie in the headland and do not abort the exit."""
+        """EXITING with the camera's view past the row's end it measured (``abort_limit``):
+        rows seen now lie in the headland and do not abort the exit."""
         return self._state == RowState.EXITING and self._exit_distance >= self.abort_limit
 
     @property

@@ -1,9 +1,11 @@
-"""The false-end abort only before the row's end (StateMachineParams.abort_past_end).
+"""The false-end abort only while the camera still sees ground before the row's end
+(StateMachineParams.abort_past_end).
 
-A gap shorter than the camera's look-ahead shows its rows again before the robot reaches it: the
-exit aborts back to FOLLOWING. Rows that appear once base_link (by odometry) has passed the row's
-end measured on the ground at the exit's start are the headland's (a network's false rows, weeds,
-the next field): the exit goes on and halts; an exit interrupted there resumes nothing."""
+A gap shorter than the camera's look-ahead shows its rows in the top band from the exit's start:
+the exit aborts back to FOLLOWING. Rows first seen once the camera's nearest ground (the image's
+bottom edge; by odometry) has passed the row's end measured on the ground at the exit's start are
+the headland's (a network's false rows on bare soil with a few weeds, the next field): the exit
+goes on and halts; an exit interrupted there resumes nothing."""
 
 from __future__ import annotations
 
@@ -74,26 +76,33 @@ def end_ahead(mount=None) -> float:
     return pixel_to_ground(CAM.cx, EOR_Y, mount or CameraMounting(), CAM)[0]
 
 
+def view_end(mount=None) -> float:
+    """Exit distance at which the image's bottom edge reaches the measured row end."""
+    near = pixel_to_ground(CAM.cx, CAM.height - 0.5, mount or CameraMounting(), CAM)[0]
+    return end_ahead(mount) - near
+
+
 def after_exit(d: Drive) -> list[RowState]:
     i = d.states.index(RowState.EXITING)
     return d.states[i:]
 
 
 def test_rows_past_the_measured_end_do_not_abort_the_exit():
-    end = end_ahead()
+    end = view_end()
+    assert 0.3 < end < end_ahead() - 0.5        # base_link still well before the row's end
     d = Drive().to_exit()
     assert d.sm.abort_limit == pytest.approx(end, abs=1e-9)
-    d.until(end + 0.05, headland)               # the headland under the camera
+    d.until(end + 0.05, headland)               # the headland fills the camera's view
     assert d.sm.state == RowState.EXITING and d.sm.past_row_end
     d.until(99.0, good)                         # then "valid rows" on the bare headland
     assert d.sm.state == RowState.HALTED
     assert RowState.FOLLOWING not in after_exit(d)
-    assert d.sm.exit_distance == pytest.approx(end + 1.0, abs=0.05)   # past_end as ever
+    assert d.sm.exit_distance == pytest.approx(end_ahead() + 1.0, abs=0.05)  # past_end as ever
     assert "full rows past the row's end" in d.sm.reason and "ignored" in d.sm.reason
 
 
 def test_a_gap_shorter_than_the_look_ahead_still_aborts():
-    end = end_ahead()
+    end = view_end()
     d = Drive().to_exit()
     d.until(0.5 * end, headland)                # the gap under the camera
     assert not d.sm.past_row_end
@@ -106,7 +115,7 @@ def test_a_gap_shorter_than_the_look_ahead_still_aborts():
 
 @pytest.mark.parametrize("odom", [True, False])
 def test_the_limit_is_the_measured_end_plus_abort_past_end(odom):
-    end = end_ahead()
+    end = view_end()
     for at, aborts in ((end + 0.3, True), (end + 0.6, False)):
         d = Drive(odom=odom, abort_past_end=0.5).to_exit()
         d.until(at, headland)
@@ -145,7 +154,7 @@ def _stop_camera(d: Drive, seconds: float):
 
 
 def test_an_exit_interrupted_past_the_end_resumes_nothing():
-    end = end_ahead()
+    end = view_end()
     d = Drive().to_exit()
     d.until(end + 0.2, headland)
     _stop_camera(d, 0.5)
@@ -159,7 +168,7 @@ def test_an_exit_interrupted_past_the_end_resumes_nothing():
 
 
 def test_an_exit_interrupted_before_the_end_resumes_following_on_good_rows():
-    end = end_ahead()
+    end = view_end()
     d = Drive().to_exit()
     d.until(0.5 * end, headland)
     _stop_camera(d, 0.5)

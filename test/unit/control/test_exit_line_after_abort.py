@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import math
 
-from test_exit_abort_past_end import Drive, end_ahead, eor, good, headland
+from test_exit_abort_past_end import Drive, eor, good, headland, view_end
 
 from croprow_ros1.control import ExitParams, RowState
 from croprow_ros1.perception.detection import RowDetection
@@ -39,7 +39,7 @@ def test_the_exit_after_a_false_end_fits_the_whole_row():
     for det in [good()] * 80 + [eor()] * 3:         # 2 m of row, then its (false) end
         d.step(det)
     assert d.sm.state == RowState.EXITING
-    d.until(0.5 * end_ahead(), headland)             # a gap under the camera
+    d.until(0.5 * view_end(), headland)             # a gap under the camera
     for _ in range(3):                               # the rows beyond it: a false end
         d.step(good())
     assert d.sm.state == RowState.FOLLOWING and "false end of row" in d.sm.reason
