@@ -55,9 +55,10 @@ is the fraction of good rows among the CropRows that arrived in the last ``good_
                           ``stop_share`` or (external follow) no follow twist for
                           ``follow_timeout``
 - SAFE_STOP -> FOLLOWING  ``recover_frames`` consecutive good rows and share >= ``stop_share``
-               (also after an exit interrupted before the row's end: an exit is never resumed
-               blind, and an invalid CropRow resumes nothing; one interrupted past the row's
-               end, ``past_row_end``, resumes nothing until ``reset()``); -> WAITING on a
+               (also after an exit interrupted while the camera still saw the row: an exit is
+               never resumed blind, and an invalid CropRow resumes nothing; one interrupted with
+               the camera's view past the row's end, ``past_row_end``, resumes nothing until
+               ``reset()``); -> WAITING on a
                fresh CropRow if it interrupted WAITING;
                -> TURNING / ACQUIRING (the interrupted one: its plan is in the odometry frame)
                after ``recover_frames`` consecutive fresh CropRows with fresh odometry
@@ -192,6 +193,7 @@ class RowStateMachine:
         self._exit_resumed = math.nan
         self._exit_distance = 0.0
         self._end_ahead = math.nan        # [m] the row's end ahead of base_link at the exit start
+        self._view_near = 0.0             # [m] the image's bottom edge ahead, at the exit start
         self._headland_rows = 0           # full rows seen EXITING past the row's end (ignored)
         self._last_cmd: tuple[float, float] | None = None  # (time, v) of the last EXITING tick
         self._odom: tuple[float, float, float] | None = None  # (time, x, y)
@@ -442,15 +444,17 @@ class RowStateMachine:
         whole view lies past the end are the headland's (weeds, a false detection). Unmeasured
         end: base_link's distance to the nominal ``turn.row_end_ahead``."""
         if math.isfinite(self._end_ahead):
-            end = max(0.0, self._end_ahead - self.view_near)
+            end = max(0.0, self._end_ahead - self._view_near)
         else:
             end = self.params.turn.row_end_ahead
         return end + self.params.abort_past_end
 
     @property
     def view_near(self) -> float:
-        """Ground distance [m] ahead of base_link of the image's bottom edge (centre column);
-        0 when that pixel does not reach the ground."""
+        """Ground distance [m] ahead of base_link of the image's bottom edge (centre column; the
+        camera pitches about its x axis, so the whole edge) with the current camera geometry; 0
+        when that edge does not reach the ground or lies behind base_link. An exit uses the
+        value of its start (with the end it measured then)."""
         g = pixel_to_ground(self.camera.cx, self.camera.height - 0.5, self.mounting, self.camera)
         return max(0.0, g[0]) if g is not None and math.isfinite(g[0]) else 0.0
 
@@ -578,6 +582,7 @@ class RowStateMachine:
         v, omega = self._follow
         end = row_end_ahead(det, self.mounting, self.camera)
         self._end_ahead = math.nan if end is None else end
+        self._view_near = self.view_near  # the same geometry as the end, for the whole exit
         window = self.params.eor_omega_window
         if window > 0.0:
             recent = [w for t, w in self._follow_hist if t >= self._now - window]
@@ -747,9 +752,9 @@ class RowStateMachine:
             else:
                 done = ""
             if done:
-                ignored = (f" ({self._headland_rows} full rows past the row's end "
-                           f"{self.abort_limit:.2f} m ignored: the headland's)"
-                           if self._headland_rows else "")
+                ignored = (f" ({self._headland_rows} full rows seen with the camera's view "
+                           f"past the row's end after {self.abort_limit:.2f} m of exit ignored: "
+                           f"the headland's)" if self._headland_rows else "")
                 self._pause_exit()
                 self._end_exit(f"exit done: {done}{ignored}")
                 return
@@ -917,10 +922,10 @@ class RowStateMachine:
         if self._state in (RowState.WAITING, RowState.TURNING, RowState.ACQUIRING):
             self._resume = self._state
         elif self.past_row_end:
-            # past the row's end there is no row to follow: rows seen there are the
-            # headland's, and the exit is never resumed blind; reset() for the next row
+            # the camera's view past the row's end: no row to follow, rows seen there are
+            # the headland's, and the exit is never resumed blind; reset() for the next row
             self._resume = RowState.SAFE_STOP
-            reason += "; past the row's end: nothing resumes until reset"
+            reason += "; the camera's view past the row's end: nothing resumes until reset"
         else:
             self._resume = RowState.FOLLOWING
         self._fresh_streak = 0

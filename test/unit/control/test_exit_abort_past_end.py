@@ -98,7 +98,8 @@ def test_rows_past_the_measured_end_do_not_abort_the_exit():
     assert d.sm.state == RowState.HALTED
     assert RowState.FOLLOWING not in after_exit(d)
     assert d.sm.exit_distance == pytest.approx(end_ahead() + 1.0, abs=0.05)  # past_end as ever
-    assert "full rows past the row's end" in d.sm.reason and "ignored" in d.sm.reason
+    assert "full rows seen with the camera's view past the row's end" in d.sm.reason
+    assert "ignored" in d.sm.reason
 
 
 def test_a_gap_shorter_than_the_look_ahead_still_aborts():
@@ -111,6 +112,34 @@ def test_a_gap_shorter_than_the_look_ahead_still_aborts():
     assert d.sm.state == RowState.FOLLOWING
     assert "false end of row" in d.sm.reason
     assert d.sm.exit_distance < end
+
+
+def test_view_near_is_the_image_bottom_edge_on_the_ground():
+    # independent of pixel_to_ground: the bottom edge's ray is tilt + atan((h - 0.5 - cy) / fy)
+    # below the horizontal, from the camera at height h_c, forward of base_link
+    m = CameraMounting()
+    ray = m.tilt + math.atan((CAM.height - 0.5 - CAM.cy) / CAM.fy)
+    sm = Drive().sm
+    assert sm.view_near == pytest.approx(m.forward + m.height / math.tan(ray), abs=1e-6)
+    assert 1.0 < sm.view_near < 1.1                       # the default D435i mounting
+    low = CameraMounting(height=0.6, tilt=math.radians(50.0))
+    ray = low.tilt + math.atan((CAM.height - 0.5 - CAM.cy) / CAM.fy)
+    assert Drive(mount=low).sm.view_near == pytest.approx(low.forward + low.height / math.tan(ray),
+                                                          abs=1e-6)
+
+
+def test_the_limit_keeps_the_exit_start_geometry():
+    # the node updates the camera pose (tf, live tuning) at any time: an exit keeps the view
+    # edge of its start, measured with the same geometry as its end
+    d = Drive().to_exit()
+    limit = d.sm.abort_limit
+    d.until(0.3, headland)
+    d.sm.mounting = CameraMounting(height=1.4, tilt=math.radians(25.0))
+    assert d.sm.view_near > 2.0                           # the new pose sees farther ahead
+    assert d.sm.abort_limit == pytest.approx(limit) and not d.sm.past_row_end
+    for _ in range(3):
+        d.step(good())
+    assert d.sm.state == RowState.FOLLOWING
 
 
 @pytest.mark.parametrize("odom", [True, False])
