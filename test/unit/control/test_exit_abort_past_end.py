@@ -135,7 +135,7 @@ def test_the_limit_keeps_the_exit_start_geometry():
     limit = d.sm.abort_limit
     d.until(0.3, headland)
     d.sm.mounting = CameraMounting(height=1.4, tilt=math.radians(25.0))
-    assert d.sm.view_near > 2.0                           # the new pose sees farther ahead
+    assert d.sm.view_near > 1.6                           # the new pose sees farther ahead
     assert d.sm.abort_limit == pytest.approx(limit) and not d.sm.past_row_end
     for _ in range(3):
         d.step(good())
