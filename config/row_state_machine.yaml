@@ -39,6 +39,12 @@ end_min_confidence: 0.02
 # m ahead: 4.6 s at 0.5 m/s). [s, [0, 30]]
 end_approach: 5.0
 
+# a camera that sees the row's end from the start: a shifted row also counts with
+# end_min_confidence within end_approach of the last row at min_confidence (any shifts) when its x
+# at the image's middle and bottom rows lies within this of the previous good row's (the same row;
+# scan space). [px, >= 0]
+end_gate_px: 40.0
+
 # window of the good-row share (arrival time). [s, (0, 10]]
 good_window: 1.0
 
@@ -52,6 +58,14 @@ full_share: 0.8
 
 # consecutive good rows WAITING -> FOLLOWING. [frames, >= 1]
 acquire_frames: 3
+
+# WAITING: a good row seen but not confirmed (acquire_frames in a row) turns the robot on the spot
+# (v = 0) towards the row's direction on odometry, at most this far from its yaw at the first good
+# row (0: never; the rows still acquire only by acquire_frames). [deg, [0, 90]]
+acquire_turn_deg: 30.0
+
+# the turn-in's |omega| limit. [rad/s, (0, 2]]
+acquire_turn_omega: 0.3
 
 # consecutive good rows SAFE_STOP -> FOLLOWING. [frames, >= 1]
 recover_frames: 2

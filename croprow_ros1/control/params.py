@@ -470,6 +470,12 @@ class StateMachineParams:
                                      "good full-length row (the end enters the image ~4.2 m "
                                      "ahead, the exit starts ~1.9 m ahead: 4.6 s at 0.5 m/s)",
                                 "s", lo=0.0, hi=30.0)
+    end_gate_px: float = param(40.0, "a camera that sees the row's end from the start: a "
+                                     "shifted row also counts with end_min_confidence within "
+                                     "end_approach of the last row at min_confidence (any "
+                                     "shifts) when its x at the image's middle and bottom rows "
+                                     "lies within this of the previous good row's (the same "
+                                     "row; scan space)", "px", lo=0.0)
     good_window: float = param(1.0, "window of the good-row share (arrival time)", "s",
                                lo=0.0, hi=10.0, lo_open=True)
     stop_share: float = param(0.5, "good-row share below this -> SAFE_STOP; also needed to "
@@ -478,6 +484,14 @@ class StateMachineParams:
                                    "down to zero at stop_share (>= stop_share)", "-",
                               lo=0.0, hi=1.0, tunable=True)
     acquire_frames: int = param(3, "consecutive good rows WAITING -> FOLLOWING", "frames", lo=1)
+    acquire_turn_deg: float = param(30.0, "WAITING: a good row seen but not confirmed "
+                                          "(acquire_frames in a row) turns the robot on the "
+                                          "spot (v = 0) towards the row's direction on "
+                                          "odometry, at most this far from its yaw at the "
+                                          "first good row (0: never; the rows still acquire "
+                                          "only by acquire_frames)", "deg", lo=0.0, hi=90.0)
+    acquire_turn_omega: float = param(0.3, "the turn-in's |omega| limit", "rad/s", lo=0.0,
+                                      hi=HUSKY_MAX_OMEGA, lo_open=True)
     recover_frames: int = param(2, "consecutive good rows SAFE_STOP -> FOLLOWING", "frames",
                                 lo=1)
     exit_confirm_frames: int = param(3, "consecutive fresh rows with eor_detected (anchor "

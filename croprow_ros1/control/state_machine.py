@@ -6,7 +6,9 @@ stamp on the same clock (None: taken as ``now``, for callers without stamps).
 A row is *fresh* when |now - stamp| <= ``max_age`` on arrival, and *good* when it is fresh,
 valid, finite, not from the scan's fallback anchor (``shifts`` = 3: every anchor band failed)
 and ``confidence >= min_confidence`` (a shifted row, its end in view, down to
-``end_min_confidence`` within ``end_approach`` of the last good full-length row). The *share*
+``end_min_confidence`` within ``end_approach`` of the last good full-length row, or of the
+last good row at ``min_confidence`` when it continues the previous good row within
+``end_gate_px``: a camera that sees the row's end from the start). The *share*
 is the fraction of good rows among the CropRows that arrived in the last ``good_window`` s.
 
 - WAITING   -> FOLLOWING  ``acquire_frames`` consecutive good rows and share >= ``stop_share``
@@ -61,7 +63,9 @@ is the fraction of good rows among the CropRows that arrived in the last ``good_
                after ``recover_frames`` consecutive fresh CropRows with fresh odometry
 - any       -> WAITING    on ``reset()`` (for the next row) or when the clock jumps back
 
-Outputs: zero twist in WAITING, HALTED and SAFE_STOP; in FOLLOWING the latest follow twist scaled
+Outputs: zero twist in HALTED and SAFE_STOP, and in WAITING except the acquisition turn-in (a
+good row seen but not confirmed: a turn on the spot towards its direction on odometry, at most
+``acquire_turn_deg``; ``_turn_in_command``); in FOLLOWING the latest follow twist scaled
 by the share (1 at ``full_share``, 0 at ``stop_share``: same path, slower); in EXITING at the
 follow speed the row line fitted at the exit's start tracked on odometry (``exit.mode`` line:
 the good rows of the last ``exit.line_distance`` put on the ground with the camera geometry and
@@ -81,6 +85,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from .. import SCAN_SIZE
 from ..perception.detection import RowDetection
 from .exit import (
     ExitManoeuvre,
@@ -94,6 +99,7 @@ from .exit import (
     followed_row_segments,
     row_end_ahead,
     row_segment_on_ground,
+    wrap,
 )
 from .headland_turn import LineHold, TurnPlan, TurnTracker, plan_turn, row_in_base_link
 from .params import CameraIntrinsics, CameraMounting, StateMachineParams
@@ -102,6 +108,9 @@ from .twist import ZERO, Twist, safe_twist
 #: ``shifts`` of a row from the scan's fallback anchor (every anchor band failed); never good.
 FALLBACK_SHIFTS = 3
 
+
+#: the acquisition turn-in (WAITING) stops this close to the row's direction [deg]
+TURN_IN_TOLERANCE_DEG = 1.0
 
 #: line exit on a bend: the rows seen (their ground segments' own directions) must turn the same
 #: way by at least BEND_AGREEMENT of the row's fitted bend
@@ -141,6 +150,18 @@ def _num(x) -> float:
         return math.nan
 
 
+def _line_xs(det) -> tuple[float, float] | None:
+    """A row's x [px] at the image's middle and bottom rows (its line through the anchor and
+    the bottom point); None when not finite."""
+    ax, ay, bx, by = (_num(getattr(det, k, math.nan))
+                      for k in ("anchor_x", "anchor_y", "bottom_x", "bottom_y"))
+    h = _num(getattr(det, "height", SCAN_SIZE))
+    if not all(math.isfinite(v) for v in (ax, ay, bx, by, h)) or abs(by - ay) < 1.0:
+        return None
+    mid = (h - 1.0) / 2.0
+    return ax + (bx - ax) * (mid - ay) / (by - ay), bx + (bx - ax) * (h - 1.0 - by) / (by - ay)
+
+
 class RowStateMachine:
     """Row-end state machine; ``controller`` (RowDetection -> Twist) computes the follow twist
     from each good row, otherwise feed follow twists with ``on_follow``. ``mounting`` and
@@ -173,6 +194,8 @@ class RowStateMachine:
         self._last_good = -math.inf       # newest good row [stamp]
         self._last_good_shifts = 0        # its anchor shifts (>= 1: the row's end is in view)
         self._last_full = -math.inf       # newest good full-length row (shifts 0) [stamp]
+        self._last_confident = -math.inf  # newest good row at min_confidence (any shifts) [stamp]
+        self._last_line: tuple[float, float] | None = None  # the last good row's x at H/2, H-1
         self._approach = False            # the last row was an end-of-row frame
         self._seen_row = False
         self._window: deque[tuple[float, bool]] = deque()  # (arrival, good)
@@ -212,6 +235,9 @@ class RowStateMachine:
         self._acq_locked = False          # vision steers (consistent rows seen)
         self._acq_rows: deque[tuple[float, float]] = deque(maxlen=64)  # (offset, deg) of the streak
         self._fresh_streak = 0            # consecutive fresh CropRows (resume of a turn)
+        # WAITING: the acquisition turn-in (odom yaws [rad]: at the first good row, the target)
+        self._turn_in_origin: float | None = None
+        self._turn_in_target: float | None = None
 
     def on_row(self, det: RowDetection | None, now: float, stamp: float | None = None
                ) -> RowState:
@@ -240,6 +266,9 @@ class RowStateMachine:
             self._last_good_shifts = int(_num(getattr(det, "shifts", 0)))
             if self._last_good_shifts == 0:
                 self._last_full = max(self._last_full, min(stamp_f, self._now))
+            if _num(getattr(det, "confidence", math.nan)) >= p.min_confidence:
+                self._last_confident = max(self._last_confident, min(stamp_f, self._now))
+            self._last_line = _line_xs(det)
             if self._state == RowState.FOLLOWING:
                 self._keep_row_segment(det)
             if self.controller is not None:
@@ -261,6 +290,8 @@ class RowStateMachine:
         if self._state == RowState.WAITING:
             if self._good_streak >= p.acquire_frames and share >= p.stop_share:
                 self._start_following("row acquired")
+            elif good:
+                self._aim_turn_in(det)
         elif self._state == RowState.FOLLOWING:
             if (self._eor_streak >= p.exit_confirm_frames and self._last_good_shifts >= 1
                     and self._now - self._last_good <= p.end_hold):
@@ -376,6 +407,8 @@ class RowStateMachine:
             return cmd
         if self._state == RowState.ACQUIRING:
             return self._acquire_command()
+        if self._state == RowState.WAITING:
+            return self._turn_in_command()
         return ZERO
 
     # -- queries ------------------------------------------------------------------------------
@@ -499,12 +532,28 @@ class RowStateMachine:
         if not conf >= p.min_confidence:
             # a row shortened by its end in view scores lower: accepted down to
             # end_min_confidence, but only within end_approach of the last good full-length row
+            # -- or, for a camera that sees the row's end from the start (no full-length row
+            # ever: a high or shallow camera), within end_approach of the last confident row
+            # when it continues the previous good row (both ends within end_gate_px): the same
+            # row, scored lower by the scan than by the acquisition's near-field search
             shifted = _num(getattr(det, "shifts", math.nan)) in (1, 2)
-            if (shifted and conf >= p.end_min_confidence
-                    and self._now - self._last_full <= p.end_approach):
-                return ""
+            if shifted and conf >= p.end_min_confidence:
+                if self._now - self._last_full <= p.end_approach:
+                    return ""
+                if (self._now - self._last_confident <= p.end_approach
+                        and self._continues(det)):
+                    return ""
             return f"confidence {conf:.3f} < {p.min_confidence:g}"
         return ""
+
+    def _continues(self, det) -> bool:
+        """The row lies within ``end_gate_px`` of the last good row at the image's middle and
+        bottom rows (the same row, a frame later)."""
+        xs = _line_xs(det)
+        if xs is None or self._last_line is None:
+            return False
+        gate = self.params.end_gate_px
+        return all(abs(a - b) <= gate for a, b in zip(xs, self._last_line))
 
     def _end_of_row_frame(self, det) -> bool:
         """A frame of the row's end coming down the image: every anchor band failed (shifts 3)
@@ -551,6 +600,37 @@ class RowStateMachine:
         self._follow = safe_twist(v, omega, self.params.limits)
         self._follow_time = self._now
         self._follow_hist.append((self._now, self._follow.omega))
+
+    def _aim_turn_in(self, det) -> None:
+        """WAITING, a good row: the odometry yaw that lays the robot parallel to it (its line
+        on the ground), at most ``acquire_turn_deg`` from the yaw at the first good row."""
+        lim = math.radians(self.params.acquire_turn_deg)
+        pose = self.odom_pose()
+        got = row_in_base_link(det, self.camera, self.mounting) if lim > 0 else None
+        if pose is None or got is None:
+            return
+        if self._turn_in_origin is None:
+            self._turn_in_origin = pose[2]
+        off = wrap(pose[2] + got[1] - self._turn_in_origin)
+        self._turn_in_target = self._turn_in_origin + max(-lim, min(lim, off))
+
+    def _turn_in_command(self) -> Twist:
+        """WAITING: zero, except the acquisition turn-in: a good row was seen (within
+        ``good_window``) but not confirmed (the last row was not good), the robot turns on the
+        spot (v = 0) towards its direction at up to ``acquire_turn_omega``, on fresh odometry,
+        until within TURN_IN_TOLERANCE_DEG. A camera that sees past the row's end, the row at a
+        large start heading leaving the image side, found it in one frame and lost it in the
+        next; parallel to it, the row lies in view. Nothing moves without fresh rows (the row
+        watchdog) and odometry, and the row still needs ``acquire_frames`` good ones in a row."""
+        p, pose, target = self.params, self.odom_pose(), self._turn_in_target
+        if (target is None or pose is None or self._good_streak > 0
+                or self._now - self._last_good > p.good_window):
+            return ZERO
+        err = wrap(target - pose[2])
+        if abs(err) <= math.radians(TURN_IN_TOLERANCE_DEG):
+            return ZERO
+        omega = max(-p.acquire_turn_omega, min(p.acquire_turn_omega, p.exit.heading_gain * err))
+        return safe_twist(0.0, omega, p.limits)
 
     def _start_following(self, reason: str) -> None:
         self._following_since = self._now

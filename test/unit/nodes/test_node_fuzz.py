@@ -186,8 +186,10 @@ def test_state_machine_core_on_fuzzed_inputs(steps):
         assert abs(tick.v) <= 1.0 and abs(tick.omega) <= 2.0
         assert math.isfinite(tick.time_in_state) and tick.time_in_state >= 0
         states.add(tick.state)
-        if tick.state in ('WAITING', 'HALTED', 'SAFE_STOP'):
+        if tick.state in ('HALTED', 'SAFE_STOP'):
             assert (tick.v, tick.omega) == (0.0, 0.0)
+        elif tick.state == 'WAITING':  # at most the acquisition turn-in, on the spot
+            assert tick.v == 0.0 and abs(tick.omega) <= d.params.acquire_turn_omega + 1e-12
     _reached.update(states)
 
 
