@@ -534,8 +534,9 @@ class RowStateMachine:
             # end_min_confidence, but only within end_approach of the last good full-length row
             # -- or, for a camera that sees the row's end from the start (no full-length row
             # ever: a high or shallow camera), within end_approach of the last confident row
-            # when it continues the previous good row (both ends within end_gate_px): the same
-            # row, scored lower by the scan than by the acquisition's near-field search
+            # when it continues the previous good row (its x at the image's middle and bottom
+            # within end_gate_px): the same row, scored lower by the scan than by the
+            # acquisition's near-field search (docs/sim.md "Trials that never ran")
             shifted = _num(getattr(det, "shifts", math.nan)) in (1, 2)
             if shifted and conf >= p.end_min_confidence:
                 if self._now - self._last_full <= p.end_approach:
@@ -728,7 +729,8 @@ class RowStateMachine:
         there when the rows span ``line_curve_span`` (a long row: no lag behind a bend or the
         odometry's yaw drift), else the straight line through the rows of the last
         ``line_distance`` (a short row: a parabola over a few metres is too noisy). On a short
-        span a bend also needs the rows' own directions to turn with it. Doubtful (None) when
+        span a bend also needs the rows' own directions to turn with it, and no bend below
+        ``line_bend_min_span``. Doubtful (None) when
         the line lies more than ``line_max_offset`` from the robot or ``line_max_heading_deg``
         off its yaw."""
         ep = self.params.exit
@@ -756,6 +758,10 @@ class RowStateMachine:
         # halt; a straight row taken for a 78 m bend: 2.5 cm). Over a long span the parabola
         # resolves the bend alone (the directions read 0.45-0.95 of a true bend)
         bent = ep.line_max_radius > 0 and abs(kappa) * ep.line_max_radius >= 1.0
+        # a bend needs the rows to span line_bend_min_span: over the 1.7 m of a start mid-row
+        # both tests bent a straight row to R 19 m (9.2 cm after the halt); a 25 m bend's
+        # sagitta over 1.5 m is 1.1 cm, the U-Net rows' own noise
+        bent = bent and curve.s_max - curve.s_min >= ep.line_bend_min_span
         if bent and not long_span:
             turn = direction_curvature(segs, curve.line)
             bent = turn * kappa > 0 and abs(turn) >= BEND_AGREEMENT * abs(kappa)

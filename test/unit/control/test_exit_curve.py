@@ -101,13 +101,14 @@ def seen_on_arc(pose, R, look=1.3):
     return RowDetection.from_points(ax, ay, bx, by, confidence=1.0)
 
 
-def drive_arc(R, row_end=7.0, line_max_radius=100.0):
+def drive_arc(R, row_end=7.0, line_max_radius=100.0, line_bend_min_span=3.0):
     """Follow the row on the circle of radius R (an ideal controller: the bend plus a small
     correction on the true pose), its end of row confirmed 1.5 m before ``row_end`` (arc
     length), the exit on odometry. Returns (machine, final pose against the tangent at the
     row's end: along, lateral, heading)."""
     p = StateMachineParams(rate_hz=20.0, exit_confirm_frames=1,
-                           exit=ExitParams(line_max_radius=line_max_radius))
+                           exit=ExitParams(line_max_radius=line_max_radius,
+                                           line_bend_min_span=line_bend_min_span))
     state = {}
 
     def ctrl(det):
@@ -152,6 +153,17 @@ def test_curved_row_exit_ends_on_the_rows_tangent(R):
     sm0, (_, e0, herr0) = drive_arc(R, line_max_radius=0.0)
     assert sm0.exit_line.curvature == 0.0
     assert abs(math.degrees(herr0)) > 2.0 and abs(e0) > 0.05
+
+
+def test_rows_spanning_less_than_line_bend_min_span_are_never_bent():
+    # a short span (a start mid-row, a short row: the exit confirmed 1.5 m into the row) is
+    # straight even on a true bend: over 1.7 m the U-Net's rows bent a straight row to R 19 m
+    sm, _ = drive_arc(25.0, row_end=3.0)
+    reason = next(tr.reason for tr in sm.transitions if tr.target == RowState.EXITING)
+    assert sm.state == RowState.HALTED and sm.exit_line is not None
+    assert sm.exit_line.curvature == 0.0 and "bend" not in reason
+    sm, _ = drive_arc(25.0, row_end=3.0, line_bend_min_span=1.0)  # the rule is what decides
+    assert sm.exit_line.curvature == pytest.approx(1.0 / 25.0, rel=0.3)
 
 
 def test_bend_the_rows_seen_do_not_turn_with_is_no_bend():
