@@ -487,6 +487,23 @@ def _cmd_sim_eval(a) -> int:
     return 0
 
 
+def _cmd_row_end(a) -> int:
+    import os
+
+    os.environ.setdefault("OMP_NUM_THREADS", "1")
+    from .evaluation import row_end
+    from .sim.scenario import load_scenario
+
+    if a.trials < 1:
+        raise ValueError(f"--trials must be >= 1, got {a.trials}")
+    progress = None if a.quiet else (lambda m: print(m, file=sys.stderr, flush=True))
+    row_end.run(load_scenario(a.scenario), a.trials, a.seed, a.out, a.perception, a.law,
+                threads=a.threads, model=a.model, sheet_trials=a.sheet_trials, progress=progress)
+    print((Path(a.out) / "table.md").read_text(), end="")
+    print(f"frames: {Path(a.out) / 'frames.csv'}, contact sheet: {Path(a.out) / 'sheet.jpg'}")
+    return 0
+
+
 def _cmd_synth(a) -> int:
     from .sim.scenario import load_scenario
     from .sim.synth import synthesize
@@ -702,6 +719,23 @@ def build_parser() -> argparse.ArgumentParser:
                     help="keep the first N frames of trial 1 and write every 10th as an overlay "
                          "PNG to OUT/frames/")
     se.set_defaults(func=_cmd_sim_eval)
+
+    re_ = sub.add_parser("row-end", help="row-end perception decomposed: per frame of sim servo "
+                         "trials, the loop's row, the mask's own scan, the scan on the true label "
+                         "and the line of the row's own plants against the true row, by distance "
+                         "to the row's end (table.md, frames.csv, sheet.jpg)")
+    re_.add_argument("--trials", type=int, default=20)
+    re_.add_argument("--seed", type=int, default=0)
+    re_.add_argument("--scenario", help="scenario YAML (default: straight 6 m sugar-beet rows)")
+    re_.add_argument("--perception", choices=("unet", "oracle"), default="unet")
+    re_.add_argument("--law", type=law_name, choices=LAWS, default="ibvs")
+    re_.add_argument("--model", help="model folder or .onnx for --perception unet; default: shipped")
+    re_.add_argument("--threads", type=int, default=1, help="inference threads")
+    re_.add_argument("--sheet-trials", type=int, default=3,
+                     help="trials shown on the contact sheet (3, 2.5, 2 and 1.5 m before the end)")
+    re_.add_argument("--quiet", action="store_true", help="no per-trial progress on stderr")
+    re_.add_argument("--out", required=True, help="output folder")
+    re_.set_defaults(func=_cmd_row_end)
 
     sy = sub.add_parser("synth", help="render a CRDLD-layout data set (image/, label/) in the simulator")
     sy.add_argument("--n", type=int, required=True, help="number of images")
