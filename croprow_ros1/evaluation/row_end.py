@@ -7,11 +7,12 @@ nominal centre line, as the label draws it and the servo metric judges):
 - ``loop``: the row the controller steered by (the tracked row, end-of-row filtered);
 - ``mask``: the frame's own nodes' scan on the perception's mask (no tracker);
 - ``label``: the same scan on the true label mask (what the scan and the truth cost);
-- ``plants``: the line through the central row's own plants (their leaf polygons drawn as a
-  mask, one area-weighted centroid per image row, least squares): what the image shows of the
-  row. The simulator places every plant off the row's line (``sim.field``: 1.2 cm + 0.1 x the
-  plant size, standard deviation), so a short stretch of row (the last few plants) has a line
-  of its own that no perception can tell from the row's.
+- ``plants``: the line through the true row's own plants (``followed_plants``; their leaf
+  polygons drawn as a mask, one area-weighted centroid per image row, least squares): what
+  the image shows of the row. The simulator places every plant off the row's line
+  (``sim.field``: 1.2 cm + 0.1 x the plant size, standard deviation), so a short stretch of
+  row (the last few plants) has a line of its own that no perception can tell from the row's.
+  A crude estimate (a rosette's area is not centred on its stem): a trend, not a floor.
 
 Errors are signed (detected - true; heading in degrees, > 0 bottom right of top; x in
 scan-space px at the image top y = 0 and bottom y = H - 1) and binned by the distance from
@@ -92,6 +93,24 @@ def centre_line(mask: np.ndarray) -> tuple[float, float] | None:
     return float(b), float(a * (SCAN_SIZE - 1) + b)
 
 
+def followed_plants(renderer, pose, row: int, true_bottom: float):
+    """(plants mask, centre line or None) of the true row's plants: of the row ``row`` the robot
+    is nearest to and its two neighbours (a start at a large heading sees the row ahead, which
+    may be a neighbour), the one whose line's bottom lies nearest the true row's."""
+    best = None
+    n = len(renderer.field.offsets)
+    for r in (row, row - 1, row + 1):
+        if not 0 <= r < n:
+            continue
+        pm = plants_mask(renderer, pose, r)
+        ln = centre_line(pm)
+        if ln is not None and (best is None or abs(ln[1] - true_bottom) < abs(best[1][1] - true_bottom)):
+            best = (pm, ln)
+        if best is None and r == row:
+            best = (pm, None)
+    return best if best is not None else (np.zeros((SCAN_SIZE, SCAN_SIZE), np.uint8), None)
+
+
 def decompose(scenario, trials: int, seed: int, perception: str = "unet", law: str = "ibvs",
               threads: int = 1, model: str | None = None, sheet_trials: int = 3,
               progress=None) -> tuple[list[dict], list[tuple]]:
@@ -116,13 +135,13 @@ def decompose(scenario, trials: int, seed: int, perception: str = "unet", law: s
             if gt is None:
                 continue
             label = ren.label(f.pose)
-            pm = plants_mask(ren, f.pose)
+            pm, plants = followed_plants(ren, f.pose, f.row, gt.bottom_x)
             d_mask, d_label = own.detect_mask(mask), own.detect_mask(label)
             lines = {
                 "loop": (det.anchor_x, det.bottom_x) if det.valid else None,
                 "mask": (d_mask.anchor_x, d_mask.bottom_x) if d_mask.valid else None,
                 "label": (d_label.anchor_x, d_label.bottom_x) if d_label.valid else None,
-                "plants": centre_line(pm),
+                "plants": plants,
             }
             r = {"trial": i, "frame": k, "to_end_m": L - f.s, "lateral_cm": 100 * f.lateral,
                  "heading_deg": math.degrees(f.heading), "true_top": gt.top_x,
