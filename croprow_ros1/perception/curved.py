@@ -162,8 +162,10 @@ def with_near_field(mask: np.ndarray, det: RowDetection, params: ScanParams | No
     """The scan's row ``det``, or the near-field row (``near_field_scan``) where the scan found
     no row or only a weak one (confidence below the wide search's trigger) and the near-field
     row is stronger: the same row (bottoms within SAME_ROW_PX) or one whose bottom lies nearer
-    W/2. While a row is ``tracking`` (followed) only where the rows go on up the image: the
-    row's end in view stays the scan's and the end-of-row logic's. Without a track (an
+    W/2. While a row is ``tracking`` (followed) only where the rows go on up the image, or as
+    the scan's own weak shifted row (the same row, its end in view: the scan's shifts and end
+    of row are kept, only the line and its confidence are the near field's): the row's end in
+    view stays the scan's and the end-of-row logic's. Without a track (an
     acquisition) also a row whose end is in view, far enough (END_MIN_ABOVE): reported shifted
     (shifts >= 1) with the end of row measured (the scan's, or where the traced row ends), so
     that its end is still seen coming."""
@@ -172,11 +174,18 @@ def with_near_field(mask: np.ndarray, det: RowDetection, params: ScanParams | No
     if not weak:
         return det
     m = prepare_mask(mask)
-    near = near_field_scan(m, p, end_in_view=not tracking,
+    # the scan's own weak row from a shifted band (the row's end in view) while a row is
+    # followed: the triangle from the shifted anchor, placed at the image top, may cut a row
+    # that leans or lies off the centre (paper Eq. 4: bottoms >= 0.4 H for anchors at or
+    # left of 0.6 H), so its line scores a fraction of the row (heldout_camera_high: 50 against 300,
+    # confidence 0.38). Its near-field line, the row's end in view, replaces it as the same row.
+    ending = (tracking and det.valid and det.shifts in (1, 2) and math.isfinite(det.eor_raw))
+    near = near_field_scan(m, p, end_in_view=not tracking or ending,
                            prefer=det.bottom_x if det.valid else None)
     if near is None:
         return det
     top, bottom, score, conf, reach = near
+    end_in_view = reach > p.band_height // 2 + 2 * TRACE_STEP
     if det.valid:
         # the scan's weak row: replaced by a stronger line of the same row or by one whose
         # bottom lies nearer W/2 (the central row's definition; as by the wide search, a weak
@@ -185,8 +194,10 @@ def with_near_field(mask: np.ndarray, det: RowDetection, params: ScanParams | No
         nearer = abs(bottom - SCAN_SIZE / 2) < abs(det.bottom_x - SCAN_SIZE / 2)
         if conf <= det.confidence or not (same or nearer):
             return det
+        if tracking and end_in_view and not same:
+            return det  # while following, a row whose end is in view only as the scan's own
     shifts, eor_raw = 0, math.nan
-    if reach > p.band_height // 2 + 2 * TRACE_STEP:  # the row's end in view
+    if end_in_view:
         if det.shifts in (1, 2) and math.isfinite(det.eor_raw):
             shifts, eor_raw = det.shifts, det.eor_raw
         else:

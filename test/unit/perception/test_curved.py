@@ -154,3 +154,26 @@ def test_weak_central_row_refitted_not_swapped_for_an_equally_central_neighbour(
     assert abs(near_field_scan(prepare_mask(label), NODE_SCAN)[1] - gt.bottom_x) > 150
     det = with_near_field(label, scan, NODE_SCAN)
     assert det.confidence > 0.5 and abs(det.bottom_x - gt.bottom_x) < 15
+
+
+def test_the_networks_row_whose_end_is_in_view_while_following():
+    """The shipped U-Net's mask of heldout_camera_high (1.4 m, 25 deg) seed 0 frame 1
+    (`test/fixtures/sim_row_end`): the row's end in view at y ~ 120, the row left of the centre
+    and leaning (true top 170, bottom 198 px). The scan's shifted row is cut by the triangle
+    (confidence about 0.4, below the state machine's 0.3 on other seeds); while the row is
+    followed the near field's line of the same row holds it, with the scan's end of row."""
+    import json
+    from pathlib import Path
+
+    fx = Path(__file__).resolve().parents[2] / "fixtures" / "sim_row_end"
+    mask = cv2.imread(str(fx / "camera_high_seed0_frame1_mask.png"), cv2.IMREAD_GRAYSCALE)
+    truth = json.loads((fx / "camera_high_seed0_frame1.json").read_text())
+    scan = triangle_scan(mask, NODE_SCAN)
+    assert scan.valid and scan.shifts == 1 and scan.confidence < 0.5
+    per = RowPerception(PerceptionConfig(detector="mask"))
+    first = per.process_mask(mask)  # no track yet: the acquisition's near-field row
+    assert first.valid and first.confidence > 0.9
+    det = per.process_mask(mask)    # following: the same row, as confident
+    assert det.valid and det.tracked and det.confidence > 0.9
+    assert det.shifts == scan.shifts and det.eor_raw == scan.eor_raw
+    assert abs(det.anchor_x - truth["true_top_x"]) < 6 and abs(det.bottom_x - truth["true_bottom_x"]) < 4

@@ -21,7 +21,7 @@ from croprow_ros1.perception.curved import (
 )
 from croprow_ros1.perception.detection import RowDetection
 from croprow_ros1.perception.pipeline import PerceptionConfig
-from croprow_ros1.perception.scan import row_support
+from croprow_ros1.perception.scan import row_support, triangle_scan
 
 P = PerceptionConfig().scan  # the nodes' scan
 
@@ -204,6 +204,26 @@ def test_an_acquisition_with_the_rows_end_in_view(end, shifts):
     weak = scan_row(300.0, 256.0, 0.1, shifts=1, eor_raw=math.nan)
     assert with_near_field(m, weak, P, tracking=False).eor_raw == reach
 
+
+
+def test_a_weak_shifted_row_while_following_is_refitted_on_the_near_field():
+    """The row's end in view and the row leaning left of the centre (top 170, bottom 198): the
+    triangle from the shifted anchor (at the image top) holds bottoms >= 0.4 H only, so the
+    scan's line scores a fraction of the row; while following, the near field's line of the
+    same row replaces it and the scan's shifts and end of row stay."""
+    m = rows([(170.0, 198.0)], width=10, value=0.9, blur=2.0)
+    m[:120] = 0.0
+    det = triangle_scan(m, P)
+    assert det.valid and det.shifts == 1 and det.confidence < 0.5 and det.line_score < 100
+    out = with_near_field(m, det, P, tracking=True)
+    assert (out.anchor_x, out.bottom_x) == pytest.approx((170.0, 198.0), abs=1.0)
+    assert out.confidence > 0.9 and (out.shifts, out.eor_raw) == (det.shifts, det.eor_raw)
+    # a weak shifted row elsewhere (another row, end in view): while following, the scan's
+    other = scan_row(330.0, 320.0, 0.2, shifts=1, eor_raw=102.0)
+    assert with_near_field(m, other, P, tracking=True) is other
+    # an unshifted weak row is no row whose end is in view: the old rule (rows going on up)
+    flat = scan_row(det.anchor_x, det.bottom_x, det.confidence, shifts=0)
+    assert with_near_field(m, flat, P, tracking=True) is flat
 
 # -- the trace's rules at their bounds ---------------------------------------------------------
 
