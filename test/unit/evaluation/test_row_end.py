@@ -1,6 +1,7 @@
 """Row-end decomposition (`croprow row-end`): the row's own plants as a line, and the per-frame
 comparison of the loop's row, the mask's scan, the label's scan and the plants' line."""
 
+import csv
 import math
 
 import cv2
@@ -52,7 +53,8 @@ def test_oracle_decomposition_on_a_short_row(tmp_path):
     bins = row_end.run(SHORT, 1, 5, tmp_path, perception="oracle", law="p", sheet_trials=1)
     names = [b["bin_m"] for b in bins]
     assert "1.5-2" in names and "2-2.5" in names
-    rows = list(__import__("csv").DictReader(open(tmp_path / "frames.csv")))
+    with open(tmp_path / "frames.csv") as fh:
+        rows = list(csv.DictReader(fh))
     lab = np.array([float(r["label_dbottom"]) for r in rows])
     plants = np.array([float(r["plants_dbottom"]) for r in rows])
     # the scan reads the true label almost exactly; the row's own plants stand off its line
