@@ -5,7 +5,8 @@
 std_msgs/Header header
 
 # Values of state:
-uint8 WAITING=0     # no valid row yet (or input stale before the first follow): zero twist
+uint8 WAITING=0     # no valid row yet (or input stale before the first follow): zero twist,
+                    # or the acquisition turn-in on the spot towards a row seen, not confirmed
 uint8 FOLLOWING=1   # following the row with the controller's twist
 uint8 EXITING=2     # end of row reached: exit manoeuvre omega = omega_EOR * exp(-lambda * t)
 uint8 HALTED=3      # exit finished after the plan's last row (or a turn that could not be

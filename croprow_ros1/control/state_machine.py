@@ -200,6 +200,7 @@ class RowStateMachine:
         self._last_full = -math.inf       # newest good full-length row (shifts 0) [stamp]
         self._last_confident = -math.inf  # newest good row at min_confidence (any shifts) [stamp]
         self._last_line: tuple[float, float] | None = None  # the last good row's x at H/2, H-1
+        self._confident_line: tuple[float, float] | None = None  # the same, last confident row
         self._approach = False            # the last row was an end-of-row frame
         self._seen_row = False
         self._window: deque[tuple[float, bool]] = deque()  # (arrival, good)
@@ -271,9 +272,10 @@ class RowStateMachine:
             self._last_good_shifts = int(_num(getattr(det, "shifts", 0)))
             if self._last_good_shifts == 0:
                 self._last_full = max(self._last_full, min(stamp_f, self._now))
+            self._last_line = _line_xs(det)
             if _num(getattr(det, "confidence", math.nan)) >= p.min_confidence:
                 self._last_confident = max(self._last_confident, min(stamp_f, self._now))
-            self._last_line = _line_xs(det)
+                self._confident_line = self._last_line
             if self._state == RowState.FOLLOWING:
                 self._keep_row_segment(det)
             if self.controller is not None:
@@ -355,6 +357,7 @@ class RowStateMachine:
         if not math.isfinite(yaw_f):
             self._odom_pose = None
             return
+        self._rebase_turn_in(yaw_f)
         self._odom_pose = (self._now, x, y, yaw_f)
         if self._state == RowState.FOLLOWING:
             self._yaw_hist.append((self._now, yaw_f))
@@ -569,13 +572,16 @@ class RowStateMachine:
         return ""
 
     def _continues(self, det) -> bool:
-        """The row lies within ``end_gate_px`` of the last good row at the image's middle and
-        bottom rows (the same row, a frame later)."""
+        """The row lies within ``end_gate_px`` of the last good row and of the last confident
+        one at the image's middle and bottom rows: the same row, a frame later, and no chain of
+        weak rows drifting away from the row that was confidently seen (each within the gate of
+        the one before, a neighbour a few frames on)."""
         xs = _line_xs(det)
-        if xs is None or self._last_line is None:
+        if xs is None or self._last_line is None or self._confident_line is None:
             return False
         gate = self.params.end_gate_px
-        return all(abs(a - b) <= gate for a, b in zip(xs, self._last_line))
+        return all(abs(a - b) <= gate for ref in (self._last_line, self._confident_line)
+                   for a, b in zip(xs, ref))
 
     def _end_of_row_frame(self, det) -> bool:
         """A frame of the row's end coming down the image: every anchor band failed (shifts 3)
@@ -635,6 +641,24 @@ class RowStateMachine:
             self._turn_in_origin = pose[2]
         off = wrap(pose[2] + got[1] - self._turn_in_origin)
         self._turn_in_target = self._turn_in_origin + max(-lim, min(lim, off))
+
+    def _rebase_turn_in(self, yaw: float) -> None:
+        """The turn-in's yaws follow an odometry yaw jump (a reset of the odom frame: more than
+        ``limits.max_omega`` could turn since the last fresh sample, plus 0.05 rad), so that
+        ``acquire_turn_deg`` bounds the robot's real turn; after stale odometry (the turn
+        stopped, the frames cannot be related) they are forgotten."""
+        if self._turn_in_origin is None:
+            return
+        prev = self._odom_pose
+        dt = self._now - prev[0] if prev is not None else math.inf
+        if not dt <= self.params.odom_timeout:
+            self._turn_in_origin = self._turn_in_target = None
+            return
+        step = wrap(yaw - prev[3])
+        if abs(step) > self.params.limits.max_omega * dt + 0.05:
+            self._turn_in_origin += step
+            if self._turn_in_target is not None:
+                self._turn_in_target += step
 
     def _turn_in_command(self) -> Twist:
         """WAITING: zero, except the acquisition turn-in: a good row was seen (within
@@ -1020,6 +1044,10 @@ class RowStateMachine:
 
     def _go(self, target: RowState, reason: str) -> None:
         if target != self._state:
+            if self._state == RowState.WAITING:
+                # the turn-in aims at rows of this WAITING only (back from SAFE_STOP, a new
+                # good row aims again); its origin stays: acquire_turn_deg bounds it all
+                self._turn_in_target = None
             self._log(self._state, target, reason)
             self._state = target
             if target in (RowState.TURNING, RowState.HALTED, RowState.WAITING):

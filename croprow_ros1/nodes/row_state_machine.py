@@ -9,8 +9,9 @@ line exit; the nominal D435i's until the first one). The camera mounting comes f
 (``~base_frame`` -> the camera frame, as controller_node resolves it) or the ``~camera_*``
 parameters (``~camera_pose``); on a
 ROS-time timer (``~rate_hz`` >= 10 Hz, works with /use_sim_time) publishes ``cmd_vel``
-(geometry_msgs/Twist: the follow twist while FOLLOWING, the exit manoeuvre while EXITING, zero
-otherwise and whenever the input is stale or invalid) and ``row_state`` (croprow_ros1/RowState).
+(geometry_msgs/Twist: the follow twist while FOLLOWING, the exit manoeuvre while EXITING, in
+WAITING the acquisition turn-in on the spot (``~acquire_turn_deg``, 0: none), zero otherwise and
+whenever the input is stale or invalid) and ``row_state`` (croprow_ros1/RowState).
 Service ``~reset`` (std_srvs/Empty): back to WAITING for the next row. When a headland turn
 starts it calls ``~detector_reset`` (std_srvs/Empty, row_detector's ``~reset``): the end-of-row
 filter and the row track belong to the row just left.

@@ -123,3 +123,52 @@ def test_confirmed_rows_acquire_without_a_turn_in_and_stale_rows_stop_it():
     assert tick(sm, RowDetection.invalid(shifts=3), DT).omega != 0.0
     sm.on_odom(0.0, 0.0, 0.5, yaw=0.0)                # no fresh CropRow for row_timeout
     assert sm.command(0.5) == ZERO and sm.state == RowState.SAFE_STOP
+
+
+def test_a_chain_of_weak_rows_cannot_drift_away_from_the_confident_row():
+    # each weak row within the gate of the one before, but drifting: a neighbour a few frames on
+    sm = machine(min_confidence=0.3, end_min_confidence=0.02, end_gate_px=40.0)
+    tick(sm, row(shifts=1), 0.0, odom=False)
+    goods = []
+    for k in range(1, 5):
+        det = row(top=200.0 + 25.0 * k, bottom=300.0 + 25.0 * k, confidence=0.05, shifts=1)
+        goods.append(sm.is_good(det))
+        sm.on_row(det, k * DT)
+    assert goods == [True, False, False, False]
+
+
+def test_the_gate_holds_at_the_image_middle_too():
+    # the bottom within the gate, the middle 60 px off: another line through the same bottom
+    sm = machine(min_confidence=0.3, end_min_confidence=0.02, end_gate_px=40.0)
+    tick(sm, row(shifts=1), 0.0, odom=False)
+    assert not sm.is_good(row(top=320.0, bottom=300.0, confidence=0.05, shifts=1))
+    assert sm.is_good(row(top=230.0, bottom=300.0, confidence=0.05, shifts=1))
+
+
+def test_an_odometry_yaw_jump_does_not_unbound_the_turn_in():
+    # the odom frame reset (yaw 2.5 -> 0 rad in one sample): the bound follows the jump
+    sm = machine(acquire_turn_deg=10.0)
+    det = row()
+    psi = heading_of(sm, det)
+    tick(sm, det, 0.0, yaw=2.5)
+    yaw, t, turned = 0.0, DT, 0.0
+    for k in range(300):                             # good and lost rows alternating
+        out = tick(sm, det if k % 2 else RowDetection.invalid(shifts=3), t, yaw=yaw)
+        yaw += out.omega * DT
+        turned += out.omega * DT
+        t += DT
+        if sm.state != RowState.WAITING:
+            break
+    assert sm.state == RowState.WAITING
+    assert abs(turned) <= math.radians(10.0) + sm.params.acquire_turn_omega * DT
+    assert turned * psi > 0.0
+
+
+def test_back_from_safe_stop_the_old_row_turns_nothing():
+    sm = machine()
+    tick(sm, row(), 0.0)
+    assert tick(sm, RowDetection.invalid(shifts=3), DT).omega != 0.0
+    sm.on_odom(0.0, 0.0, 0.5, yaw=0.0)                # no fresh CropRow: SAFE_STOP
+    assert sm.command(0.5) == ZERO and sm.state == RowState.SAFE_STOP
+    out = tick(sm, RowDetection.invalid(shifts=3), 0.6)   # a fresh bad row: WAITING again
+    assert sm.state == RowState.WAITING and out == ZERO   # within good_window of the old row

@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 from croprow_ros1.msg import CropRow
 from geometry_msgs.msg import Twist
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 from sensor_msgs.msg import Image
 
@@ -153,6 +153,10 @@ def _crop_row(det, stamp):
     st.floats(0.0, 0.2), st.one_of(st.none(), any_row), st.sampled_from([0.02, 0.02, 0.1, 0.5,
                                                                          -0.5, 0.3]),
     floats, floats), max_size=80))
+# one explicit path through FOLLOWING into SAFE_STOP (rows, then none for 0.6 s), so that the
+# coverage check below does not hang on what the derandomized examples happen to reach
+@example(steps=[('row', 0.02, RowDetection.from_points(250.0, 0.0, 260.0, 511.0, confidence=0.9),
+                 0.02, 0.0, 0.0)] * 3 + [('tick', 0.2, None, 0.02, 0.0, 0.0)] * 3)
 def test_state_machine_core_on_fuzzed_inputs(steps):
     d = RowStateMachineDriver(RowStateMachineParams(acquire_frames=1, stop_share=0.0,
                                                     full_share=0.0, exit_confirm_frames=1))
@@ -186,10 +190,10 @@ def test_state_machine_core_on_fuzzed_inputs(steps):
         assert abs(tick.v) <= 1.0 and abs(tick.omega) <= 2.0
         assert math.isfinite(tick.time_in_state) and tick.time_in_state >= 0
         states.add(tick.state)
-        if tick.state in ('HALTED', 'SAFE_STOP'):
+        if tick.state in ('WAITING', 'HALTED', 'SAFE_STOP'):
+            # WAITING too: acquire_frames 1 acquires on the first good row, so the acquisition
+            # turn-in (test_acquisition.py) never runs here and any motion would be a bug
             assert (tick.v, tick.omega) == (0.0, 0.0)
-        elif tick.state == 'WAITING':  # at most the acquisition turn-in, on the spot
-            assert tick.v == 0.0 and abs(tick.omega) <= d.params.acquire_turn_omega + 1e-12
     _reached.update(states)
 
 
