@@ -72,9 +72,8 @@ def plants_mask(renderer, pose, row: int | None = None) -> np.ndarray:
     if len(leaves) == 0:
         return out
     uv, z = cam.project(pose, leaves)
-    sx, sy = SCAN_SIZE / cam.width, SCAN_SIZE / cam.height
     for k in np.flatnonzero((z > 0.05).all(axis=1)):
-        q = np.column_stack([(uv[k, :, 0] + 0.5) * sx - 0.5, (uv[k, :, 1] + 0.5) * sy - 0.5])
+        q = cam.to_scan(uv[k])
         cv2.fillPoly(out, [np.round(np.clip(q, -1e4, 1e4) * 16).astype(np.int32)], 255, cv2.LINE_8, 4)
     return out
 
@@ -203,6 +202,13 @@ _COLOURS = {"loop": (255, 0, 255), "mask": (0, 0, 255), "label": (255, 128, 0),
             "plants": (0, 255, 255)}
 
 
+def _sheet_error(name: str, line, true_top: float, true_bottom: float) -> str:
+    if not line:
+        return f"{name} -"
+    e = LineError.of(*line, true_top, true_bottom)
+    return f"{name} {e.dtheta:+.2f}deg {e.dbottom:+.1f}px"
+
+
 def contact_sheet(sheet: list[tuple], path: Path, tile: int = 256) -> None:
     """One row per sheet frame: camera image | perception mask | true label | the row's own
     plants; true row green, the mask's scan red, the label's scan blue, the plants' line yellow,
@@ -224,9 +230,7 @@ def contact_sheet(sheet: list[tuple], path: Path, tile: int = 256) -> None:
                     cv2.line(p, (round(ln[0] * s), 0), (round(ln[1] * s), tile - 1),
                              _COLOURS[name], 1, cv2.LINE_AA)
         row = np.hstack(pics)
-        errs = "  ".join(f"{n} {LineError.of(*ln, gt_top, gt_bot).dtheta:+.2f}deg "
-                         f"{LineError.of(*ln, gt_top, gt_bot).dbottom:+.1f}px" if ln else f"{n} -"
-                         for n, ln in lines.items())
+        errs = "  ".join(_sheet_error(n, ln, gt_top, gt_bot) for n, ln in lines.items())
         cv2.putText(row, f"trial {i} {dist:.1f} m before the end   {errs}", (4, 14),
                     cv2.FONT_HERSHEY_SIMPLEX, 0.42, (255, 255, 255), 1, cv2.LINE_AA)
         out.append(row)

@@ -69,6 +69,12 @@ class Camera:
         v = self.K[1, 1] * pc[..., 1] / zs + self.K[1, 2]
         return np.stack([u, v], axis=-1), z
 
+    def to_scan(self, uv: np.ndarray) -> np.ndarray:
+        """Image pixels (..., 2) in the 512x512 scan space (the full image resized, as cv2.resize
+        maps pixel centres: u' = (u + 0.5) * s - 0.5)."""
+        s = np.array([SCAN_SIZE / self.width, SCAN_SIZE / self.height])
+        return (np.asarray(uv, float) + 0.5) * s - 0.5
+
 
 class Renderer:
     """Renders camera frames, labels and the true central row of a field."""
@@ -176,14 +182,11 @@ class Renderer:
             if s.size == 0 or hi < 0.0:
                 return [np.zeros((0, 2)) for _ in fld.offsets]
             s = np.append(s, hi)
-        sx, sy = SCAN_SIZE / cam.width, SCAN_SIZE / cam.height
         out = []
         for off in fld.offsets:
             xy = fld.row_point(s, off)
             uv, z = cam.project(pose, np.column_stack([xy, np.zeros(len(xy))]))
-            keep = z > 0.05
-            q = np.column_stack([(uv[keep, 0] + 0.5) * sx - 0.5, (uv[keep, 1] + 0.5) * sy - 0.5])
-            out.append(q)
+            out.append(cam.to_scan(uv[z > 0.05]))
         return out
 
     def label(self, pose) -> np.ndarray:
