@@ -111,7 +111,7 @@ class CameraConfig:
         _num(s, "mount_height", self.mount_height, 0.1, 5.0)
         _num(s, "tilt_deg", self.tilt_deg, 1.0, 89.0)
         _num(s, "forward", self.forward, -2.0, 2.0)
-        _num(s, "rate_hz", self.rate_hz, 10.0, 60.0)
+        _num(s, "rate_hz", self.rate_hz, 1.0, 60.0)
         _num(s, "noise", self.noise, 0.0, 30.0)
 
     @property

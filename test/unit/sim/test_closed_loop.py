@@ -49,6 +49,23 @@ def test_exit_holds_heading_and_halts(need_visp):
     assert tp.halted and not any("holding heading" in t.reason for t in tp.transitions)
 
 
+@pytest.mark.parametrize("rate", [6.0, 30.0])
+def test_other_camera_rates_exit_and_halt(rate, need_visp):
+    """A 6 Hz camera (the D435i's slowest colour rate) and a 30 Hz one run the same loop: the
+    confirmation frames, grace times and exit distance are in frames and seconds, not tied to
+    15 Hz."""
+    need_visp("ibvs")
+    sc = scenario_from_dict({"field": {"rows": 3, "row_length": 4.0, "headland": 3.0},
+                             "camera": {"rate_hz": rate},
+                             "start": {"lateral": [0.05, 0.05], "heading_deg": [5.0, 5.0]}})
+    tr = run_trial(sc, 1, make_perception("oracle"), "oracle", "ibvs", "exit")
+    assert tr.halted, [t.reason for t in tr.transitions]
+    assert tr.frames[1].t - tr.frames[0].t == pytest.approx(1.0 / rate)
+    last = tr.frames[-1]
+    assert last.s > sc.field.row_length
+    assert abs(math.degrees(last.heading)) < 1.5 and abs(last.lateral) < 0.03
+
+
 def test_sim_eval_outputs(tmp_path):
     s = servo(SHORT, 1, 0, "oracle", "p", out=tmp_path / "servo")
     keys = {"trials", "mean_start_eps", "mean_final_eps", "frames_to_settle",

@@ -40,6 +40,7 @@ def test_empty_file_is_default(tmp_path):
     ({"field": {"rows": 2.5}}, "rows"),
     ({"field": {"curvature_radius": 1.0}}, "curvature_radius"),
     ({"camera": {"tilt_deg": 95}}, "tilt_deg"),
+    ({"camera": {"rate_hz": 0.5}}, "rate_hz"),
     ({"robot": {"v": 2.0}}, "v"),
     ({"start": {"lateral": [0.3, -0.3]}}, "lateral"),
     ({"field": {"shadows": "yes"}}, "shadows"),
