@@ -184,14 +184,15 @@ def row_segment_on_ground(det, mount: CameraMounting, cam: CameraIntrinsics,
 MAX_END_AHEAD = 12.0
 
 
-def row_end_ahead(det, mount: CameraMounting, cam: CameraIntrinsics) -> float | None:
+def row_end_ahead(det, mount: CameraMounting, cam: CameraIntrinsics,
+                  raw: bool = False) -> float | None:
     """How far ahead of base_link [m] the row ends, on the ground: the filtered end of row
-    (``eor_filtered``, an image row in scan space) through the camera geometry (the camera
-    pitches about its x axis: the distance ahead depends on the image row alone). None when
-    there is no finite end of row or its image row lies beyond ``MAX_END_AHEAD`` (at or above
-    the horizon)."""
+    (``eor_filtered``, an image row in scan space; ``raw``: this frame's own ``eor_raw``)
+    through the camera geometry (the camera pitches about its x axis: the distance ahead
+    depends on the image row alone). None when there is no finite end of row or its image row
+    lies beyond ``MAX_END_AHEAD`` (at or above the horizon)."""
     try:
-        y = float(det.eor_filtered)
+        y = float(det.eor_raw if raw else det.eor_filtered)
     except (AttributeError, TypeError, ValueError):
         return None
     if not math.isfinite(y):

@@ -314,7 +314,9 @@ class ExitParams:
     line_max_radius: float = param(100.0, "line exit: a row fitted with a bend of at most this "
                                           "radius is followed on its bend (the parabola through "
                                           "line_curve_distance) up to the farthest row point "
-                                          "seen, then straight on its tangent; a larger "
+                                          "seen (the rows' ground segments, or the row's end "
+                                          "in the exit's first frame), then straight on its "
+                                          "tangent; a larger "
                                           "radius (odometry drift, noise) is taken as "
                                           "straight; 0: never bend",
                                    "m", lo=0.0, hi=10000.0, tunable=True)

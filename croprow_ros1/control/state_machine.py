@@ -217,6 +217,7 @@ class RowStateMachine:
         self._exit_resumed = math.nan
         self._exit_distance = 0.0
         self._end_ahead = math.nan        # [m] the row's end ahead of base_link at the exit start
+        self._end_seen = math.nan         # [m] the same, that frame's raw end of row
         self._view_near = 0.0             # [m] the image's bottom edge ahead, at the exit start
         self._headland_rows = 0           # full rows seen EXITING past the row's end (ignored)
         self._last_cmd: tuple[float, float] | None = None  # (time, v) of the last EXITING tick
@@ -687,6 +688,8 @@ class RowStateMachine:
         v, omega = self._follow
         end = row_end_ahead(det, self.mounting, self.camera)
         self._end_ahead = math.nan if end is None else end
+        raw = row_end_ahead(det, self.mounting, self.camera, raw=True)
+        self._end_seen = math.nan if raw is None else raw
         self._view_near = self.view_near  # the same geometry as the end, for the whole exit
         window = self.params.eor_omega_window
         if window > 0.0:
@@ -771,7 +774,8 @@ class RowStateMachine:
         ground segments of the followed row's good rows seen within ``exit.line_curve_distance``
         of the robot's position: a parabola through them (``fit_row_curve``), evaluated level
         with the robot. A bend (radius at most ``line_max_radius``) is followed from there up
-        to the farthest row point seen; otherwise the line is straight on the parabola's tangent
+        to the farthest row point seen (the segments' or the exit's first frame's own end of
+        row on the ground, ``_bend_to_end``); otherwise the line is straight on the parabola's tangent
         there when the rows span ``line_curve_span`` (a long row: no lag behind a bend or the
         odometry's yaw drift), else the straight line through the rows of the last
         ``line_distance`` (a short row: a parabola over a few metres is too noisy). On a short
@@ -812,10 +816,13 @@ class RowStateMachine:
             turn = direction_curvature(segs, curve.line)
             bent = turn * kappa > 0 and abs(turn) >= BEND_AGREEMENT * abs(kappa)
         if bent:
-            # up to the farthest row point seen; beyond it to the end of row on the ground
-            # (0.2 m too far: the filtered end lags) was tried: it carried the parabola's
-            # curvature error and false bends 0.4 m further (docs/sim.md "Long and curved rows")
-            line = RowLine(x, y, h, kappa, max(0.0, curve.s_max - s0))
+            # up to the farthest row point seen: the segments' farthest point or the row's
+            # end in the exit's first frame (its raw end of row, never beyond the filtered
+            # one). The filtered end alone (0.2-0.4 m too far: it lags) carried the parabola's
+            # curvature error and false bends 0.4 m further (docs/sim.md "Long and curved
+            # rows"); the raw end is where that frame saw the row end (docs/sim.md "A far
+            # camera's bend: up to the row's end it saw")
+            line = RowLine(x, y, h, kappa, max(0.0, curve.s_max - s0, self._bend_to_end))
         elif long_span:
             line = RowLine(x, y, h)
         else:
@@ -829,6 +836,19 @@ class RowStateMachine:
             return None, (f"; row line doubtful: robot {100 * e:+.1f} cm, "
                           f"{math.degrees(herr):+.1f} deg off it")
         return line, ""
+
+    @property
+    def _bend_to_end(self) -> float:
+        """How far ahead [m] the exit's first frame saw the row: its own end of row on the
+        ground (``eor_raw``, not the lagging filter's value, and never beyond it), 0 when
+        unmeasured. The ground segments reach only ``line_segment`` past each row's bottom
+        point: a camera that sees far (the row's end enters the exit band 3 m ahead) saw the
+        row a metre beyond its farthest segment point, and a bend stopped there left the robot
+        heading off the row's end by that metre's turn."""
+        seen, end = self._end_seen, self._end_ahead
+        if not (math.isfinite(seen) and math.isfinite(end)):
+            return 0.0
+        return max(0.0, min(seen, end))
 
     def _hold_heading(self, window: float) -> float | None:
         """The row's heading in the odom frame for the hold exit: the mean odometry yaw over the

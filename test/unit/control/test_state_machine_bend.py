@@ -3,12 +3,13 @@ on a bend): the bent line in a rotated odometry frame, the turn's row frame on i
 lag on a bend, the fit over ``line_distance`` of odometry only."""
 
 import math
+from types import SimpleNamespace
 
 import pytest
 from test_exit_curve import seen_on_arc
 
 from croprow_ros1.control import ExitParams, RowState, RowStateMachine, StateMachineParams, Twist
-from croprow_ros1.control.exit import wrap
+from croprow_ros1.control.exit import row_end_ahead, wrap
 from croprow_ros1.control.kinematics import arc_step
 from croprow_ros1.control.params import CameraIntrinsics, CameraMounting, TurnParams
 from croprow_ros1.perception.detection import RowDetection
@@ -28,7 +29,7 @@ def to_odom(pose):
 
 
 def drive_bend(R, row_end=7.0, rows=2, until=RowState.TURNING, line_distance=5.0,
-               eor_omega_window=1.0):
+               eor_omega_window=1.0, eor_raw=300.0):
     """Follow the row on the circle of radius R through the origin (an ideal controller on the
     true pose), the end of row confirmed 1.5 m before ``row_end``, the odometry in the rotated
     frame ODOM. Returns (machine, [true poses])."""
@@ -57,7 +58,7 @@ def drive_bend(R, row_end=7.0, rows=2, until=RowState.TURNING, line_distance=5.0
             det = seen_on_arc(pose, R)
             if s >= row_end - 1.5:
                 det.shifts, det.eor_detected, det.eor_filtered = 2, True, 250.0
-                det.eor_raw = 300.0
+                det.eor_raw = eor_raw
             sm.on_row(det, t)
         cmd = sm.command(t)
         pose = arc_step(pose, cmd.v, cmd.omega, dt)
@@ -130,3 +131,20 @@ def test_the_line_is_fitted_to_the_rows_within_line_distance_only():
     assert sm.state == RowState.EXITING and sm.exit_line is not None, sm.reason
     _, e, herr = sm.exit_line.offset(ox, oy, oyaw)
     assert abs(e) < 0.005 and abs(math.degrees(herr)) < 0.1
+
+
+@pytest.mark.parametrize("R", [12.0, -12.0])
+def test_a_bend_reaches_the_row_end_the_exit_start_saw(R):
+    # each good row leaves only line_segment (0.5 m) of ground beyond its bottom point, but the
+    # exit's first frame saw the row up to its own end of row: the bend is followed that far
+    # (the raw end, never beyond the filtered one), not stopped at the farthest segment point
+    # (a camera that sees far starts the exit 3 m before the end: 1 m of the bend's turn lost)
+    sm, _ = drive_bend(R, rows=1, until=RowState.EXITING, eor_raw=250.0)
+    seen = row_end_ahead(SimpleNamespace(eor_filtered=250.0), MOUNT, CAM)
+    line = sm.exit_line
+    assert line.curvature == pytest.approx(1.0 / R, rel=0.2)
+    assert line.length == pytest.approx(seen, abs=0.02)
+    # without a raw end (or a raw one nearer than the segments): the farthest segment point
+    near, _ = drive_bend(R, rows=1, until=RowState.EXITING, eor_raw=math.nan)
+    assert near.exit_line.length < seen - 0.2
+    assert near.exit_line.curvature == pytest.approx(line.curvature, abs=1e-9)
