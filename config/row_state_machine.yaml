@@ -70,6 +70,17 @@ acquire_turn_omega: 0.3
 # consecutive good rows SAFE_STOP -> FOLLOWING. [frames, >= 1]
 recover_frames: 2
 
+# FOLLOWING a row (row_jump_after on), and in the SAFE_STOP that follows: a row whose line at
+# base_link lies farther than this from the last good row's is another row (a neighbour seen
+# through a gap in the followed row), not a good one: the robot stops instead of turning across
+# the crop onto it; reset to follow it. Under half the narrowest row spacing (0.3 m); 0: off.
+# [m, [0, 5]]
+row_jump_max: 0.2
+
+# row_jump_max holds from this long after FOLLOWING began (a large start converges onto whichever
+# row is nearest the image centre). [s, [0, 60]]
+row_jump_after: 1.0
+
 # consecutive fresh rows with eor_detected (anchor shifted) to start EXITING (measured,
 # docs/control.md). [frames, >= 1]
 exit_confirm_frames: 3

@@ -230,6 +230,8 @@ class RowStateMachine:
         # (odom position, ground segment of a good row in odom), for the line exit
         self._line_hist: deque[tuple[tuple[float, float, float], tuple]] = deque(
             maxlen=20000)  # a memory cap only (a robot standing still); the window is metres
+        self._followed_lateral: float | None = None  # [m] the last good row's, FOLLOWING
+        self._followed_since = math.inf   # [s] its row's first good row while FOLLOWING
         self.exit_line: RowLine | None = None  # the row line of the current (or last) line exit
         self.rows_done = 0                # rows of the field plan driven to their exit's end
         self.turns = 0                    # headland turns started
@@ -259,6 +261,8 @@ class RowStateMachine:
             self._last_row = max(self._last_row, min(stamp_f, self._now))
             self._seen_row = True
         good = fresh and self.is_good(det)
+        if good and self._jumped(det):
+            good = False
         if not fresh:
             age = self._now - stamp_f
             self.last_problem = (f"stale row ({age:.2f} s old)" if math.isfinite(age)
@@ -279,6 +283,11 @@ class RowStateMachine:
                 self._confident_line = self._last_line
             if self._state == RowState.FOLLOWING:
                 self._keep_row_segment(det)
+                got = row_in_base_link(det, self.camera, self.mounting)
+                if got is not None:
+                    if self._followed_lateral is None:
+                        self._followed_since = self._now
+                    self._followed_lateral = got[0]
             if self.controller is not None:
                 try:
                     v, omega = self.controller(det)
@@ -571,6 +580,30 @@ class RowStateMachine:
                     return ""
             return f"confidence {conf:.3f} < {p.min_confidence:g}"
         return ""
+
+    def _jumped(self, det) -> bool:
+        """A good row lying more than ``row_jump_max`` from the followed row at base_link
+        (its lateral offset on the ground against the last good row's while FOLLOWING): while
+        FOLLOWING, from ``row_jump_after`` after the row's first good row (not again after each
+        SAFE_STOP or false end), and in a SAFE_STOP that would resume following.
+        Another row -- a neighbour the scan took while the followed row had a gap (dusk, the
+        robot's shadow, 30 % gaps: the tracker moved to the neighbour 0.45 m away and the
+        robot turned 19 deg across the crop onto it, then exited 16 deg off) -- is not the
+        row being followed. Sets ``last_problem``."""
+        p = self.params
+        ref = self._followed_lateral
+        if (p.row_jump_max <= 0.0 or ref is None
+                or self._now - self._followed_since < p.row_jump_after):
+            return False
+        if not (self._state == RowState.FOLLOWING or (self._state == RowState.SAFE_STOP
+                                                      and self._resume == RowState.FOLLOWING)):
+            return False
+        got = row_in_base_link(det, self.camera, self.mounting)
+        if got is None or abs(got[0] - ref) <= p.row_jump_max:
+            return False
+        self.last_problem = (f"row {abs(got[0] - ref):.2f} m from the followed one at base_link "
+                             f"(> row_jump_max {p.row_jump_max:g} m): another row")
+        return True
 
     def _continues(self, det) -> bool:
         """The row lies within ``end_gate_px`` of the last good row and of the last confident
@@ -1075,6 +1108,7 @@ class RowStateMachine:
                 # row's segments. Kept through an exit aborted by a false end of row (the same
                 # row again: its next exit fits all of it, not only the frames since the abort)
                 self._line_hist.clear()
+                self._followed_lateral = None
 
     def _log(self, source: RowState, target: RowState, reason: str) -> None:
         self.transitions.append(Transition(self._now, source, target, reason))

@@ -67,6 +67,8 @@ class RowStateMachineParams:
     acquire_turn_deg: float = derived(StateMachineParams, 'acquire_turn_deg')
     acquire_turn_omega: float = derived(StateMachineParams, 'acquire_turn_omega')
     recover_frames: int = derived(StateMachineParams, 'recover_frames')
+    row_jump_max: float = derived(StateMachineParams, 'row_jump_max')
+    row_jump_after: float = derived(StateMachineParams, 'row_jump_after')
     exit_confirm_frames: int = derived(StateMachineParams, 'exit_confirm_frames')
     end_hold: float = derived(StateMachineParams, 'end_hold')
     abort_frames: int = derived(StateMachineParams, 'abort_frames')

@@ -110,9 +110,10 @@ def test_the_hold_part_of_a_bent_lines_heading_is_taken_where_the_robot_is(R):
 def test_the_line_is_fitted_to_the_rows_within_line_distance_only():
     # a straight row; the rows seen more than 2 m before the exit's start lay 0.3 m to the left
     # (another row's part): fitted to the last 2 m of odometry (any direction in the rotated
-    # odometry frame), the line is the row's
+    # odometry frame), the line is the row's (row_jump_max off: it stops such a change of
+    # rows 3.9 s into FOLLOWING, test_row_jump.py; here the fit on its own)
     from test_exit_line import seen
-    p = StateMachineParams(rate_hz=20.0, exit_confirm_frames=1,
+    p = StateMachineParams(rate_hz=20.0, exit_confirm_frames=1, row_jump_max=0.0,
                            exit=ExitParams(line_distance=2.0, line_max_offset=1.0))
     sm = RowStateMachine(p, controller=lambda det: Twist(0.5, 0.0), mounting=MOUNT, camera=CAM)
     t, x = 0.0, 0.0
