@@ -70,11 +70,11 @@ acquire_turn_omega: 0.3
 # consecutive good rows SAFE_STOP -> FOLLOWING. [frames, >= 1]
 recover_frames: 2
 
-# FOLLOWING a row (row_jump_after on), and in the SAFE_STOP that follows: a row whose line at
-# base_link lies farther than this from the last good row's is another row (a neighbour seen
-# through a gap in the followed row), not a good one: the robot stops instead of turning across
-# the crop onto it; reset to follow it. Under half the narrowest row spacing (0.3 m); 0: off.
-# [m, [0, 5]]
+# FOLLOWING a row (row_jump_after on) and in any SAFE_STOP that would resume FOLLOWING: a row
+# farther from base_link than the last good row by more than this (lateral offsets at base_link)
+# is another row (a neighbour seen through a gap of the followed row), not a good one: the robot
+# stops instead of turning across the crop onto it; a nearer row (the one under the robot) passes.
+# Keep it under half the row spacing (0.5 m rows: 0.25 m); 0: off. [m, [0, 5]]
 row_jump_max: 0.2
 
 # row_jump_max holds from this long after FOLLOWING began (a large start converges onto whichever

@@ -120,6 +120,12 @@ TURN_IN_TOLERANCE_DEG = 1.0
 #: way by at least BEND_AGREEMENT of the row's fitted bend
 BEND_AGREEMENT = 0.5
 
+#: [s] a time at most this far behind the newest one is not a clock that jumped back (a bag
+#: looped, a simulator restarted: seconds) but the node's callbacks, each of which reads the
+#: clock before it waits for the machine's lock, arriving out of order: the newest time stays.
+#: (a clock step back of this kind reset the robot to WAITING mid-row in a sim_field rostest run)
+CLOCK_JITTER = 0.25
+
 
 class RowState(str, enum.Enum):  # enum.StrEnum is 3.11+; the runtime supports Python 3.8
     WAITING = "WAITING"
@@ -232,6 +238,7 @@ class RowStateMachine:
             maxlen=20000)  # a memory cap only (a robot standing still); the window is metres
         self._followed_lateral: float | None = None  # [m] the last good row's, FOLLOWING
         self._followed_since = math.inf   # [s] its row's first good row while FOLLOWING
+        self._jump_rejected = False       # the newest row was rejected by _jumped
         self.exit_line: RowLine | None = None  # the row line of the current (or last) line exit
         self.rows_done = 0                # rows of the field plan driven to their exit's end
         self.turns = 0                    # headland turns started
@@ -263,6 +270,9 @@ class RowStateMachine:
         good = fresh and self.is_good(det)
         if good and self._jumped(det):
             good = False
+            self._jump_rejected = True  # the controller node's twist for it is not followed
+        elif good:
+            self._jump_rejected = False
         if not fresh:
             age = self._now - stamp_f
             self.last_problem = (f"stale row ({age:.2f} s old)" if math.isfinite(age)
@@ -338,8 +348,10 @@ class RowStateMachine:
         return self._state
 
     def on_follow(self, v: float, omega: float, now: float) -> None:
-        """A follow twist (the controller's ``cmd_vel_follow``) arrived at ``now``."""
-        if self._tick(now):
+        """A follow twist (the controller's ``cmd_vel_follow``) arrived at ``now``. After a row
+        rejected as another row (``row_jump_max``) the twist of the last good row is held: the
+        controller steers by every valid row, the neighbour too."""
+        if self._tick(now) and not self._jump_rejected:
             self._set_follow(v, omega)
 
     def on_odom(self, x: float, y: float, now: float, yaw: float | None = None) -> None:
@@ -582,14 +594,13 @@ class RowStateMachine:
         return ""
 
     def _jumped(self, det) -> bool:
-        """A good row lying more than ``row_jump_max`` from the followed row at base_link
-        (its lateral offset on the ground against the last good row's while FOLLOWING): while
-        FOLLOWING, from ``row_jump_after`` after the row's first good row (not again after each
-        SAFE_STOP or false end), and in a SAFE_STOP that would resume following.
-        Another row -- a neighbour the scan took while the followed row had a gap (dusk, the
-        robot's shadow, 30 % gaps: the tracker moved to the neighbour 0.45 m away and the
-        robot turned 19 deg across the crop onto it, then exited 16 deg off) -- is not the
-        row being followed. Sets ``last_problem``."""
+        """A good row farther from base_link than the followed row by more than
+        ``row_jump_max`` (lateral offsets on the ground at base_link, against the last good
+        row's while FOLLOWING): another row, a neighbour the scan and the tracker took through
+        a gap of the followed row, not the row being followed. Armed ``row_jump_after`` after the
+        row's first good row while FOLLOWING; also in a SAFE_STOP that would resume FOLLOWING.
+        A row nearer base_link than the followed one is the row under the robot (a start that
+        converged onto the neighbour first) and passes. Sets ``last_problem``."""
         p = self.params
         ref = self._followed_lateral
         if (p.row_jump_max <= 0.0 or ref is None
@@ -599,7 +610,7 @@ class RowStateMachine:
                                                       and self._resume == RowState.FOLLOWING)):
             return False
         got = row_in_base_link(det, self.camera, self.mounting)
-        if got is None or abs(got[0] - ref) <= p.row_jump_max:
+        if got is None or abs(got[0] - ref) <= p.row_jump_max or abs(got[0]) <= abs(ref):
             return False
         self.last_problem = (f"row {abs(got[0] - ref):.2f} m from the followed one at base_link "
                              f"(> row_jump_max {p.row_jump_max:g} m): another row")
@@ -647,7 +658,7 @@ class RowStateMachine:
         now = _num(now)
         if not math.isfinite(now):
             return False
-        if now < self._now - 1e-6:
+        if now < self._now - CLOCK_JITTER:
             self._now = now
             self.reset(now, "clock jumped back")
         self._now = max(self._now, now)
@@ -768,6 +779,10 @@ class RowStateMachine:
         if self.params.exit.past_end > 0.0 and math.isfinite(self._end_ahead):
             reason += (f"; the row's end {self._end_ahead:.2f} m ahead on the ground, exit "
                        f"{self.exit_target:.2f} m")
+        # the rows after a false end (or a SAFE_STOP in the exit) are judged against rows seen
+        # after it: the exit moved the robot sideways onto its line, or held a heading
+        self._followed_lateral = None
+        self._followed_since = math.inf
         self._exit_elapsed = 0.0
         self._exit_resumed = self._now
         self._exit_distance = 0.0
@@ -943,8 +958,9 @@ class RowStateMachine:
                        f" (last: {self.last_problem})" if self.last_problem else "")
                 self._safe_stop(f"no good crop_row for {grace:g} s{why}")
             elif share < p.stop_share:
+                why = f" (last: {self.last_problem})" if self.last_problem else ""
                 self._safe_stop(f"good-row share {share:.2f} < {p.stop_share:g} over "
-                                f"{p.good_window:g} s")
+                                f"{p.good_window:g} s{why}")
             elif (self.controller is None
                   and now - max(self._follow_time, self._following_since) > p.follow_timeout):
                 self._safe_stop(f"no follow twist for {p.follow_timeout:g} s")

@@ -57,10 +57,9 @@ def test_degenerate_input():
 @pytest.mark.parametrize("jump", [0.1, None])
 def test_the_exit_line_is_the_row_followed_last(jump):
     # the robot drives straight along y = 0; for its first 1.5 m the detector reports the
-    # neighbouring row 0.45 m to the left (it had not converged), then the row under it. A row
-    # change 3 s into FOLLOWING is stopped by row_jump_max (test_row_jump.py); off here: the
-    # exit's fit on its own
-    p = StateMachineParams(rate_hz=20.0, exit_confirm_frames=1, row_jump_max=0.0,
+    # neighbouring row 0.45 m to the left (it had not converged), then the row under it (nearer
+    # base_link: no row jump, test_row_jump.py)
+    p = StateMachineParams(rate_hz=20.0, exit_confirm_frames=1,
                            exit=ExitParams(line_row_jump=jump or 1.0))
     sm = RowStateMachine(p, controller=lambda det: Twist(0.5, 0.0), mounting=MOUNT, camera=CAM)
     t = follow_to_end(sm, lambda x: 0.45 if x < 1.5 else 0.0, 4.0)

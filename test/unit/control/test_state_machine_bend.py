@@ -110,10 +110,10 @@ def test_the_hold_part_of_a_bent_lines_heading_is_taken_where_the_robot_is(R):
 def test_the_line_is_fitted_to_the_rows_within_line_distance_only():
     # a straight row; the rows seen more than 2 m before the exit's start lay 0.3 m to the left
     # (another row's part): fitted to the last 2 m of odometry (any direction in the rotated
-    # odometry frame), the line is the row's (row_jump_max off: it stops such a change of
-    # rows 3.9 s into FOLLOWING, test_row_jump.py; here the fit on its own)
+    # odometry frame), the line is the row's (the row under the robot, nearer base_link: no
+    # row jump, test_row_jump.py)
     from test_exit_line import seen
-    p = StateMachineParams(rate_hz=20.0, exit_confirm_frames=1, row_jump_max=0.0,
+    p = StateMachineParams(rate_hz=20.0, exit_confirm_frames=1,
                            exit=ExitParams(line_distance=2.0, line_max_offset=1.0))
     sm = RowStateMachine(p, controller=lambda det: Twist(0.5, 0.0), mounting=MOUNT, camera=CAM)
     t, x = 0.0, 0.0
@@ -149,3 +149,7 @@ def test_a_bend_reaches_the_row_end_the_exit_start_saw(R):
     near, _ = drive_bend(R, rows=1, until=RowState.EXITING, eor_raw=math.nan)
     assert near.exit_line.length < seen - 0.2
     assert near.exit_line.curvature == pytest.approx(line.curvature, abs=1e-9)
+    # a raw end farther than the filtered one (an outlier frame): the filtered end bounds it
+    far, _ = drive_bend(R, rows=1, until=RowState.EXITING, eor_raw=220.0)
+    assert far.exit_line.length == pytest.approx(seen, abs=0.02)
+    assert row_end_ahead(SimpleNamespace(eor_filtered=220.0), MOUNT, CAM) > seen + 0.1

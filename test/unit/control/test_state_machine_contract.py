@@ -158,7 +158,8 @@ def test_recovery_at_a_share_of_exactly_stop_share():
     sm = machine(acquire_frames=2, recover_frames=2, invalid_grace=0.9)
     bad = RowDetection.invalid()
     t = feed(sm, [good()] * 2 + [bad] * 3)
-    assert sm.state == RowState.SAFE_STOP and sm.reason == "good-row share 0.40 < 0.5 over 1 s"
+    assert sm.state == RowState.SAFE_STOP and sm.reason == ("good-row share 0.40 < 0.5 over 1 s "
+                                                            "(last: invalid row)")
     t = feed(sm, [bad, good()], t)                 # 3 / 7 good, one good row
     assert sm.state == RowState.SAFE_STOP
     feed(sm, [good()], t)                          # 4 / 8 = stop_share, two good rows

@@ -178,7 +178,8 @@ def test_the_reasons_of_the_safe_stops_and_the_recoveries():
     t = feed(sm, [good()] + [RowDetection.invalid()] * 3, t)
     assert sm.state == RowState.FOLLOWING                          # 4 of 7
     t = feed(sm, [good()] + [RowDetection.invalid()] * 3, t)       # 5 of 11
-    assert reasons(sm)[-1] == ("FOLLOWING", "SAFE_STOP", "good-row share 0.45 < 0.5 over 1 s")
+    assert reasons(sm)[-1] == ("FOLLOWING", "SAFE_STOP",
+                               "good-row share 0.45 < 0.5 over 1 s (last: invalid row)")
     # no follow twist (external follow)
     sm = machine(controller=False, follow_timeout=0.25, invalid_grace=5.0)
     t = feed(sm, [good()] * 8)
@@ -211,10 +212,16 @@ def test_the_clock_jumping_back_says_so():
     # the machine goes on from the new time: rows at t - 5 + k DT acquire again
     feed(sm, [good()] * 3, t - 5.0 + DT)
     assert sm.state == RowState.FOLLOWING
-    # a jump back within a microsecond is jitter, not a jump
+    # a jump back within a microsecond is jitter, not a jump; so are the node's callbacks out of
+    # order (each reads the clock, then waits for the lock): 0.2 s behind the newest time
     t2 = sm._now
     sm.on_row(good(), t2 - 5e-7)
     assert sm.state == RowState.FOLLOWING
+    sm.on_follow(0.5, 0.0, t2 - 0.2)
+    sm.on_row(good(), t2 - 0.01)
+    assert sm.state == RowState.FOLLOWING and sm.transitions[-1].target == RowState.FOLLOWING
+    sm.on_row(good(), t2 - 0.3)
+    assert reasons(sm)[-1] == ("FOLLOWING", "WAITING", "clock jumped back")
 
 
 # ---- the documented bounds ----------------------------------------------------------------------
