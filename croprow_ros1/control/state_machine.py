@@ -268,7 +268,10 @@ class RowStateMachine:
             self._last_row = max(self._last_row, min(stamp_f, self._now))
             self._seen_row = True
         good = fresh and self.is_good(det)
-        if good and self._jumped(det):
+        # the row's line on the ground at base_link, for the row-jump guard and its reference
+        ground = (row_in_base_link(det, self.camera, self.mounting)
+                  if good and self._state in (RowState.FOLLOWING, RowState.SAFE_STOP) else None)
+        if good and self._jumped(ground):
             good = False
             self._jump_rejected = True  # the controller node's twist for it is not followed
         elif good:
@@ -293,11 +296,10 @@ class RowStateMachine:
                 self._confident_line = self._last_line
             if self._state == RowState.FOLLOWING:
                 self._keep_row_segment(det)
-                got = row_in_base_link(det, self.camera, self.mounting)
-                if got is not None:
+                if ground is not None:
                     if self._followed_lateral is None:
                         self._followed_since = self._now
-                    self._followed_lateral = got[0]
+                    self._followed_lateral = ground[0]
             if self.controller is not None:
                 try:
                     v, omega = self.controller(det)
@@ -593,14 +595,15 @@ class RowStateMachine:
             return f"confidence {conf:.3f} < {p.min_confidence:g}"
         return ""
 
-    def _jumped(self, det) -> bool:
-        """A good row farther from base_link than the followed row by more than
-        ``row_jump_max`` (lateral offsets on the ground at base_link, against the last good
-        row's while FOLLOWING): another row, a neighbour the scan and the tracker took through
-        a gap of the followed row, not the row being followed. Armed ``row_jump_after`` after the
-        row's first good row while FOLLOWING; also in a SAFE_STOP that would resume FOLLOWING.
-        A row nearer base_link than the followed one is the row under the robot (a start that
-        converged onto the neighbour first) and passes. Sets ``last_problem``."""
+    def _jumped(self, ground) -> bool:
+        """A good row (``ground``: its line at base_link, ``row_in_base_link``) farther from
+        base_link than the followed row by more than ``row_jump_max`` (lateral offsets on the
+        ground at base_link, against the last good row's while FOLLOWING): another row, a
+        neighbour the scan and the tracker took through a gap of the followed row, not the row
+        being followed. Armed ``row_jump_after`` after the row's first good row while
+        FOLLOWING; also in a SAFE_STOP that would resume FOLLOWING. A row nearer base_link than
+        the followed one is the row under the robot (a start that converged onto the neighbour
+        first) and passes. Sets ``last_problem``."""
         p = self.params
         ref = self._followed_lateral
         if (p.row_jump_max <= 0.0 or ref is None
@@ -609,10 +612,10 @@ class RowStateMachine:
         if not (self._state == RowState.FOLLOWING or (self._state == RowState.SAFE_STOP
                                                       and self._resume == RowState.FOLLOWING)):
             return False
-        got = row_in_base_link(det, self.camera, self.mounting)
-        if got is None or abs(got[0] - ref) <= p.row_jump_max or abs(got[0]) <= abs(ref):
+        if (ground is None or abs(ground[0] - ref) <= p.row_jump_max
+                or abs(ground[0]) <= abs(ref)):
             return False
-        self.last_problem = (f"row {abs(got[0] - ref):.2f} m from the followed one at base_link "
+        self.last_problem = (f"row {abs(ground[0] - ref):.2f} m from the followed one at base_link "
                              f"(> row_jump_max {p.row_jump_max:g} m): another row")
         return True
 
@@ -823,9 +826,9 @@ class RowStateMachine:
         of the robot's position: a parabola through them (``fit_row_curve``), evaluated level
         with the robot. A bend (radius at most ``line_max_radius``) is followed from there up
         to the farthest row point seen (the segments' or the exit's first frame's own end of
-        row on the ground, ``_bend_to_end``); otherwise the line is straight on the parabola's tangent
-        there when the rows span ``line_curve_span`` (a long row: no lag behind a bend or the
-        odometry's yaw drift), else the straight line through the rows of the last
+        row on the ground, ``_bend_to_end``); otherwise the line is straight on the parabola's
+        tangent there when the rows span ``line_curve_span`` (a long row: no lag behind a bend
+        or the odometry's yaw drift), else the straight line through the rows of the last
         ``line_distance`` (a short row: a parabola over a few metres is too noisy). On a short
         span a bend also needs the rows' own directions to turn with it, and no bend below
         ``line_bend_min_span``. Doubtful (None) when
@@ -868,8 +871,8 @@ class RowStateMachine:
             # end in the exit's first frame (its raw end of row, never beyond the filtered
             # one). The filtered end alone (0.2-0.4 m too far: it lags) carried the parabola's
             # curvature error and false bends 0.4 m further (docs/sim.md "Long and curved
-            # rows"); the raw end is where that frame saw the row end (docs/sim.md "A far
-            # camera's bend: up to the row's end it saw")
+            # rows"); the raw end is where that frame saw the row end (docs/sim.md "Held-out
+            # probes of 2026-12-15 16:30-17:45")
             line = RowLine(x, y, h, kappa, max(0.0, curve.s_max - s0, self._bend_to_end))
         elif long_span:
             line = RowLine(x, y, h)
