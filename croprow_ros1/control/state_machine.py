@@ -96,29 +96,18 @@ from .exit import (
     RowLine,
     RowLineExit,
     circular_mean,
-    direction_curvature,
-    fit_row_curve,
-    fit_row_line,
-    followed_row_segments,
     row_end_ahead,
-    row_segment_on_ground,
-    wrap,
 )
 from .ground import pixel_to_ground
 from .headland_turn import LineHold, TurnPlan, TurnTracker, plan_turn, row_in_base_link
 from .params import CameraIntrinsics, CameraMounting, StateMachineParams
+from .row_jump import RowJumpGuard
+from .row_memory import FollowedRowMemory
+from .turn_in import AcquisitionTurnIn
 from .twist import ZERO, Twist, safe_twist
 
 #: ``shifts`` of a row from the scan's fallback anchor (every anchor band failed); never good.
 FALLBACK_SHIFTS = 3
-
-
-#: the acquisition turn-in (WAITING) stops this close to the row's direction [deg]
-TURN_IN_TOLERANCE_DEG = 1.0
-
-#: line exit on a bend: the rows seen (their ground segments' own directions) must turn the same
-#: way by at least BEND_AGREEMENT of the row's fitted bend
-BEND_AGREEMENT = 0.5
 
 #: [s] a time at most this far behind the newest one is not a clock that jumped back (a bag
 #: looped, a simulator restarted: seconds) but the node's callbacks, each of which reads the
@@ -233,11 +222,10 @@ class RowStateMachine:
         self._exit_start_odom: tuple[float, float] | None = None  # odom (x, y) at the exit start
         self._row_heading: float | None = None  # the row's heading in odom (exit start)
         # FOLLOWING this row (through false-end aborts; cleared when the row is done, _go):
-        # (odom position, ground segment of a good row in odom), for the line exit
-        self._line_hist: deque[tuple[tuple[float, float, float], tuple]] = deque(
-            maxlen=20000)  # a memory cap only (a robot standing still); the window is metres
-        self._followed_lateral: float | None = None  # [m] the last good row's, FOLLOWING
-        self._followed_since = math.inf   # [s] its row's first good row while FOLLOWING
+        # the good rows' ground segments in odom (the line exit) and the followed row at
+        # base_link (the row-jump guard; also cleared at an exit's start)
+        self._row_memory = FollowedRowMemory()
+        self._row_jump = RowJumpGuard()
         self._jump_rejected = False       # the newest row was rejected by _jumped
         self.exit_line: RowLine | None = None  # the row line of the current (or last) line exit
         self.rows_done = 0                # rows of the field plan driven to their exit's end
@@ -251,9 +239,7 @@ class RowStateMachine:
         self._acq_locked = False          # vision steers (consistent rows seen)
         self._acq_rows: deque[tuple[float, float]] = deque(maxlen=64)  # (offset, deg) of the streak
         self._fresh_streak = 0            # consecutive fresh CropRows (resume of a turn)
-        # WAITING: the acquisition turn-in (odom yaws [rad]: at the first good row, the target)
-        self._turn_in_origin: float | None = None
-        self._turn_in_target: float | None = None
+        self._turn_in = AcquisitionTurnIn()  # WAITING: the turn on the spot towards a row
 
     def on_row(self, det: RowDetection | None, now: float, stamp: float | None = None
                ) -> RowState:
@@ -297,9 +283,7 @@ class RowStateMachine:
             if self._state == RowState.FOLLOWING:
                 self._keep_row_segment(det)
                 if ground is not None:
-                    if self._followed_lateral is None:
-                        self._followed_since = self._now
-                    self._followed_lateral = ground[0]
+                    self._row_jump.follow(ground[0], self._now)
             if self.controller is not None:
                 try:
                     v, omega = self.controller(det)
@@ -596,28 +580,18 @@ class RowStateMachine:
         return ""
 
     def _jumped(self, ground) -> bool:
-        """A good row (``ground``: its line at base_link, ``row_in_base_link``) farther from
-        base_link than the followed row by more than ``row_jump_max`` (lateral offsets on the
-        ground at base_link, against the last good row's while FOLLOWING): another row, a
-        neighbour the scan and the tracker took through a gap of the followed row, not the row
-        being followed. Armed ``row_jump_after`` after the row's first good row while
-        FOLLOWING; also in a SAFE_STOP that would resume FOLLOWING. A row nearer base_link than
-        the followed one is the row under the robot (a start that converged onto the neighbour
-        first) and passes. Sets ``last_problem``."""
-        p = self.params
-        ref = self._followed_lateral
-        if (p.row_jump_max <= 0.0 or ref is None
-                or self._now - self._followed_since < p.row_jump_after):
-            return False
+        """A good row (``ground``: its line at base_link, ``row_in_base_link``) that is another
+        row than the followed one (``RowJumpGuard``, ``row_jump_max`` / ``row_jump_after``),
+        while FOLLOWING or in a SAFE_STOP that would resume FOLLOWING. Sets ``last_problem``."""
         if not (self._state == RowState.FOLLOWING or (self._state == RowState.SAFE_STOP
                                                       and self._resume == RowState.FOLLOWING)):
             return False
-        if (ground is None or abs(ground[0] - ref) <= p.row_jump_max
-                or abs(ground[0]) <= abs(ref)):
-            return False
-        self.last_problem = (f"row {abs(ground[0] - ref):.2f} m from the followed one at base_link "
-                             f"(> row_jump_max {p.row_jump_max:g} m): another row")
-        return True
+        p = self.params
+        problem = self._row_jump.problem(None if ground is None else ground[0], self._now,
+                                         p.row_jump_max, p.row_jump_after)
+        if problem:
+            self.last_problem = problem
+        return bool(problem)
 
     def _continues(self, det) -> bool:
         """The row lies within ``end_gate_px`` of the last good row and of the last confident
@@ -678,35 +652,22 @@ class RowStateMachine:
         self._follow_hist.append((self._now, self._follow.omega))
 
     def _aim_turn_in(self, det) -> None:
-        """WAITING, a good row: the odometry yaw that lays the robot parallel to it (its line
-        on the ground), at most ``acquire_turn_deg`` from the yaw at the first good row."""
+        """WAITING, a good row: the turn-in aims at the odometry yaw that lays the robot parallel
+        to it (its line on the ground), at most ``acquire_turn_deg`` from the first good row's."""
         lim = math.radians(self.params.acquire_turn_deg)
         pose = self.odom_pose()
         got = row_in_base_link(det, self.camera, self.mounting) if lim > 0 else None
         if pose is None or got is None:
             return
-        if self._turn_in_origin is None:
-            self._turn_in_origin = pose[2]
-        off = wrap(pose[2] + got[1] - self._turn_in_origin)
-        self._turn_in_target = self._turn_in_origin + max(-lim, min(lim, off))
+        self._turn_in.aim(pose[2], got[1], lim)
 
     def _rebase_turn_in(self, yaw: float) -> None:
-        """The turn-in's yaws follow an odometry yaw jump (a reset of the odom frame: more than
-        ``limits.max_omega`` could turn since the last fresh sample, plus 0.05 rad), so that
-        ``acquire_turn_deg`` bounds the robot's real turn; after stale odometry (the turn
-        stopped, the frames cannot be related) they are forgotten."""
-        if self._turn_in_origin is None:
-            return
+        """A new odometry yaw for the turn-in (``AcquisitionTurnIn.rebase``: a yaw jump of the
+        odom frame moves its yaws, stale odometry forgets them)."""
         prev = self._odom_pose
         dt = self._now - prev[0] if prev is not None else math.inf
-        if not dt <= self.params.odom_timeout:
-            self._turn_in_origin = self._turn_in_target = None
-            return
-        step = wrap(yaw - prev[3])
-        if abs(step) > self.params.limits.max_omega * dt + 0.05:
-            self._turn_in_origin += step
-            if self._turn_in_target is not None:
-                self._turn_in_target += step
+        self._turn_in.rebase(yaw, prev[3] if prev is not None else math.nan, dt,
+                             self.params.odom_timeout, self.params.limits.max_omega)
 
     def _turn_in_command(self) -> Twist:
         """WAITING: zero, except the acquisition turn-in: a good row was seen (within
@@ -716,15 +677,12 @@ class RowStateMachine:
         large start heading leaving the image side, found it in one frame and lost it in the
         next; parallel to it, the row lies in view. Nothing moves without fresh rows (the row
         watchdog) and odometry, and the row still needs ``acquire_frames`` good ones in a row."""
-        p, pose, target = self.params, self.odom_pose(), self._turn_in_target
-        if (target is None or pose is None or self._good_streak > 0
+        p, pose = self.params, self.odom_pose()
+        if (pose is None or self._good_streak > 0
                 or self._now - self._last_good > p.good_window):
             return ZERO
-        err = wrap(target - pose[2])
-        if abs(err) <= math.radians(TURN_IN_TOLERANCE_DEG):
-            return ZERO
-        omega = max(-p.acquire_turn_omega, min(p.acquire_turn_omega, p.exit.heading_gain * err))
-        return safe_twist(0.0, omega, p.limits)
+        return self._turn_in.command(pose[2], p.exit.heading_gain, p.acquire_turn_omega,
+                                     p.limits)
 
     def _start_following(self, reason: str) -> None:
         self._following_since = self._now
@@ -784,8 +742,7 @@ class RowStateMachine:
                        f"{self.exit_target:.2f} m")
         # the rows after a false end (or a SAFE_STOP in the exit) are judged against rows seen
         # after it: the exit moved the robot sideways onto its line, or held a heading
-        self._followed_lateral = None
-        self._followed_since = math.inf
+        self._row_jump.clear()
         self._exit_elapsed = 0.0
         self._exit_resumed = self._now
         self._exit_distance = 0.0
@@ -795,101 +752,24 @@ class RowStateMachine:
         self._go(RowState.EXITING, reason)
 
     def _keep_row_segment(self, det) -> None:
-        """A good row while FOLLOWING with a fresh odometry pose: its ground segment (base_link,
-        through the camera geometry) placed in the odometry frame, for the line exit."""
+        """A good row while FOLLOWING with a fresh odometry pose: its ground segment in the
+        odometry frame, for the line exit (``FollowedRowMemory.keep``)."""
         if self.params.exit.mode != "line":
             return
         pose = self.odom_pose()
         if pose is None:
             return
-        seg = row_segment_on_ground(det, self.mounting, self.camera, self.params.exit.line_segment)
-        if seg is None:
-            return
-        x, y, yaw = pose
-        c, s_ = math.cos(yaw), math.sin(yaw)
-        self._line_hist.append(((x, y, yaw), tuple((x + c * px - s_ * py, y + s_ * px + c * py)
-                                              for px, py in seg)))
-        # bounded by distance, not by count (a slow robot at a high frame rate keeps its window)
-        hist, window = self._line_hist, self._line_window
-        while hist and math.hypot(x - hist[0][0][0], y - hist[0][0][1]) > window:
-            hist.popleft()
-
-    @property
-    def _line_window(self) -> float:
-        """How far back (odometry) the line exit's rows reach [m]."""
-        ep = self.params.exit
-        return max(ep.line_curve_distance, ep.line_distance)
+        self._row_memory.keep(det, pose, self.params.exit, self.mounting, self.camera)
 
     def _fit_exit_line(self, pose) -> tuple[RowLine | None, str]:
-        """The row line for the line exit (None, and why not, when it is not used), from the
-        ground segments of the followed row's good rows seen within ``exit.line_curve_distance``
-        of the robot's position: a parabola through them (``fit_row_curve``), evaluated level
-        with the robot. A bend (radius at most ``line_max_radius``) is followed from there up
-        to the farthest row point seen (the segments' or the exit's first frame's own end of
-        row on the ground, ``_bend_to_end``); otherwise the line is straight on the parabola's
-        tangent there when the rows span ``line_curve_span`` (a long row: no lag behind a bend
-        or the odometry's yaw drift), else the straight line through the rows of the last
-        ``line_distance`` (a short row: a parabola over a few metres is too noisy). On a short
-        span a bend also needs the rows' own directions to turn with it, and no bend below
-        ``line_bend_min_span``. Doubtful (None) when
-        the line lies more than ``line_max_offset`` from the robot or ``line_max_heading_deg``
-        off its yaw."""
-        ep = self.params.exit
-        if ep.mode != "line" or pose is None:
+        """The row line for the line exit (None, and why not, when it is not used):
+        ``FollowedRowMemory.fit`` through the followed row's segments, a bend followed up to the
+        row's end seen by the exit's first frame (``_seen_end``)."""
+        if self.params.exit.mode != "line" or pose is None:
             return None, ""
+        return self._row_memory.fit(pose, self.params.exit, self._seen_end())
 
-        def followed(dist: float) -> list:
-            return followed_row_segments(
-                [seg for q, seg in self._line_hist
-                 if math.hypot(pose[0] - q[0], pose[1] - q[1]) <= dist], ep.line_row_jump)
-
-        segs = followed(self._line_window)
-        curve = fit_row_curve(segs)
-        if curve is None:
-            return None, f"; no row line: {len(segs)} good rows on the ground"
-        s0 = curve.along(pose[0], pose[1])
-        x, y, h, kappa = curve.point(s0)
-        long_span = curve.s_max - curve.s_min >= ep.line_curve_span
-        # on a short span a bend is the row's when the rows seen turned with it: the segments'
-        # own directions over the window (``direction_curvature``) turn the same way by at
-        # least BEND_AGREEMENT of it (the U-Net's errors in the last metres before a straight
-        # row's end bend a parabola over 4.5 m by up to 0.01 1/m). The robot's odometry path
-        # was the test before: a robot still converging onto its row after a large start turns
-        # its path either way (a 35 m right bend taken as straight: 11.4 cm off after the
-        # halt; a straight row taken for a 78 m bend: 2.5 cm). Over a long span the parabola
-        # resolves the bend alone (the directions read 0.45-0.95 of a true bend)
-        bent = ep.line_max_radius > 0 and abs(kappa) * ep.line_max_radius >= 1.0
-        # a bend needs the rows to span line_bend_min_span: over the 1.7 m of a start mid-row
-        # both tests bent a straight row to R 19 m (9.2 cm after the halt); a 25 m bend's
-        # sagitta over 1.5 m is 1.1 cm, the U-Net rows' own noise
-        bent = bent and curve.s_max - curve.s_min >= ep.line_bend_min_span
-        if bent and not long_span:
-            turn = direction_curvature(segs, curve.line)
-            bent = turn * kappa > 0 and abs(turn) >= BEND_AGREEMENT * abs(kappa)
-        if bent:
-            # up to the farthest row point seen: the segments' farthest point or the row's
-            # end in the exit's first frame (its raw end of row, never beyond the filtered
-            # one). The filtered end alone (0.2-0.4 m too far: it lags) carried the parabola's
-            # curvature error and false bends 0.4 m further (docs/sim.md "Long and curved
-            # rows"); the raw end is where that frame saw the row end (docs/sim.md "Held-out
-            # probes of 2026-12-15 16:30-17:45")
-            line = RowLine(x, y, h, kappa, max(0.0, curve.s_max - s0, self._bend_to_end))
-        elif long_span:
-            line = RowLine(x, y, h)
-        else:
-            short = followed(ep.line_distance)
-            chord = fit_row_line(short)
-            if chord is None:
-                return None, f"; no row line: {len(short)} good rows on the ground"
-            line = RowLine(*chord.pose_at(chord.offset(pose[0], pose[1], 0.0)[0]))  # level with it
-        _, e, herr = line.offset(*pose)
-        if abs(e) > ep.line_max_offset or abs(herr) > math.radians(ep.line_max_heading_deg):
-            return None, (f"; row line doubtful: robot {100 * e:+.1f} cm, "
-                          f"{math.degrees(herr):+.1f} deg off it")
-        return line, ""
-
-    @property
-    def _bend_to_end(self) -> float:
+    def _seen_end(self) -> float:
         """How far ahead [m] the exit's first frame saw the row: its own end of row on the
         ground (``eor_raw``, not the lagging filter's value, and never beyond it), 0 when
         unmeasured. The ground segments reach only ``line_segment`` past each row's bottom
@@ -1119,15 +999,15 @@ class RowStateMachine:
             if self._state == RowState.WAITING:
                 # the turn-in aims at rows of this WAITING only (back from SAFE_STOP, a new
                 # good row aims again); its origin stays: acquire_turn_deg bounds it all
-                self._turn_in_target = None
+                self._turn_in.end()
             self._log(self._state, target, reason)
             self._state = target
             if target in (RowState.TURNING, RowState.HALTED, RowState.WAITING):
                 # this row is done (or, WAITING, no longer known): the next exit fits the next
                 # row's segments. Kept through an exit aborted by a false end of row (the same
                 # row again: its next exit fits all of it, not only the frames since the abort)
-                self._line_hist.clear()
-                self._followed_lateral = None
+                self._row_memory.clear()
+                self._row_jump.clear()
 
     def _log(self, source: RowState, target: RowState, reason: str) -> None:
         self.transitions.append(Transition(self._now, source, target, reason))

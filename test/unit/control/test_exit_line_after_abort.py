@@ -55,9 +55,9 @@ def test_the_rows_history_ends_with_the_rows_exit():
     d = line_drive()
     for det in [good()] * 80 + [eor()] * 3:
         d.step(det)
-    assert d.sm.state == RowState.EXITING and len(d.sm._line_hist) > 0
+    assert d.sm.state == RowState.EXITING and len(d.sm._row_memory) > 0
     d.until(99.0, headland)
-    assert d.sm.state == RowState.HALTED and len(d.sm._line_hist) == 0
+    assert d.sm.state == RowState.HALTED and len(d.sm._row_memory) == 0
 
 
 def test_the_history_is_bounded_by_distance():
@@ -66,5 +66,5 @@ def test_the_history_is_bounded_by_distance():
                               line_distance=0.5))
     for _ in range(200):                             # 5 m at 2.5 cm per frame
         d.step(good())
-    xs = [q[0] for q, _ in d.sm._line_hist]
+    xs = [q[0] for q, _ in d.sm._row_memory]
     assert xs and d.x - min(xs) <= 1.0 + 1e-9 and d.x - min(xs) > 0.9

@@ -1,0 +1,136 @@
+"""The followed row on the ground in the odometry frame, and the line exit's row line.
+
+While FOLLOWING, every good row is put on the ground through the camera geometry (its bottom
+point and ``exit.line_segment`` up the detected line, never beyond the row's measured end) and
+placed in the odometry frame by the odometry pose of its frame. At the exit's start the row
+line is fitted through the followed row's segments (docs/sim.md "The exit: the row line tracked
+on wheel odometry"). Pure Python; the state machine owns one and clears it when a row is done.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from typing import Tuple
+
+from .exit import (
+    RowLine,
+    direction_curvature,
+    fit_row_curve,
+    fit_row_line,
+    followed_row_segments,
+    row_segment_on_ground,
+)
+from .params import CameraIntrinsics, CameraMounting, ExitParams
+
+#: line exit on a bend: the rows seen (their ground segments' own directions) must turn the same
+#: way by at least BEND_AGREEMENT of the row's fitted bend
+BEND_AGREEMENT = 0.5
+
+Pose = Tuple[float, float, float]  # odometry (x [m], y [m], yaw [rad])
+
+
+def line_window(ep: ExitParams) -> float:
+    """How far back (odometry) the line exit's rows reach [m]."""
+    return max(ep.line_curve_distance, ep.line_distance)
+
+
+class FollowedRowMemory:
+    """Ground segments of the followed row's good rows in the odometry frame, each with the
+    odometry pose of its frame, kept over the last ``line_window`` metres driven (by
+    distance, not by count: a slow robot at a high frame rate keeps its window)."""
+
+    def __init__(self, maxlen: int = 20000):
+        # a memory cap only (a robot standing still); the window is metres
+        self._hist: deque[tuple[Pose, tuple]] = deque(maxlen=maxlen)
+
+    def __len__(self) -> int:
+        return len(self._hist)
+
+    def __iter__(self):
+        """(odometry pose, ground segment in odom) of each kept row, oldest first."""
+        return iter(self._hist)
+
+    def clear(self) -> None:
+        self._hist.clear()
+
+    def keep(self, det, pose: Pose, ep: ExitParams, mounting: CameraMounting,
+             camera: CameraIntrinsics) -> None:
+        """A good row ``det`` seen at odometry ``pose``: its ground segment (base_link, through
+        the camera geometry) placed in the odometry frame; rows off the ground are skipped."""
+        seg = row_segment_on_ground(det, mounting, camera, ep.line_segment)
+        if seg is None:
+            return
+        x, y, yaw = pose
+        c, s_ = math.cos(yaw), math.sin(yaw)
+        self._hist.append(((x, y, yaw), tuple((x + c * px - s_ * py, y + s_ * px + c * py)
+                                              for px, py in seg)))
+        hist, window = self._hist, line_window(ep)
+        while hist and math.hypot(x - hist[0][0][0], y - hist[0][0][1]) > window:
+            hist.popleft()
+
+    def followed(self, pose: Pose, dist: float, max_jump: float) -> list:
+        """The followed row's segments seen within ``dist`` of ``pose`` (``followed_row_segments``:
+        a row more than ``max_jump`` from the newest ones is another row)."""
+        return followed_row_segments(
+            [seg for q, seg in self._hist
+             if math.hypot(pose[0] - q[0], pose[1] - q[1]) <= dist], max_jump)
+
+    def fit(self, pose: Pose, ep: ExitParams, bend_to_end: float = 0.0
+            ) -> tuple[RowLine | None, str]:
+        """The row line for the line exit (None, and why not, when it is not used), from the
+        segments seen within ``line_window`` of the robot's position ``pose``: a parabola
+        through them (``fit_row_curve``), evaluated level with the robot. A bend (radius at most
+        ``line_max_radius``) is followed from there up to the farthest row point seen (the
+        segments' or ``bend_to_end`` [m] ahead, the exit's first frame's own end of row on the
+        ground); otherwise the line is straight on the parabola's tangent there when the rows
+        span ``line_curve_span`` (a long row: no lag behind a bend or the odometry's yaw
+        drift), else the straight line through the rows of the last ``line_distance`` (a short
+        row: a parabola over a few metres is too noisy). On a short span a bend also needs the
+        rows' own directions to turn with it, and no bend below ``line_bend_min_span``.
+        Doubtful (None) when the line lies more than ``line_max_offset`` from the robot or
+        ``line_max_heading_deg`` off its yaw."""
+        segs = self.followed(pose, line_window(ep), ep.line_row_jump)
+        curve = fit_row_curve(segs)
+        if curve is None:
+            return None, f"; no row line: {len(segs)} good rows on the ground"
+        s0 = curve.along(pose[0], pose[1])
+        x, y, h, kappa = curve.point(s0)
+        long_span = curve.s_max - curve.s_min >= ep.line_curve_span
+        # on a short span a bend is the row's when the rows seen turned with it: the segments'
+        # own directions over the window (``direction_curvature``) turn the same way by at
+        # least BEND_AGREEMENT of it (the U-Net's errors in the last metres before a straight
+        # row's end bend a parabola over 4.5 m by up to 0.01 1/m). The robot's odometry path
+        # was the test before: a robot still converging onto its row after a large start turns
+        # its path either way (a 35 m right bend taken as straight: 11.4 cm off after the
+        # halt; a straight row taken for a 78 m bend: 2.5 cm). Over a long span the parabola
+        # resolves the bend alone (the directions read 0.45-0.95 of a true bend)
+        bent = ep.line_max_radius > 0 and abs(kappa) * ep.line_max_radius >= 1.0
+        # a bend needs the rows to span line_bend_min_span: over the 1.7 m of a start mid-row
+        # both tests bent a straight row to R 19 m (9.2 cm after the halt); a 25 m bend's
+        # sagitta over 1.5 m is 1.1 cm, the U-Net rows' own noise
+        bent = bent and curve.s_max - curve.s_min >= ep.line_bend_min_span
+        if bent and not long_span:
+            turn = direction_curvature(segs, curve.line)
+            bent = turn * kappa > 0 and abs(turn) >= BEND_AGREEMENT * abs(kappa)
+        if bent:
+            # up to the farthest row point seen: the segments' farthest point or the row's
+            # end in the exit's first frame (its raw end of row, never beyond the filtered
+            # one). The filtered end alone (0.2-0.4 m too far: it lags) carried the parabola's
+            # curvature error and false bends 0.4 m further (docs/sim.md "Long and curved
+            # rows"); the raw end is where that frame saw the row end (docs/sim.md "Held-out
+            # probes of 2026-12-15 16:30-17:45")
+            line = RowLine(x, y, h, kappa, max(0.0, curve.s_max - s0, bend_to_end))
+        elif long_span:
+            line = RowLine(x, y, h)
+        else:
+            short = self.followed(pose, ep.line_distance, ep.line_row_jump)
+            chord = fit_row_line(short)
+            if chord is None:
+                return None, f"; no row line: {len(short)} good rows on the ground"
+            line = RowLine(*chord.pose_at(chord.offset(pose[0], pose[1], 0.0)[0]))  # level with it
+        _, e, herr = line.offset(*pose)
+        if abs(e) > ep.line_max_offset or abs(herr) > math.radians(ep.line_max_heading_deg):
+            return None, (f"; row line doubtful: robot {100 * e:+.1f} cm, "
+                          f"{math.degrees(herr):+.1f} deg off it")
+        return line, ""

@@ -1,0 +1,122 @@
+"""The state machine's parts on their own: the row-jump guard, the acquisition turn-in and the
+followed row's memory for the line exit (each also covered through the machine elsewhere)."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from croprow_ros1.control import CameraIntrinsics, CameraMounting, ExitParams, RobotLimits
+from croprow_ros1.control.row_jump import RowJumpGuard
+from croprow_ros1.control.row_memory import FollowedRowMemory
+from croprow_ros1.control.turn_in import TURN_IN_TOLERANCE_DEG, AcquisitionTurnIn
+from croprow_ros1.perception.detection import RowDetection
+
+MOUNT, CAM = CameraMounting(), CameraIntrinsics.d435i_640x480()
+
+
+# -- RowJumpGuard -------------------------------------------------------------------------------
+
+def test_the_guard_rejects_a_farther_row_only_once_armed():
+    g = RowJumpGuard()
+    assert g.problem(0.5, 0.0, 0.2, 1.0) == ""          # no followed row yet
+    g.follow(0.02, 10.0)
+    g.follow(0.03, 10.5)                               # since stays at the first good row
+    assert g.since == 10.0 and g.reference == 0.03
+    assert g.problem(0.5, 10.9, 0.2, 1.0) == ""          # within row_jump_after
+    why = g.problem(0.5, 11.0, 0.2, 1.0)
+    assert "0.47 m from the followed one" in why and "another row" in why
+    assert g.problem(-0.45, 11.0, 0.2, 1.0) != ""        # either side
+    assert g.problem(0.2, 11.0, 0.2, 1.0) == ""          # 0.17 m: the same row
+    assert g.problem(0.5, 11.0, 0.0, 1.0) == ""          # off
+    assert g.problem(None, 11.0, 0.2, 1.0) == ""         # a row off the ground
+
+
+def test_a_row_nearer_base_link_passes_and_clear_forgets_the_row():
+    g = RowJumpGuard()
+    g.follow(0.45, 0.0)                    # converged onto the neighbour first
+    assert g.problem(0.01, 5.0, 0.2, 1.0) == ""   # the row under the robot
+    g.clear()
+    assert g.reference is None and g.since == math.inf
+    g.follow(0.45, 7.0)
+    assert g.since == 7.0 and g.problem(0.9, 7.5, 0.2, 1.0) == ""
+
+
+# -- AcquisitionTurnIn --------------------------------------------------------------------------
+
+def test_the_turn_in_aims_parallel_to_the_row_bounded_from_its_origin():
+    t, lim = AcquisitionTurnIn(), math.radians(30.0)
+    t.aim(0.2, 0.1, lim)                   # origin 0.2, the row 0.1 rad to the left
+    assert t.origin == pytest.approx(0.2) and t.target == pytest.approx(0.3)
+    t.aim(0.5, 0.4, lim)                   # the robot turned; the row reads 0.7 from origin
+    assert t.target == pytest.approx(0.2 + lim)
+    t.aim(0.1, -1.0, lim)
+    assert t.target == pytest.approx(0.2 - lim)
+    t.end()
+    assert t.target is None and t.origin == pytest.approx(0.2)   # the bound stays
+    t.forget()
+    assert t.origin is None
+
+
+def test_the_turn_in_follows_an_odometry_jump_and_forgets_on_stale_odometry():
+    t = AcquisitionTurnIn()
+    t.aim(0.0, 0.2, 1.0)
+    t.rebase(0.01, 0.0, 0.05, 0.2, 2.0)    # a turn the robot can make: nothing moves
+    assert (t.origin, t.target) == (pytest.approx(0.0), pytest.approx(0.2))
+    t.rebase(1.5, 0.0, 0.05, 0.2, 2.0)     # the odom frame jumped by 1.5 rad
+    assert (t.origin, t.target) == (pytest.approx(1.5), pytest.approx(1.7))
+    t.rebase(1.5, 1.5, 0.5, 0.2, 2.0)      # odometry 0.5 s old: the frames cannot be related
+    assert t.origin is None and t.target is None
+
+
+def test_the_turn_in_command_turns_on_the_spot_towards_the_target():
+    t, lim = AcquisitionTurnIn(), RobotLimits()
+    assert t.command(0.0, 2.0, 0.3, lim) == (0.0, 0.0)              # no target
+    t.aim(0.0, 0.4, 1.0)
+    cmd = t.command(0.0, 2.0, 0.3, lim)
+    assert cmd.v == 0.0 and cmd.omega == pytest.approx(0.3)          # clamped
+    assert t.command(0.35, 2.0, 0.3, lim).omega == pytest.approx(0.1)
+    assert t.command(0.6, 2.0, 0.3, lim).omega < 0.0                 # past it: back
+    near = 0.4 - math.radians(0.9 * TURN_IN_TOLERANCE_DEG)
+    assert t.command(near, 2.0, 0.3, lim) == (0.0, 0.0)
+
+
+# -- FollowedRowMemory --------------------------------------------------------------------------
+
+def centred() -> RowDetection:
+    return RowDetection.from_points(CAM.cx, 0.0, CAM.cx, 511.0, confidence=0.9)
+
+
+def drive(memory: FollowedRowMemory, ep: ExitParams, y: float, heading: float, metres: float):
+    """The robot drives ``metres`` along odometry x at ``y``, yawed ``heading``, seeing a row
+    centred in every frame (the row under base_link, along its heading)."""
+    for i in range(int(metres / 0.05) + 1):
+        memory.keep(centred(), (0.05 * i, y, heading), ep, MOUNT, CAM)
+
+
+def test_the_memory_keeps_the_rows_of_the_last_window_in_metres():
+    ep, m = ExitParams(mode="line"), FollowedRowMemory()
+    drive(m, ep, 0.0, 0.0, 20.0)
+    xs = [q[0] for q, _ in m]
+    window = max(ep.line_curve_distance, ep.line_distance)
+    assert xs[-1] == pytest.approx(20.0) and xs[-1] - xs[0] <= window + 1e-9
+    assert xs[-1] - xs[0] > window - 0.1
+    for _, seg in m:                       # a centred row lies ahead on the robot's line
+        (x0, y0), (x1, y1) = seg
+        assert abs(y0) < 1e-6 and abs(y1) < 1e-6 and x1 > x0
+    m.clear()
+    assert len(m) == 0
+
+
+def test_the_memory_fits_the_row_line_and_doubts_one_far_from_the_robot():
+    ep, m = ExitParams(mode="line"), FollowedRowMemory()
+    drive(m, ep, 0.03, 0.0, 4.0)           # a row on y = 0.03 m, followed 4 m
+    line, why = m.fit((4.0, 0.0, 0.0), ep)
+    assert why == "" and line is not None and line.curvature == 0.0
+    _, e, herr = line.offset(4.0, 0.0, 0.0)
+    assert e == pytest.approx(-0.03, abs=1e-6) and herr == pytest.approx(0.0, abs=1e-6)
+    line, why = m.fit((4.0, 0.03 - 1.2 * ep.line_max_offset, 0.0), ep)
+    assert line is None and "row line doubtful" in why
+    line, why = FollowedRowMemory().fit((0.0, 0.0, 0.0), ep)
+    assert line is None and "no row line: 0 good rows" in why
