@@ -99,6 +99,7 @@ MODULES = {
                 'test/unit/control/test_headland_turn.py']),
     'headland_turn': ('croprow_ros1/control/headland_turn.py',
                       ['test/unit/control/test_headland_turn.py',
+                       'test/unit/control/test_entry_bent_row.py',
                        'test/unit/control/test_headland_turn_rules.py',
                        'test/unit/control/test_state_machine_field.py',
                        'test/unit/control/test_state_machine_field_rules.py',

@@ -37,10 +37,11 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from types import SimpleNamespace
 
 import numpy as np
 
-from .ground import row_on_ground
+from .ground import pixel_to_ground, row_on_ground
 from .params import CameraIntrinsics, CameraMounting, RobotLimits, TurnParams
 from .twist import ZERO, Twist, safe_twist
 
@@ -451,3 +452,36 @@ def row_in_base_link(det, intrinsics: CameraIntrinsics, mounting: CameraMounting
     lateral = y0 - slope * x0
     heading = math.atan(slope)
     return (lateral, heading) if math.isfinite(lateral) and math.isfinite(heading) else None
+
+
+def bent_row_reading(kappa: float, det, intrinsics: CameraIntrinsics, mounting: CameraMounting,
+                     n: int = 16) -> tuple[float, float] | None:
+    """What ``row_in_base_link`` reads of a row bent by ``kappa`` [1/m] (+ left) that runs
+    through base_link along the robot's heading: the scan fits one straight image line to the
+    row between the detection's anchor and bottom image rows (least squares over the image
+    rows), a chord of the bend, which reads beside base_link and turned towards the bend (a
+    R 40 m row under the default camera: about 6 cm and 3.5 deg) although the robot is on it.
+    None when the detection's rows are not finite or too little of them lies on the ground."""
+    try:
+        top, bottom = float(det.anchor_y), float(det.bottom_y)
+    except (AttributeError, TypeError, ValueError):
+        return None
+    if not (math.isfinite(kappa) and math.isfinite(top) and math.isfinite(bottom)
+            and bottom > top):
+        return None
+    vs, us = [], []
+    for v in np.linspace(top, bottom, n):
+        g0 = pixel_to_ground(intrinsics.cx, v, mounting, intrinsics)
+        g1 = pixel_to_ground(intrinsics.cx + 1.0, v, mounting, intrinsics)
+        if g0 is None or g1 is None or not g1[1] != g0[1]:
+            continue
+        # the camera pitches about its x axis: an image row is one distance ahead, and the
+        # lateral offset on it is linear in the image column
+        us.append(intrinsics.cx + (0.5 * kappa * g0[0] ** 2 - g0[1]) / (g1[1] - g0[1]))
+        vs.append(v)
+    if len(vs) < 2:
+        return None
+    b, a = np.polyfit(vs, us, 1)
+    chord = SimpleNamespace(anchor_x=a + b * top, anchor_y=top, bottom_x=a + b * bottom,
+                            bottom_y=bottom)
+    return row_in_base_link(chord, intrinsics, mounting)

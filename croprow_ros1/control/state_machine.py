@@ -45,7 +45,10 @@ is the fraction of good rows among the CropRows that arrived in the last ``good_
                           off), then steers by the follow twist at that speed
 - ACQUIRING -> FOLLOWING  consistent rows, aligned: the row line on the ground (``mounting``,
                           ``camera``) within ``turn.entry_max_lateral`` of base_link and
-                          ``turn.entry_max_heading_deg`` of the robot's heading: the next row
+                          ``turn.entry_max_heading_deg`` of the robot's heading: the next row;
+                          after a bent row's exit also when aligned once read as bent as that
+                          row (``_next_row_curvature``, ``bent_row_reading``: the scan's
+                          straight line of a bent row is a chord beside the robot)
 - TURNING, ACQUIRING -> HALTED
                           the turn not done in ``turn.timeout``; no consistent, aligned row within
                           ``turn.acquire_distance``; odometry more than ``turn.max_odom_error``
@@ -99,7 +102,14 @@ from .exit import (
     row_end_ahead,
 )
 from .ground import pixel_to_ground
-from .headland_turn import LineHold, TurnPlan, TurnTracker, plan_turn, row_in_base_link
+from .headland_turn import (
+    LineHold,
+    TurnPlan,
+    TurnTracker,
+    bent_row_reading,
+    plan_turn,
+    row_in_base_link,
+)
 from .params import CameraIntrinsics, CameraMounting, StateMachineParams
 from .row_jump import RowJumpGuard
 from .row_memory import FollowedRowMemory
@@ -237,7 +247,10 @@ class RowStateMachine:
         self._acq_distance = 0.0          # [m] driven while ACQUIRING (odometry)
         self._acq_streak = 0              # consecutive fresh rows consistent with the target
         self._acq_locked = False          # vision steers (consistent rows seen)
-        self._acq_rows: deque[tuple[float, float]] = deque(maxlen=64)  # (offset, deg) of the streak
+        # the streak's entry errors (lateral [m], heading [rad]) at base_link: the row line read
+        # straight, and read as bent by _target_kappa (inf without a bend)
+        self._acq_rows: deque[tuple[float, float, float, float]] = deque(maxlen=64)
+        self._target_kappa = 0.0          # [1/m] the target row's expected bend (+ left)
         self._fresh_streak = 0            # consecutive fresh CropRows (resume of a turn)
         self._turn_in = AcquisitionTurnIn()  # WAITING: the turn on the spot towards a row
 
@@ -895,6 +908,7 @@ class RowStateMachine:
         self._acq_streak = 0
         self._acq_rows.clear()
         self._acq_locked = False
+        self._target_kappa = self._next_row_curvature(plan.step)
         self._go(RowState.ACQUIRING, f"turn done ({plan.kind}): approaching the row "
                                      f"{plan.step:+d} over")
 
@@ -915,13 +929,26 @@ class RowStateMachine:
             # centre in each of the last acquire_frames consistent rows (the robot no longer
             # swinging through the alignment at the end of the turn)
             last = list(self._acq_rows)[-p.acquire_frames:]
-            first = sum(o for o, _ in last) / len(last)
-            second = sum(a for _, a in last) / len(last)
-            # metric: the row line on the ground (camera model) at base_link
-            aligned = all(abs(o) <= tp.entry_max_lateral
-                          and abs(math.degrees(a)) <= tp.entry_max_heading_deg for o, a in last)
+
+            def within(errors) -> bool:
+                return all(abs(o) <= tp.entry_max_lateral
+                           and abs(math.degrees(a)) <= tp.entry_max_heading_deg
+                           for o, a in errors)
+
+            # metric: the row line on the ground (camera model) at base_link, read straight;
+            # or, in a bent field, read as bent as the row just driven (``_target_kappa``): a
+            # straight image line's chord of a bent row reads beside base_link and turned
+            # towards the bend although the robot is on the row (R 40 m: 7 cm, 3.2 deg
+            # against 3 cm / 2 deg, and the entry never came)
+            bent = self._target_kappa != 0.0 and not within([r[:2] for r in last])
+            errors = [r[2:] if bent else r[:2] for r in last]
+            aligned = within(errors)
+            first = sum(o for o, _ in errors) / len(errors)
+            second = sum(a for _, a in errors) / len(errors)
             how = (f"lateral {100 * first:+.1f} cm, heading {math.degrees(second):+.2f} deg "
-                   f"at base_link over {len(last)} rows")
+                   f"at base_link over {len(last)} rows"
+                   + (f", the row read as bent R {1 / self._target_kappa:+.0f} m as the last"
+                      if bent else ""))
             if aligned:
                 # the headland frames of the turn and the approach say nothing about the row
                 # now ahead (as after a false end of row)
@@ -930,11 +957,32 @@ class RowStateMachine:
                     f"row {self.rows_done + 1} acquired after {self._acq_distance:.2f} m "
                     f"({how})")
 
-    def _entry_errors(self, det) -> tuple[float, float]:
+    def _entry_errors(self, det) -> tuple[float, float, float, float]:
         """The entry test's errors of a consistent row: lateral [m] and heading [rad] of the row
-        line on the ground at base_link (camera geometry); a row off the ground fails."""
+        line on the ground at base_link (camera geometry), then the same less what a row bent
+        by ``_target_kappa`` under a robot on it reads (``bent_row_reading``; inf without a
+        bend); a row off the ground fails."""
         got = row_in_base_link(det, self.camera, self.mounting)
-        return got if got is not None else (math.inf, math.inf)
+        if got is None:
+            return math.inf, math.inf, math.inf, math.inf
+        bias = (bent_row_reading(self._target_kappa, det, self.camera, self.mounting)
+                if self._target_kappa != 0.0 else None)
+        if bias is None:
+            return got[0], got[1], math.inf, math.inf
+        return got[0], got[1], got[0] - bias[0], got[1] - bias[1]
+
+    def _next_row_curvature(self, step: int) -> float:
+        """The bend [1/m, + left] of the target row ``step`` rows over (+ left), driven the other
+        way: the rows of a bent field are concentric, so the last exit's bent row line
+        (curvature k) has its centre 1/k to its side; the target row lies step x row_spacing
+        nearer it and, driven back, bends the other way: -k / (1 - k step spacing). 0 after a
+        straight row, or when the target row would lie at or beyond the bend's centre."""
+        line = self.exit_line
+        k = line.curvature if line is not None else 0.0
+        if not (k != 0.0 and math.isfinite(k)):
+            return 0.0
+        rest = 1.0 - k * step * self.params.turn.row_spacing
+        return -k / rest if rest > 0.0 else 0.0
 
     def _acquire_command(self) -> Twist:
         pose = self.odom_pose()

@@ -120,3 +120,27 @@ def test_the_memory_fits_the_row_line_and_doubts_one_far_from_the_robot():
     assert line is None and "row line doubtful" in why
     line, why = FollowedRowMemory().fit((0.0, 0.0, 0.0), ep)
     assert line is None and "no row line: 0 good rows" in why
+
+
+def test_the_window_and_the_fit_hold_on_a_row_at_any_direction_in_odom():
+    """A row 30 deg to the odometry x axis: the window is metres along the path (x and y), the
+    fitted line runs along the row and its point lies level with the robot."""
+    ep, m = ExitParams(mode="line"), FollowedRowMemory()
+    yaw = math.radians(30.0)
+    c, s = math.cos(yaw), math.sin(yaw)
+    for i in range(int(20.0 / 0.05) + 1):
+        m.keep(centred(), (0.05 * i * c, 0.05 * i * s, yaw), ep, MOUNT, CAM)
+    window = max(ep.line_curve_distance, ep.line_distance)
+    first = next(iter(m))[0]
+    assert 20.0 - math.hypot(first[0], first[1]) == pytest.approx(window, abs=0.06)
+    robot = (4.0 * c, 4.0 * s, yaw)      # 4 m along it, as far as the rows go
+    short = FollowedRowMemory()
+    for i in range(int(4.0 / 0.05) + 1):
+        short.keep(centred(), (0.05 * i * c, 0.05 * i * s, yaw), ep, MOUNT, CAM)
+    line, why = short.fit(robot, ep)
+    assert why == "" and line.heading == pytest.approx(yaw, abs=1e-6)
+    assert line.x == pytest.approx(robot[0], abs=1e-6)
+    assert line.y == pytest.approx(robot[1], abs=1e-6)
+    near = short.followed(robot, 1.0, ep.line_row_jump)
+    assert 0 < len(near) < len(short)    # within 1 m of the robot by x and y
+    assert len(near) == pytest.approx(1.0 / 0.05 + 1, abs=1)
