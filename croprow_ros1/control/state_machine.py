@@ -240,6 +240,7 @@ class RowStateMachine:
         self.exit_line: RowLine | None = None  # the row line of the current (or last) line exit
         self.rows_done = 0                # rows of the field plan driven to their exit's end
         self.turns = 0                    # headland turns started
+        self.acquisitions = 0             # re-acquisitions started (each turn's end)
         self.plan: TurnPlan | None = None  # the current (or last) headland turn
         self._tracker: TurnTracker | None = None
         self._approach_line: LineHold | None = None
@@ -909,6 +910,7 @@ class RowStateMachine:
         self._acq_rows.clear()
         self._acq_locked = False
         self._target_kappa = self._next_row_curvature(plan.step)
+        self.acquisitions += 1
         self._go(RowState.ACQUIRING, f"turn done ({plan.kind}): approaching the row "
                                      f"{plan.step:+d} over")
 

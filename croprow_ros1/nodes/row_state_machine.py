@@ -13,8 +13,9 @@ ROS-time timer (``~rate_hz`` >= 10 Hz, works with /use_sim_time) publishes ``cmd
 WAITING the acquisition turn-in on the spot (``~acquire_turn_deg``, 0: none), zero otherwise and
 whenever the input is stale or invalid) and ``row_state`` (croprow_ros1/RowState).
 Service ``~reset`` (std_srvs/Empty): back to WAITING for the next row. When a headland turn
-starts it calls ``~detector_reset`` (std_srvs/Empty, row_detector's ``~reset``): the end-of-row
-filter and the row track belong to the row just left.
+starts and when its re-acquisition starts it calls ``~detector_reset`` (std_srvs/Empty,
+row_detector's ``~reset``): the end-of-row filter and the row track belong to the row just left,
+then to the rows the turn swept across.
 The logic is ``croprow_ros1.control.RowStateMachine``; this module only converts messages.
 """
 
@@ -122,9 +123,10 @@ class RowStateMachineParams:
     wheel_width: float = derived(TurnParams, 'wheel_width')
     wheel_diameter: float = derived(TurnParams, 'wheel_diameter')
     detector_reset: str = param('row_detector/reset', "std_srvs/Empty service called when a "
-                                "headland turn starts (row_detector's ~reset: its end-of-row "
-                                "filter and row track belong to the row just left); '' = none",
-                                'service')
+                                "headland turn starts and when its re-acquisition starts "
+                                "(row_detector's ~reset: its end-of-row filter and row track "
+                                "belong to the row just left, then to the rows the turn swept "
+                                "across); '' = none", 'service')
     queue_size: int = _params.queue_size(10)
     warn_period: float = _params.warn_period()
 
@@ -168,6 +170,7 @@ class RowStateMachineDriver:
         self._state = self.machine.state
         self._since = math.nan
         self._turns_seen = 0
+        self._acquisitions_seen = 0
 
     def on_row(self, msg, now: float) -> None:
         """A CropRow arrived at ROS time ``now``; its ``header.stamp`` (the image's) decides its
@@ -239,6 +242,17 @@ class RowStateMachineDriver:
             turns = self.machine.turns
         new = turns > self._turns_seen
         self._turns_seen = turns
+        return new
+
+    def acquisition_started(self) -> bool:
+        """True once per re-acquisition (on the first tick after the turn's end): the node
+        resets the row detector again, so that the row it tracks is not one that the turn's
+        last arc swept across (a U turn of two rows ended on the target row while the track
+        held the neighbour: the approach never saw its row and drifted onto the crop)."""
+        with self._lock:
+            n = self.machine.acquisitions
+        new = n > self._acquisitions_seen
+        self._acquisitions_seen = n
         return new
 
     def tick(self, now: float) -> Tick:
@@ -354,7 +368,8 @@ class RowStateMachineNode:
             rospy.logerr_throttle(self.params.warn_period, 'row_state_machine: %s', exc)
             tick = Tick(0.0, 0.0, 'SAFE_STOP', 0.0, f'internal error: {exc}')
         self._tick = tick
-        if self._detector_reset is not None and self.core.turn_started():
+        turn, acquiring = self.core.turn_started(), self.core.acquisition_started()
+        if self._detector_reset is not None and (turn or acquiring):
             threading.Thread(target=self._reset_detector, daemon=True).start()
         cmd = Twist()
         cmd.linear.x, cmd.angular.z = tick.v, tick.omega
@@ -378,8 +393,8 @@ class RowStateMachineNode:
         try:
             self._detector_reset.wait_for_service(timeout=1.0)
             self._detector_reset()
-            rospy.loginfo('row_state_machine: headland turn: %s called',
-                          self._detector_reset.resolved_name)
+            rospy.loginfo('row_state_machine: %s called (%s)', self._detector_reset.resolved_name,
+                          self._tick.state.lower() if self._tick is not None else 'turn')
         except Exception as exc:  # the turn runs on odometry; the tracker's gate drops the old row
             rospy.logwarn('row_state_machine: %s not called (%s)', self.params.detector_reset, exc)
 

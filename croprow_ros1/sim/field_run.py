@@ -199,6 +199,10 @@ def run_field_trial(scenario: Scenario, seed: int, perception, kind: str = "unet
                 res.turns.append({"t": t, "from": current_row, "target": target, "step": step,
                                   "kind": sm.plan.kind if sm.plan else "", "outcome": "none"})
                 res.plans.append(sm.plan)
+            if state == RowState.ACQUIRING:
+                # and again when the turn ends (row_state_machine does): the track may hold a
+                # row that the turn's last arc swept across, not the target row
+                perception.reset()
             if state == RowState.FOLLOWING and prev_state == RowState.ACQUIRING and res.turns:
                 trn = res.turns[-1]
                 trn["entry_row"] = row

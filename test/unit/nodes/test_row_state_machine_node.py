@@ -251,3 +251,23 @@ def test_headland_turn_from_odometry_and_the_detector_reset_signal():
     # its turn point, 0.5 + 0.5 + 0.1 (margin) + 0.42 (rear tyre's edge) m on, clear of the rows
     assert 'turn point +1.52' in tick.reason
     assert tick.v > 0.0 and tick.omega == pytest.approx(0.0, abs=0.05)
+    # the turn on odometry (the commands integrated) up to its end: the re-acquisition resets
+    # the detector once more (the track may hold a row the last arc swept across)
+    x, y, yaw = x, 0.0, 0.0
+    while tick.state == 'TURNING' and t < 40.0:
+        x += tick.v * 0.05 * math.cos(yaw)
+        y += tick.v * 0.05 * math.sin(yaw)
+        yaw += tick.omega * 0.05
+        odom.pose.pose.position.x, odom.pose.pose.position.y = x, y
+        odom.pose.pose.orientation.z, odom.pose.pose.orientation.w = math.sin(yaw / 2), math.cos(yaw / 2)
+        d.on_odom(odom, t)
+        d.on_row(stamped(BAD, t - 0.02), t)
+        t += 0.05
+        tick = d.tick(t)
+        assert not d.turn_started()                # once per turn
+        if tick.state == 'ACQUIRING':
+            break
+    assert tick.state == 'ACQUIRING', tick.reason
+    assert d.acquisition_started() and not d.acquisition_started()
+    d.reset(t)                                   # ~reset: the counts start again, no signal
+    assert not d.turn_started() and not d.acquisition_started()
