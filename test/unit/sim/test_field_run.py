@@ -42,10 +42,11 @@ def test_three_rows_serpentine_onto_the_intended_rows(law, row_step, need_visp):
     assert "SAFE_STOP" not in states
 
 
-def test_a_turn_two_rows_over_acquires_the_target_row_not_the_swept_neighbour():
+def test_a_turn_two_rows_over_acquires_the_target_row_not_the_swept_neighbour(need_visp):
     """A U turn of two rows (r 0.5 m) ends on the target row with the row track on a
     neighbour its last arc swept across: unless the detector is reset when the re-acquisition
     starts, the approach never sees its row and drifts onto the crop (4 crossings)."""
+    need_visp("ibvs")
     sc = scenario_from_dict({"field": {"rows": 3, "row_length": 4.0, "headland": 4.0}})
     tr = run_field_trial(sc, 9800, make_perception("oracle"), "oracle", "ibvs", rows=2,
                          row_step=2)
