@@ -275,9 +275,10 @@ wheel_width: 0.11
 # tyre diameter. [m, [0.05, 2]]
 wheel_diameter: 0.33
 
-# std_srvs/Empty service called when a headland turn starts and when its re-acquisition starts
-# (row_detector's ~reset: its end-of-row filter and row track belong to the row just left, then to
-# the rows the turn swept across); '' = none. [service]
+# std_srvs/Empty service called when a headland turn starts, when its re-acquisition starts and
+# after the robot turned on the spot onto the rows (row_detector's ~reset: its end-of-row filter
+# and row track belong to the row just left, then to the rows the turn swept across); '' = none.
+# [service]
 detector_reset: row_detector/reset
 
 # input subscriber queue (1 keeps only the newest message). [messages, >= 1]

@@ -38,7 +38,10 @@ is the fraction of good rows among the CropRows that arrived in the last ``good_
                           (``turn.row_step``, alternating sides by default), driven closed-loop
                           on wheel odometry
 - TURNING   -> ACQUIRING  the turn's last segment done: the robot faces the target row in the
-                          headland. ACQUIRING drives slowly (``turn.acquire_speed``) along the
+                          headland. ACQUIRING stands up to ALIGN_LOOK_S reading the rows'
+                          direction (any good rows), turns on the spot onto it and lays the
+                          approach line along it (``_align_command``), then drives slowly
+                          (``turn.acquire_speed``) along the
                           target row's line on odometry until ``acquire_frames`` consecutive
                           good rows *consistent* with the target row (bottom point near the
                           image centre, angle small: a neighbour would lie about one spacing
@@ -100,6 +103,7 @@ from .exit import (
     RowLineExit,
     circular_mean,
     row_end_ahead,
+    wrap,
 )
 from .ground import pixel_to_ground
 from .headland_turn import (
@@ -118,6 +122,15 @@ from .twist import ZERO, Twist, safe_twist
 
 #: ``shifts`` of a row from the scan's fallback anchor (every anchor band failed); never good.
 FALLBACK_SHIFTS = 3
+
+#: ACQUIRING begins standing: for up to ALIGN_LOOK_S it reads the rows' direction on the ground
+#: (any good row, the target or a neighbour: rows are parallel; within ALIGN_MAX_DEG of the
+#: approach line, the median of at least ALIGN_MIN_ROWS), turns on the spot onto it when it lies
+#: more than ALIGN_MIN_DEG off (``_align_command``), and the approach line takes that direction
+ALIGN_LOOK_S = 0.5
+ALIGN_MIN_ROWS = 3
+ALIGN_MAX_DEG = 15.0
+ALIGN_MIN_DEG = 1.0
 
 #: [s] a time at most this far behind the newest one is not a clock that jumped back (a bag
 #: looped, a simulator restarted: seconds) but the node's callbacks, each of which reads the
@@ -241,6 +254,10 @@ class RowStateMachine:
         self.rows_done = 0                # rows of the field plan driven to their exit's end
         self.turns = 0                    # headland turns started
         self.acquisitions = 0             # re-acquisitions started (each turn's end)
+        # the row detector's track and end-of-row filter no longer belong to the rows ahead
+        # (a turn started, a re-acquisition started, the robot turned on the spot onto the
+        # rows): the node calls row_detector's ~reset when this grows
+        self.detector_resets = 0
         self.plan: TurnPlan | None = None  # the current (or last) headland turn
         self._tracker: TurnTracker | None = None
         self._approach_line: LineHold | None = None
@@ -248,6 +265,13 @@ class RowStateMachine:
         self._acq_distance = 0.0          # [m] driven while ACQUIRING (odometry)
         self._acq_streak = 0              # consecutive fresh rows consistent with the target
         self._acq_locked = False          # vision steers (consistent rows seen)
+        # ACQUIRING's start: the rows' directions seen standing (odom yaw [rad]), the yaw to
+        # turn onto (None: not yet known), and whether the alignment is still running
+        self._align_dirs: list[float] = []
+        self._align_yaw: float | None = None
+        self._aligning = False
+        self._align_turned = False
+        self._acq_started = -math.inf     # [s] the current ACQUIRING's start
         # the streak's entry errors (lateral [m], heading [rad]) at base_link: the row line read
         # straight, and read as bent by _target_kappa (inf without a bend)
         self._acq_rows: deque[tuple[float, float, float, float]] = deque(maxlen=64)
@@ -894,6 +918,7 @@ class RowStateMachine:
             self._go(RowState.HALTED, f"{reason}; no headland turn: {plan.reason}")
             return
         self.turns += 1
+        self.detector_resets += 1
         self._tracker = TurnTracker(plan, tp, self.params.limits)
         self._approach_line = None
         self._turn_started = self._now
@@ -909,14 +934,22 @@ class RowStateMachine:
         self._acq_streak = 0
         self._acq_rows.clear()
         self._acq_locked = False
+        self._align_dirs = []
+        self._align_yaw = None
+        self._aligning = True
+        self._align_turned = False
+        self._acq_started = self._now
         self._target_kappa = self._next_row_curvature(plan.step)
         self.acquisitions += 1
+        self.detector_resets += 1
         self._go(RowState.ACQUIRING, f"turn done ({plan.kind}): approaching the row "
                                      f"{plan.step:+d} over")
 
     def _acquire(self, det, good: bool) -> None:
         """A CropRow while ACQUIRING: count rows consistent with the target row."""
         tp, p = self.params.turn, self.params
+        if good and self._aligning and self._align_yaw is None:
+            self._read_rows_direction(det)
         if good and self.is_target_row(det, tp.acquire_max_offset, tp.acquire_max_heading_deg):
             self._acq_streak += 1
             self._acq_rows.append(self._entry_errors(det))
@@ -986,10 +1019,60 @@ class RowStateMachine:
         rest = 1.0 - k * step * self.params.turn.row_spacing
         return -k / rest if rest > 0.0 else 0.0
 
+    def _read_rows_direction(self, det) -> None:
+        """ACQUIRING's start, standing: a good row's direction on the ground in odom (the rows
+        are parallel: a neighbour's is the target row's); ALIGN_MIN_ROWS of them within
+        ALIGN_MAX_DEG of the approach line give the yaw to turn onto (their median)."""
+        pose, got, line = self.odom_pose(), row_in_base_link(det, self.camera, self.mounting), \
+            self._approach_line
+        if pose is None or got is None or line is None or self.plan is None:
+            return
+        nominal = wrap(self.plan.origin[2] + line.heading)       # the line's heading in odom
+        d = wrap(pose[2] + got[1] - nominal)
+        if abs(d) <= math.radians(ALIGN_MAX_DEG):
+            self._align_dirs.append(d)
+        if len(self._align_dirs) >= ALIGN_MIN_ROWS:
+            self._align_yaw = wrap(nominal + float(np.median(self._align_dirs)))
+
+    def _align_command(self, pose) -> Twist | None:
+        """ACQUIRING's start: stand while the rows' direction is read (up to ALIGN_LOOK_S),
+        then turn on the spot onto it (at most ``acquire_turn_omega``) and lay the approach
+        line along it through the robot's place (the turn's end, on the target row). A turn
+        ends with the odometry's yaw error (2 % of 180 deg: 3.6 deg; a far camera then has a
+        neighbour at the image top's centre) and the blind approach carried it across the
+        rows (docs/sim.md "A turn two rows over"). None: the alignment is over (no direction
+        read in time, or aligned)."""
+        p = self.params
+        if self._align_yaw is None:
+            if self._now - self._acq_started <= ALIGN_LOOK_S:
+                return ZERO
+            self._aligning = False
+            return None
+        err = wrap(self._align_yaw - pose[2])
+        if abs(err) > math.radians(ALIGN_MIN_DEG):
+            self._align_turned = True
+            omega = max(-p.acquire_turn_omega, min(p.acquire_turn_omega,
+                                                   p.exit.heading_gain * err))
+            return safe_twist(0.0, omega, p.limits)
+        px, py, _ = self.plan.to_row_frame(*pose)
+        line = self._approach_line
+        line.point = (px, py)
+        line.heading = wrap(self._align_yaw - self.plan.origin[2])
+        self._aligning = False
+        if self._align_turned:
+            # the track was taken while the robot stood turned off the rows: a neighbour may
+            # hold the image top's centre then (a far camera, narrow rows)
+            self.detector_resets += 1
+        return None
+
     def _acquire_command(self) -> Twist:
         pose = self.odom_pose()
         if pose is None or self._approach_line is None:
             return ZERO
+        if self._aligning and not self._acq_locked:
+            cmd = self._align_command(pose)
+            if cmd is not None:
+                return cmd
         speed = self._approach_line.speed
         if (self._acq_locked and self._acq_streak >= 1
                 and self._follow_time >= self._last_good - 1e-9 and self._follow.v > 1e-6):

@@ -13,9 +13,9 @@ ROS-time timer (``~rate_hz`` >= 10 Hz, works with /use_sim_time) publishes ``cmd
 WAITING the acquisition turn-in on the spot (``~acquire_turn_deg``, 0: none), zero otherwise and
 whenever the input is stale or invalid) and ``row_state`` (croprow_ros1/RowState).
 Service ``~reset`` (std_srvs/Empty): back to WAITING for the next row. When a headland turn
-starts and when its re-acquisition starts it calls ``~detector_reset`` (std_srvs/Empty,
-row_detector's ``~reset``): the end-of-row filter and the row track belong to the row just left,
-then to the rows the turn swept across.
+starts, when its re-acquisition starts and after the robot turned on the spot onto the rows it
+calls ``~detector_reset`` (std_srvs/Empty, row_detector's ``~reset``): the end-of-row filter and
+the row track belong to the row just left, then to the rows the turn swept across.
 The logic is ``croprow_ros1.control.RowStateMachine``; this module only converts messages.
 """
 
@@ -123,10 +123,11 @@ class RowStateMachineParams:
     wheel_width: float = derived(TurnParams, 'wheel_width')
     wheel_diameter: float = derived(TurnParams, 'wheel_diameter')
     detector_reset: str = param('row_detector/reset', "std_srvs/Empty service called when a "
-                                "headland turn starts and when its re-acquisition starts "
-                                "(row_detector's ~reset: its end-of-row filter and row track "
-                                "belong to the row just left, then to the rows the turn swept "
-                                "across); '' = none", 'service')
+                                "headland turn starts, when its re-acquisition starts and after "
+                                "the robot turned on the spot onto the rows (row_detector's "
+                                "~reset: its end-of-row filter and row track belong to the row "
+                                "just left, then to the rows the turn swept across); '' = none",
+                                'service')
     queue_size: int = _params.queue_size(10)
     warn_period: float = _params.warn_period()
 
@@ -169,8 +170,7 @@ class RowStateMachineDriver:
         self._lock = threading.Lock()
         self._state = self.machine.state
         self._since = math.nan
-        self._turns_seen = 0
-        self._acquisitions_seen = 0
+        self._resets_seen = 0
 
     def on_row(self, msg, now: float) -> None:
         """A CropRow arrived at ROS time ``now``; its ``header.stamp`` (the image's) decides its
@@ -235,24 +235,17 @@ class RowStateMachineDriver:
         with self._lock:
             self.machine.reset(now, 'reset service')
 
-    def turn_started(self) -> bool:
-        """True once per headland turn (on the first tick in TURNING after it started): the
-        node then resets the row detector."""
+    def detector_reset_due(self) -> bool:
+        """True once each time the machine asks for a row detector reset
+        (``RowStateMachine.detector_resets``: a headland turn started, its re-acquisition
+        started, the robot turned on the spot onto the rows): the node then calls
+        ``~detector_reset``. The re-acquisition's reset: a U turn of two rows ended on the
+        target row while the track held a neighbour the last arc swept across; the approach
+        never saw its row and drifted onto the crop."""
         with self._lock:
-            turns = self.machine.turns
-        new = turns > self._turns_seen
-        self._turns_seen = turns
-        return new
-
-    def acquisition_started(self) -> bool:
-        """True once per re-acquisition (on the first tick after the turn's end): the node
-        resets the row detector again, so that the row it tracks is not one that the turn's
-        last arc swept across (a U turn of two rows ended on the target row while the track
-        held the neighbour: the approach never saw its row and drifted onto the crop)."""
-        with self._lock:
-            n = self.machine.acquisitions
-        new = n > self._acquisitions_seen
-        self._acquisitions_seen = n
+            n = self.machine.detector_resets
+        new = n > self._resets_seen
+        self._resets_seen = n
         return new
 
     def tick(self, now: float) -> Tick:
@@ -368,8 +361,7 @@ class RowStateMachineNode:
             rospy.logerr_throttle(self.params.warn_period, 'row_state_machine: %s', exc)
             tick = Tick(0.0, 0.0, 'SAFE_STOP', 0.0, f'internal error: {exc}')
         self._tick = tick
-        turn, acquiring = self.core.turn_started(), self.core.acquisition_started()
-        if self._detector_reset is not None and (turn or acquiring):
+        if self.core.detector_reset_due() and self._detector_reset is not None:
             threading.Thread(target=self._reset_detector, daemon=True).start()
         cmd = Twist()
         cmd.linear.x, cmd.angular.z = tick.v, tick.omega

@@ -162,6 +162,7 @@ def run_field_trial(scenario: Scenario, seed: int, perception, kind: str = "unet
     stuck_since = math.nan
     prev_state = sm.state
     current_row = start_row
+    resets = 0
     k = 0
     while k * dt <= t_max:
         t = k * dt
@@ -180,6 +181,12 @@ def run_field_trial(scenario: Scenario, seed: int, perception, kind: str = "unet
         cmd = sm.command(t)
         robot.command(cmd.v, cmd.omega, t)
         state = sm.state
+        if sm.detector_resets > resets:
+            # row_state_machine calls row_detector's ~reset then: a turn started (the new row
+            # is another row), its re-acquisition started (the track may hold a row the turn's
+            # last arc swept across), the robot turned on the spot onto the rows
+            perception.reset()
+            resets = sm.detector_resets
         s, lat, _ = fld.pose_in_row(pose)
         row, lat = fld.nearest_row(lat)
         res.frames.append(FieldFrame(t, pose, state.value, (cmd.v, cmd.omega), row, lat, s))
@@ -189,8 +196,6 @@ def run_field_trial(scenario: Scenario, seed: int, perception, kind: str = "unet
                 ahead = math.cos(pose[2] - fld.row_frame(pose[0], pose[1])[2]) >= 0
                 res.exit_starts.append(L - s if ahead else s)
             if state == RowState.TURNING:
-                # the node calls row_detector's ~reset here: the new row is another row
-                perception.reset()
                 step = sm.plan.step if sm.plan is not None else 0
                 direction = 1.0 if math.cos(pose[2] - fld.row_frame(pose[0], pose[1])[2]) >= 0 \
                     else -1.0
@@ -199,10 +204,6 @@ def run_field_trial(scenario: Scenario, seed: int, perception, kind: str = "unet
                 res.turns.append({"t": t, "from": current_row, "target": target, "step": step,
                                   "kind": sm.plan.kind if sm.plan else "", "outcome": "none"})
                 res.plans.append(sm.plan)
-            if state == RowState.ACQUIRING:
-                # and again when the turn ends (row_state_machine does): the track may hold a
-                # row that the turn's last arc swept across, not the target row
-                perception.reset()
             if state == RowState.FOLLOWING and prev_state == RowState.ACQUIRING and res.turns:
                 trn = res.turns[-1]
                 trn["entry_row"] = row

@@ -22,6 +22,7 @@ from croprow_ros1.control.exit import HeadingHoldExit, RowLineExit, row_end_ahea
 from croprow_ros1.control.headland_turn import row_in_base_link
 from croprow_ros1.control.kinematics import arc_step
 from croprow_ros1.control.params import CameraMounting, RobotLimits, TurnParams
+from croprow_ros1.control.state_machine import ALIGN_LOOK_S
 from croprow_ros1.perception.detection import RowDetection
 
 ZERO = Twist(0.0, 0.0)
@@ -404,6 +405,8 @@ def test_the_turn_and_the_approach_keep_the_machines_limits():
 
     turned_off(1.0)
     w.until(RowState.ACQUIRING, headland)
+    for _ in range(int(ALIGN_LOOK_S / DT) + 1):   # no row seen standing: the approach
+        w.tick(headland())
     turned_off(-1.0)
     # the approach's reason: the row 10 cm left of base_link in each of the last 3 rows
     det = seen((0.0, 0.0, 0.0), 0.1)

@@ -8,6 +8,7 @@ import pytest
 
 from croprow_ros1.control import ExitParams, RowState, RowStateMachine, StateMachineParams, Twist
 from croprow_ros1.control.params import TurnParams
+from croprow_ros1.control.state_machine import ALIGN_LOOK_S
 from croprow_ros1.perception.detection import RowDetection
 
 DT = 0.05
@@ -81,8 +82,12 @@ def test_two_rows_turn_reacquire_follow_and_halt_after_the_last():
     _, y, yaw = w.pose
     assert y == pytest.approx(0.5, abs=0.04)          # one row over to the left
     assert abs(math.atan2(math.sin(yaw - math.pi), math.cos(yaw - math.pi))) < math.radians(4)
-    # slowly, straight back along the target row while no row is seen
+    # standing while it looks for the rows' direction, then (no row seen) slowly, straight
+    # back along the target row
     w.tick(headland())
+    assert tuple(w.cmd) == (0.0, 0.0)
+    for _ in range(int(ALIGN_LOOK_S / DT) + 1):
+        w.tick(headland())
     assert w.cmd.v == pytest.approx(TurnParams().acquire_speed)
     w.until(RowState.FOLLOWING, good, limit=5.0)
     assert "row 2 acquired" in w.sm.reason
@@ -246,3 +251,54 @@ def test_acquisition_rejects_a_row_far_off_base_link():
     assert w.sm._acq_streak == 0 and w.sm.state == RowState.ACQUIRING
     w.tick(good(bottom_x=200.0, top_x=256.0))
     assert w.sm._acq_streak == 1
+
+
+def rows_seen(w, deg, row_y=1.0):
+    """A row y = ``row_y`` (default the neighbour beyond the target row y = 0.5: not the target,
+    parallel to it) seen from the robot while the rows truly run ``deg`` off the direction
+    that the odometry believes (a turn's yaw error)."""
+    from test_exit_line import seen
+    x, y, yaw = w.pose    # driving back along -x: seen from the frame turned by pi
+    back = math.atan2(math.sin(yaw - math.pi), math.cos(yaw - math.pi))
+    return seen((-x, -y, back + math.radians(deg)), -row_y)
+
+
+def off_rows_deg(w, deg):
+    """The robot's true heading against the rows [deg]."""
+    yaw = w.pose[2]
+    return math.degrees(math.atan2(math.sin(yaw - math.pi), math.cos(yaw - math.pi))) + deg
+
+
+@pytest.mark.parametrize("deg", [3.0, -10.0])
+def test_the_approach_turns_on_the_spot_onto_the_rows_direction_first(deg):
+    w = World(rows=2)
+    w.to_turning()
+    w.until(RowState.ACQUIRING, headland)
+    assert abs(off_rows_deg(w, deg)) > 3.0          # the turn ended off the rows
+    resets = w.sm.detector_resets                   # the turn's and the re-acquisition's
+    assert resets == 2
+    w.tick(rows_seen(w, deg))
+    assert tuple(w.cmd) == (0.0, 0.0)              # standing: reading the rows' direction
+    while w.sm.state == RowState.ACQUIRING and w.cmd.v == 0.0 and w.t < 60.0:
+        w.tick(rows_seen(w, deg))
+    assert w.cmd.v == pytest.approx(TurnParams().acquire_speed)
+    assert abs(off_rows_deg(w, deg)) <= 1.2        # turned on the spot onto the rows
+    assert w.sm.detector_resets == resets + 1      # the track seen turned off: reset again
+    # the approach line lies along the rows now: straight on, no turning back to the old line
+    for _ in range(10):
+        w.tick(rows_seen(w, deg))
+    assert abs(w.cmd.omega) < 0.05
+    assert abs(off_rows_deg(w, deg)) <= 1.2
+
+
+def test_rows_far_off_the_approach_line_are_not_taken_for_its_direction():
+    w = World(rows=2)
+    w.to_turning()
+    w.until(RowState.ACQUIRING, headland)
+    cmds = []
+    for _ in range(int(ALIGN_LOOK_S / DT) + 2):
+        w.tick(rows_seen(w, 25.0))                 # beyond ALIGN_MAX_DEG: a slanted row
+        cmds.append(tuple(w.cmd))
+    # it looked, standing, then drove the approach line (no turn on the spot)
+    assert cmds[0] == (0.0, 0.0) and cmds[-1][0] == pytest.approx(TurnParams().acquire_speed)
+    assert all(c == (0.0, 0.0) or c[0] > 0.0 for c in cmds)

@@ -235,7 +235,7 @@ def test_headland_turn_from_odometry_and_the_detector_reset_signal():
         d.on_row(stamped(detection_to_msg(eor), t - 0.02), t)
         t += 0.02
     assert d.tick(t).state == 'EXITING'
-    assert not d.turn_started()
+    assert not d.detector_reset_due()
     x = 0.5 * t
     while d.tick(t).state == 'EXITING' and t < 10.0:
         x += 0.5 * 0.05
@@ -245,7 +245,7 @@ def test_headland_turn_from_odometry_and_the_detector_reset_signal():
         t += 0.05
     tick = d.tick(t)
     assert tick.state == 'TURNING' and 'u turn left' in tick.reason
-    assert d.turn_started() and not d.turn_started()   # once per turn
+    assert d.detector_reset_due() and not d.detector_reset_due()   # once per turn
     # 1 m of exit leaves base_link 0.5 m before the row's end (row_end_ahead 1.5 m), which may
     # lie up to 0.5 m further on (row_end_uncertainty): the turn first drives straight on to
     # its turn point, 0.5 + 0.5 + 0.1 (margin) + 0.42 (rear tyre's edge) m on, clear of the rows
@@ -264,10 +264,10 @@ def test_headland_turn_from_odometry_and_the_detector_reset_signal():
         d.on_row(stamped(BAD, t - 0.02), t)
         t += 0.05
         tick = d.tick(t)
-        assert not d.turn_started()                # once per turn
         if tick.state == 'ACQUIRING':
             break
+        assert not d.detector_reset_due()          # once per turn
     assert tick.state == 'ACQUIRING', tick.reason
-    assert d.acquisition_started() and not d.acquisition_started()
-    d.reset(t)                                   # ~reset: the counts start again, no signal
-    assert not d.turn_started() and not d.acquisition_started()
+    assert d.detector_reset_due() and not d.detector_reset_due()
+    d.reset(t)                                   # ~reset: the count starts again, no signal
+    assert not d.detector_reset_due()
