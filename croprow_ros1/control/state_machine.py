@@ -117,7 +117,7 @@ from .headland_turn import (
 from .params import CameraIntrinsics, CameraMounting, StateMachineParams
 from .row_jump import RowJumpGuard
 from .row_memory import FollowedRowMemory
-from .turn_in import AcquisitionTurnIn
+from .turn_in import AcquisitionTurnIn, turn_on_the_spot
 from .twist import ZERO, Twist, safe_twist
 
 #: ``shifts`` of a row from the scan's fallback anchor (every anchor band failed); never good.
@@ -253,7 +253,6 @@ class RowStateMachine:
         self.exit_line: RowLine | None = None  # the row line of the current (or last) line exit
         self.rows_done = 0                # rows of the field plan driven to their exit's end
         self.turns = 0                    # headland turns started
-        self.acquisitions = 0             # re-acquisitions started (each turn's end)
         # the row detector's track and end-of-row filter no longer belong to the rows ahead
         # (a turn started, a re-acquisition started, the robot turned on the spot onto the
         # rows): the node calls row_detector's ~reset when this grows
@@ -940,7 +939,6 @@ class RowStateMachine:
         self._align_turned = False
         self._acq_started = self._now
         self._target_kappa = self._next_row_curvature(plan.step)
-        self.acquisitions += 1
         self.detector_resets += 1
         self._go(RowState.ACQUIRING, f"turn done ({plan.kind}): approaching the row "
                                      f"{plan.step:+d} over")
@@ -1051,9 +1049,7 @@ class RowStateMachine:
         err = wrap(self._align_yaw - pose[2])
         if abs(err) > math.radians(ALIGN_MIN_DEG):
             self._align_turned = True
-            omega = max(-p.acquire_turn_omega, min(p.acquire_turn_omega,
-                                                   p.exit.heading_gain * err))
-            return safe_twist(0.0, omega, p.limits)
+            return turn_on_the_spot(err, p.exit.heading_gain, p.acquire_turn_omega, p.limits)
         px, py, _ = self.plan.to_row_frame(*pose)
         line = self._approach_line
         line.point = (px, py)

@@ -72,5 +72,11 @@ class AcquisitionTurnIn:
         err = wrap(self.target - yaw)
         if abs(err) <= math.radians(TURN_IN_TOLERANCE_DEG):
             return ZERO
-        omega = max(-max_omega, min(max_omega, gain * err))
-        return safe_twist(0.0, omega, limits)
+        return turn_on_the_spot(err, gain, max_omega, limits)
+
+
+def turn_on_the_spot(err: float, gain: float, max_omega: float, limits: RobotLimits) -> Twist:
+    """v = 0, omega = ``gain`` x the yaw error ``err`` [rad], at most ``max_omega`` [rad/s]:
+    the turn-in of WAITING and ACQUIRING's turn onto the rows."""
+    omega = max(-max_omega, min(max_omega, gain * err))
+    return safe_twist(0.0, omega, limits)
