@@ -42,9 +42,11 @@ max_shifts: 2
 # `croprow bench --stage eor`) or 'argmax' (the paper). [edge, argmax]
 eor_method: edge
 
-# 1 = the paper's argmax anchor; k > 1 = the line whose bottom point is nearest W/2 among the
-# lines of the k strongest anchor peaks that score >= peak_score_ratio of the best. [count, >= 1]
-anchor_peaks: 1
+# 1 = the paper's argmax anchor; k > 1 = also the next k - 1 anchor peaks: a peak's line replaces
+# the scan's row when its bottom point lies nearer W/2 by at least peak_min_distance and it scores
+# >= peak_score_ratio of the best (a neighbour that wins the argmax, the central row bent or
+# slanted through the band; the nodes: 2). [count, >= 1]
+anchor_peaks: 2
 
 # refit the row to the mask pixels within this band (weighted least squares); 0 = the paper's
 # scan. Live-tunable (dynamic_reconfigure). [px, >= 0]

@@ -62,13 +62,15 @@ def _scan_params(a, masks: bool | None = None):
     """Scan settings: the paper's scan on mask files, the measured refit on network masks;
     ``--scan nodes`` adds the nodes' wide and near-field searches (rows at a large heading, curved
     rows). ``masks``: settings for masks (True) or network output (False) whatever --masks says."""
-    from .perception.pipeline import UNET_REFINE_PX
+    from .perception.pipeline import NODES_ANCHOR_PEAKS, UNET_REFINE_PX
     from .perception.scan import ScanParams
 
     on_masks = a.masks is not None if masks is None else masks
     refine = a.refine_px if a.refine_px is not None else (0.0 if on_masks else UNET_REFINE_PX)
-    return ScanParams(refine_px=refine, anchor_peaks=a.anchor_peaks, fallback_valid=a.paper_fallback,
-                      wide_search=a.scan == "nodes")
+    nodes = a.scan == "nodes"
+    peaks = a.anchor_peaks if a.anchor_peaks is not None else (NODES_ANCHOR_PEAKS if nodes else 1)
+    return ScanParams(refine_px=refine, anchor_peaks=peaks, fallback_valid=a.paper_fallback,
+                      wide_search=nodes)
 
 
 def _perception(a):
@@ -527,8 +529,10 @@ def build_parser() -> argparse.ArgumentParser:
         p.add_argument("--refine-px", type=float, default=None,
                        help="refit the scanned row to mask pixels within this band [px]; 0: the paper's "
                             "scan; default: 4 on network masks, 0 on --masks files")
-        p.add_argument("--anchor-peaks", type=int, default=1,
-                       help="scan from this many anchor peaks, keep the row nearest the centre (1: paper)")
+        p.add_argument("--anchor-peaks", type=int, default=None,
+                       help="scan from this many anchor peaks: another peak's line replaces the "
+                            "argmax anchor's when it is strong and more central (1: the paper's "
+                            "argmax anchor; default: 1 with --scan paper, 2 with --scan nodes)")
         p.add_argument("--paper-fallback", action="store_true",
                        help="the paper's scoring: the fallback row when every anchor band fails "
                             "(shifts = 3) counts as a detection (default: it is never valid)")

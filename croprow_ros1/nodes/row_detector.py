@@ -33,6 +33,7 @@ from croprow_ros1.perception.eor import EorParams
 from croprow_ros1.perception.overlay import draw_overlay
 from croprow_ros1.perception.pipeline import (
     DETECTORS,
+    NODES_ANCHOR_PEAKS,
     UNET_REFINE_PX,
     PerceptionConfig,
     RowPerception,
@@ -59,7 +60,7 @@ class RowDetectorParams:
     roi_scale: float = derived(ScanParams, 'roi_scale')
     max_shifts: int = derived(ScanParams, 'max_shifts')
     eor_method: str = derived(ScanParams, 'eor_method')
-    anchor_peaks: int = derived(ScanParams, 'anchor_peaks')
+    anchor_peaks: int = derived(ScanParams, 'anchor_peaks', default=NODES_ANCHOR_PEAKS)
     refine_px: float = derived(ScanParams, 'refine_px', default=UNET_REFINE_PX)
     mask_level: float = derived(ScanParams, 'mask_level')
     wide_search: bool = derived(ScanParams, 'wide_search', default=True)

@@ -26,6 +26,12 @@ DETECTORS = ("unet", "exg", "mask")
 #: are read by the paper's scan unless asked otherwise.
 UNET_REFINE_PX = 4.0
 
+#: Anchor peaks of the nodes' scan: the paper's argmax anchor takes the strongest column of the
+#: top band, which a neighbour wins when the central row bends or slants through the band (a
+#: curved field's row start: the neighbour's column sum 58.6 against 51.8, its line score 196
+#: against 368, and the robot drove onto it); with 2 the line nearest W/2 among the strong ones.
+NODES_ANCHOR_PEAKS = 2
+
 
 BACKENDS = ("onnx", "torch")
 
@@ -44,7 +50,8 @@ class PerceptionConfig:
     threads: int = param(2, "inference threads", "threads", lo=1, hi=64)
     # the nodes' scan: the measured refit, and the wide search for rows seen at a large heading
     scan: ScanParams = field(default_factory=lambda: ScanParams(refine_px=UNET_REFINE_PX,
-                                                                wide_search=True))
+                                                                wide_search=True,
+                                                                anchor_peaks=NODES_ANCHOR_PEAKS))
     track: TrackParams | None = field(default_factory=TrackParams)  # None: every frame on its own
 
     def __post_init__(self):

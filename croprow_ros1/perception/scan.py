@@ -62,9 +62,11 @@ class ScanParams:
                                   "(weighted least squares); 0 = the paper's scan", "px", lo=0.0,
                              tunable=True)
     anchor_peaks: int = param(
-        1, "1 = the paper's argmax anchor; k > 1 = the line whose bottom point is nearest W/2 "
-        "among the lines of the k strongest anchor peaks that score >= peak_score_ratio of the "
-        "best", "count", lo=1)
+        1, "1 = the paper's argmax anchor; k > 1 = also the next k - 1 anchor peaks: a peak's "
+        "line replaces the scan's row when its bottom point lies nearer W/2 by at least "
+        "peak_min_distance and it scores >= peak_score_ratio of the best (a neighbour that "
+        "wins the argmax, the central row bent or slanted through the band; the nodes: 2)",
+        "count", lo=1)
     peak_min_distance: int = param(12, "anchor peaks closer than this are one peak", "px", lo=1)
     peak_score_ratio: float = param(0.6, "a peak's line must score at least this share of the "
                                          "best line", "-", lo=0.0, hi=1.0, lo_open=True)
@@ -197,6 +199,16 @@ def _peaks(values: np.ndarray, k: int, min_distance: int, floor: float) -> list[
         if all(abs(centre - c) >= min_distance for c in chosen):
             chosen.append(centre)
     return chosen
+
+
+def _other_peaks(col: np.ndarray, first: float, p: ScanParams) -> list[float]:
+    """The anchor peaks after the argmax ``first``, for ``anchor_peaks`` > 1: local maxima of
+    the band's column profile at least ``peak_min_distance`` from it and from each other, that
+    can hold ``anchor_threshold`` row pixels (with ``mask_level`` each row pixel adds at least
+    that much to the profile: the band's validity, the anchor score, counts them)."""
+    floor = max(p.anchor_threshold * (p.mask_level if p.mask_level > 0 else 1.0), 1e-6)
+    peaks = _peaks(col, p.anchor_peaks, p.peak_min_distance, floor)
+    return [a for a in peaks if abs(a - first) >= p.peak_min_distance][: p.anchor_peaks - 1]
 
 
 def _plateau_centre(values: np.ndarray, i: int, reach: int) -> float:
@@ -429,6 +441,24 @@ def _anchor_columns(band: np.ndarray, level: float) -> tuple[np.ndarray, float]:
     return col, float(row[:, lo:hi].sum(axis=0).max()) if hi > lo else 0.0
 
 
+def _more_central_row(row: tuple[float, float, float, float],
+                      others: list[tuple[float, float, float, float]],
+                      p: ScanParams) -> tuple[float, float, float, float]:
+    """``anchor_peaks`` > 1: the scan's row (the argmax anchor's line, or the wide search's)
+    or, in its place, the line of another anchor peak whose bottom lies nearer W/2 by at least
+    ``peak_min_distance`` (another row, not the same row's other fit) and that scores at least
+    ``peak_score_ratio`` of the best line. The argmax takes the band's strongest column, which
+    a neighbour wins when the central row bends or slants through the band; the bottom point
+    nearest W/2 defines the central row (the ground truth's, and the wide search's)."""
+    best = max([row[2]] + [o[2] for o in others])
+    strong = math.isfinite(row[0]) and row[2] >= p.peak_score_ratio * best
+    off = abs(row[1] - SCAN_SIZE / 2) if strong else math.inf
+    for o in sorted(others, key=lambda o: abs(o[1] - SCAN_SIZE / 2)):
+        if o[2] >= p.peak_score_ratio * best and abs(o[1] - SCAN_SIZE / 2) <= off - p.peak_min_distance:
+            return o
+    return row
+
+
 def triangle_scan(mask: np.ndarray, params: ScanParams | None = None) -> RowDetection:
     """Find the central crop row in a mask: anchor scan, line scan and (if shifted) EOR scan."""
     p = params or ScanParams()
@@ -441,11 +471,9 @@ def triangle_scan(mask: np.ndarray, params: ScanParams | None = None) -> RowDete
         col, anchor_score = _anchor_columns(m[n * h:(n + 1) * h, x0:x1], p.mask_level)
         shifts = n
         if anchor_score >= p.anchor_threshold and anchor_score > 0:
-            if p.anchor_peaks == 1:
-                anchors = [float(x0 + _plateau_argmax(col))]
-            else:
-                floor = max(p.anchor_threshold, 1e-6)
-                anchors = [x0 + a for a in _peaks(col, p.anchor_peaks, p.peak_min_distance, floor)]
+            anchors = [float(x0 + _plateau_argmax(col))]
+            if p.anchor_peaks > 1:
+                anchors += [x0 + a for a in _other_peaks(col, anchors[0] - x0, p)]
             break
     if not anchors:
         shifts = SHIFTS_ALL_FAILED
@@ -454,11 +482,11 @@ def triangle_scan(mask: np.ndarray, params: ScanParams | None = None) -> RowDete
 
     top = bottom = math.nan
     line_score = confidence = 0.0
+    others: list[tuple[float, float, float, float]] = []
     if anchors:
-        lines = [_line_scan(m, a) for a in anchors]  # (top, bottom, line score, confidence)
-        best_score = max(ln[2] for ln in lines)
-        strong = [ln for ln in lines if ln[2] >= p.peak_score_ratio * best_score]
-        top, bottom, line_score, confidence = min(strong, key=lambda ln: abs(ln[1] - SCAN_SIZE / 2))
+        # (top, bottom, line score, confidence): the argmax anchor's line, the paper's row
+        top, bottom, line_score, confidence = _line_scan(m, anchors[0])
+        others = [_line_scan(m, a) for a in anchors[1:]]
         if shifts == SHIFTS_ALL_FAILED:
             confidence *= FALLBACK_CONFIDENCE_FACTOR
     eor_raw = eor_scan(m, shifts, p) if shifts >= 1 else math.nan
@@ -478,6 +506,9 @@ def triangle_scan(mask: np.ndarray, params: ScanParams | None = None) -> RowDete
                 own and abs(bottom - SCAN_SIZE / 2) <= abs(wide[1] - SCAN_SIZE / 2)):
             top, bottom, line_score, confidence = wide
             shifts, eor_raw = 0, math.nan
+    if others:
+        top, bottom, line_score, confidence = _more_central_row(
+            (top, bottom, line_score, confidence), others, p)
     if not math.isfinite(top):
         det = RowDetection.invalid(shifts=shifts, anchor_score=anchor_score)
         det.eor_raw = eor_raw

@@ -55,9 +55,10 @@ def test_node_defaults_are_the_library_defaults(node):
     cls, _ = NODES[node]
     params = cls()
     for name, (src, lib_name, scale) in sourced(cls).items():
-        if name in ('refine_px', 'wide_search'):
+        if name in ('refine_px', 'wide_search', 'anchor_peaks'):
             # the detector's scan defaults are the runtime's (PerceptionConfig): the U-Net refit
-            # (measured) and the wide search for rows seen at a large heading
+            # (measured), the wide search for rows seen at a large heading and the band's
+            # second anchor peak (a neighbour that wins the argmax)
             from croprow_ros1.perception.pipeline import PerceptionConfig
 
             assert getattr(params, name) == getattr(PerceptionConfig().scan, name), name

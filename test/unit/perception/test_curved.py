@@ -3,6 +3,7 @@ heading of 10-20 deg crosses the anchor bands too slanted for the triangle scan 
 for the wide search's straight line; its near part is found, and the row's end in view stays
 the scan's (no near-field row there)."""
 
+import dataclasses
 import math
 
 import cv2
@@ -44,12 +45,16 @@ def test_curved_row_found_in_the_near_field(R, lateral, heading):
 
 
 def test_weak_neighbour_replaced_by_the_central_row():
-    # seed 6, -6.3 deg: the scan's own row is the neighbour (bottom 420, confidence 0.2)
+    # seed 6, -6.3 deg: the paper's argmax anchor (anchor_peaks 1) takes the neighbour (bottom
+    # 420, confidence 0.2), the near-field search replaces it by the central row
     label, gt = rendered(-25.0, 0.0153, -6.269, seed=6)
-    scan = triangle_scan(label, NODE_SCAN)
+    scan = triangle_scan(label, dataclasses.replace(NODE_SCAN, anchor_peaks=1))
     assert scan.valid and abs(scan.bottom_x - gt.bottom_x) > 150 and scan.confidence < 0.3
     det = with_near_field(label, scan, NODE_SCAN)
     assert abs(det.bottom_x - gt.bottom_x) < 15.0 and det.confidence > 0.5
+    # the nodes' scan tries the band's second peak too and finds the central row itself
+    own = triangle_scan(label, NODE_SCAN)
+    assert own.valid and abs(own.bottom_x - gt.bottom_x) < 15.0
 
 
 @pytest.mark.parametrize("R, along, heading", [(math.inf, 3.0, 0.0), (math.inf, 3.4, 10.0),
@@ -113,7 +118,10 @@ def test_acquisition_with_the_rows_end_in_view(lateral, heading):
     # scan finds no row (its shifted anchor's line is cut by the triangle; the wide search asks
     # for a full-height row)
     label, gt = rendered_high(lateral, heading)
-    scan = triangle_scan(label, NODE_SCAN)
+    own = triangle_scan(label, NODE_SCAN)
+    if own.valid:  # (-15 cm, -12 deg): the band's second anchor peak holds the central row
+        assert abs(own.bottom_x - gt.bottom_x) < 12.0 and own.shifts in (1, 2)
+    scan = triangle_scan(label, dataclasses.replace(NODE_SCAN, anchor_peaks=1))
     assert not scan.valid
     # while a row is followed the end in view stays the scan's
     assert with_near_field(label, scan, NODE_SCAN, tracking=True) is scan

@@ -13,7 +13,7 @@ from croprow_ros1.perception.pipeline import PerceptionConfig, RowPerception
 from croprow_ros1.perception.scan import SHIFTS_ALL_FAILED, ScanParams, triangle_scan
 from croprow_ros1.sim.field import Field
 from croprow_ros1.sim.render import Camera, Renderer
-from croprow_ros1.sim.scenario import load_scenario
+from croprow_ros1.sim.scenario import load_scenario, scenario_from_dict
 
 
 @pytest.fixture(scope="module")
@@ -56,7 +56,7 @@ def test_row_seen_at_a_large_heading_is_found(world, unet, lateral, heading_deg)
         assert det.valid and det.shifts == 0 and det.confidence > 0.5
         assert abs(det.heading_error_deg - gt.heading_error_deg) < 2.0
         assert abs(det.bottom_x - gt.bottom_x) < bottom_tol
-        paper = triangle_scan(m, dataclasses.replace(scan, wide_search=False))
+        paper = triangle_scan(m, dataclasses.replace(scan, wide_search=False, anchor_peaks=1))
         assert not (paper.valid and abs(paper.bottom_x - gt.bottom_x) < 12.0
                     and abs(paper.heading_error_deg - gt.heading_error_deg) < 2.0)
 
@@ -145,3 +145,27 @@ def test_row_at_a_large_heading_beats_a_shifted_band_row(unet, widen_px):
         assert det.valid and det.shifts == 0 and det.confidence > 0.5
         assert abs(det.heading_error_deg - gt.heading_error_deg) < 2.0
         assert abs(det.bottom_x - gt.bottom_x) < 12.0
+
+
+@pytest.mark.parametrize("seed, lateral, heading_deg", [(10100, -1.021, -3.898),
+                                                        (10103, -0.021, -3.9),
+                                                        (10103, -0.05, -5.0)])
+def test_central_row_of_a_bent_field_is_no_neighbour(unet, seed, lateral, heading_deg):
+    """A field bent right (R -30 m) at a row's start: the paper's argmax anchor takes the right
+    neighbour, whose column in the top band holds more row pixels than the bent central row's
+    (seed 10100: 58.6 against 51.8; line score 196 against 368), and in `sim-eval field` the
+    robot acquired it and drove across a row (4 wheel crossings). The nodes' scan
+    (anchor_peaks 2) tries the band's second peak and keeps the central row."""
+    sc = scenario_from_dict({"field": {"curvature_radius": -30.0, "row_length": 8.0,
+                                       "gap_fraction": 0.1}})
+    fld = Field(sc.field, seed=seed)
+    ren = Renderer(fld, Camera(sc.camera), seed=seed)
+    pose = fld.start_pose(lateral, math.radians(heading_deg), 0.0)
+    mask, gt = unet.segmenter(ren.render(pose)), ren.true_row(pose)
+    scan = unet.config.scan
+    assert scan.anchor_peaks == 2  # the nodes' and the simulator's default
+    det = triangle_scan(mask, scan)
+    assert det.valid and det.confidence > 0.5
+    assert abs(det.bottom_x - gt.bottom_x) < 16.0  # a neighbour lies > 150 px away
+    paper = triangle_scan(mask, dataclasses.replace(scan, anchor_peaks=1))
+    assert paper.valid and abs(paper.bottom_x - gt.bottom_x) > 150.0
