@@ -192,7 +192,8 @@ turn_radius: 0.0
 min_turn_radius: 0.2
 
 # headland depth beyond the row ends: every part of the robot stays within it (minus margin)
-# during the turn. [m, [0.5, 50]]
+# during the turn; after an exit aborted as a false end of row, counted from the row end that exit
+# measured, also while following on (SAFE_STOP at its edge) and in the next exit. [m, [0.5, 50]]
 headland_depth: 3.0
 
 # base_link's distance before the row's end when the exit starts (places the row ends for the

@@ -255,19 +255,23 @@ def _footprint(segments: list, p: TurnParams) -> tuple[float, float]:
     return max_x, min_wx
 
 
-def plan_turn(origin, step: int, row_end_x: float, params: TurnParams) -> TurnPlan:
+def plan_turn(origin, step: int, row_end_x: float, params: TurnParams,
+              headland_from: float | None = None) -> TurnPlan:
     """Plan the turn ``step`` rows over (+ left) from the robot at the row frame's origin.
 
     ``origin``: (x, y, yaw) of the row frame in the odometry frame (the robot's odometry
     position at the exit's end and the row's heading); ``row_end_x``: the row ends' nominal x in
     the row frame [m] (<= 0 when the robot is past them), uncertain by
-    ``params.row_end_uncertainty`` either way."""
+    ``params.row_end_uncertainty`` either way. ``headland_from``: a nearer x where the row may
+    have ended (an exit aborted as a false end of row measured it there): the headland's depth
+    counts from it, while the wheels keep clear of ``row_end_x``."""
     p = params
     y_t = step * p.row_spacing
     u = p.row_end_uncertainty
+    start = row_end_x if headland_from is None else min(row_end_x, headland_from)
     plan = TurnPlan(tuple(float(v) for v in origin), int(step), y_t, float(row_end_x + u),
-                    float(row_end_x - u + p.headland_depth))
-    if not all(math.isfinite(v) for v in (*plan.origin, row_end_x)):
+                    float(start - u + p.headland_depth))
+    if not all(math.isfinite(v) for v in (*plan.origin, row_end_x, start)):
         plan.reason = "no usable odometry pose for the turn"
         return plan
     half = abs(y_t) / 2.0
@@ -298,8 +302,12 @@ def plan_turn(origin, step: int, row_end_x: float, params: TurnParams) -> TurnPl
         hi = limit - max0         # x1 <= hi keeps the robot inside the headland
         if lo > hi + 1e-9:
             need = max0 - minw0 + 2 * p.margin + 2 * u
-            reasons.append(f"{kind} turn needs a {need:.2f} m headland, "
-                           f"{p.headland_depth:.2f} m given")
+            given = (f"{p.headland_depth:.2f} m given" if start == row_end_x else
+                     f"{p.headland_depth - (row_end_x - start):.2f} m left of "
+                     f"{p.headland_depth:.2f} m past a row end measured "
+                     f"{row_end_x - start:.2f} m before (an exit aborted as a false end of "
+                     f"row: the headland may begin there)")
+            reasons.append(f"{kind} turn needs a {need:.2f} m headland, {given}")
             continue
         x1 = min(max(0.0, lo), hi)  # nearest feasible turn point to the robot (reverse if > 0 fails)
         segs = make(x1)

@@ -366,8 +366,11 @@ class TurnParams:
     min_radius: float = param(0.2, "smallest arc radius the U turn may use (below it: pivot "
                                    "turn)", "m", lo=0.0, hi=10.0)
     headland_depth: float = param(3.0, "headland depth beyond the row ends: every part of the "
-                                       "robot stays within it (minus margin) during the turn",
-                                  "m", lo=0.5, hi=50.0)
+                                       "robot stays within it (minus margin) during the turn; "
+                                       "after an exit aborted as a false end of row, counted "
+                                       "from the row end that exit measured, also while "
+                                       "following on (SAFE_STOP at its edge) and in the next "
+                                       "exit", "m", lo=0.5, hi=50.0)
     row_end_ahead: float = param(1.5, "base_link's distance before the row's end when the exit "
                                       "starts (places the row ends for the headland checks; "
                                       "measured in the simulator: 1.58 m with the true mask, "

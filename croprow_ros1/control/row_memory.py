@@ -69,15 +69,25 @@ class FollowedRowMemory:
         while hist and math.hypot(x - hist[0][0][0], y - hist[0][0][1]) > window:
             hist.popleft()
 
-    def followed(self, pose: Pose, dist: float, max_jump: float) -> list:
+    def followed(self, pose: Pose, dist: float, max_jump: float,
+                 before: Pose | None = None) -> list:
         """The followed row's segments seen within ``dist`` of ``pose`` (``followed_row_segments``:
-        a row more than ``max_jump`` from the newest ones is another row)."""
+        a row more than ``max_jump`` from the newest ones is another row); with ``before``
+        (x, y, heading in odom) only the segments that end before that point along that
+        heading."""
+        def ahead(seg) -> bool:
+            if before is None:
+                return False
+            c, s_ = math.cos(before[2]), math.sin(before[2])
+            return max((px - before[0]) * c + (py - before[1]) * s_ for px, py in seg) > 0.0
+
         return followed_row_segments(
             [seg for q, seg in self._hist
-             if math.hypot(pose[0] - q[0], pose[1] - q[1]) <= dist], max_jump)
+             if math.hypot(pose[0] - q[0], pose[1] - q[1]) <= dist and not ahead(seg)],
+            max_jump)
 
-    def fit(self, pose: Pose, ep: ExitParams, bend_to_end: float = 0.0
-            ) -> tuple[RowLine | None, str]:
+    def fit(self, pose: Pose, ep: ExitParams, bend_to_end: float = 0.0,
+            before: Pose | None = None) -> tuple[RowLine | None, str]:
         """The row line for the line exit (None, and why not, when it is not used), from the
         segments seen within ``line_window`` of the robot's position ``pose``: a parabola
         through them (``fit_row_curve``), evaluated level with the robot. A bend (radius at most
@@ -89,8 +99,9 @@ class FollowedRowMemory:
         row: a parabola over a few metres is too noisy). On a short span a bend also needs the
         rows' own directions to turn with it, and no bend below ``line_bend_min_span``.
         Doubtful (None) when the line lies more than ``line_max_offset`` from the robot or
-        ``line_max_heading_deg`` off its yaw."""
-        segs = self.followed(pose, line_window(ep), ep.line_row_jump)
+        ``line_max_heading_deg`` off its yaw. ``before``: only the rows seen before that point
+        (``followed``: a row's end measured before, the headland's rows beyond it)."""
+        segs = self.followed(pose, line_window(ep), ep.line_row_jump, before)
         curve = fit_row_curve(segs)
         if curve is None:
             return None, f"; no row line: {len(segs)} good rows on the ground"
@@ -124,7 +135,7 @@ class FollowedRowMemory:
         elif long_span:
             line = RowLine(x, y, h)
         else:
-            short = self.followed(pose, ep.line_distance, ep.line_row_jump)
+            short = self.followed(pose, ep.line_distance, ep.line_row_jump, before)
             chord = fit_row_line(short)
             if chord is None:
                 return None, f"; no row line: {len(short)} good rows on the ground"

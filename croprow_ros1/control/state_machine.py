@@ -111,6 +111,7 @@ from .headland_turn import (
     TurnPlan,
     TurnTracker,
     bent_row_reading,
+    body_corners,
     plan_turn,
     row_in_base_link,
 )
@@ -243,6 +244,13 @@ class RowStateMachine:
         self._odom_pose: tuple[float, float, float, float] | None = None  # (time, x, y, yaw)
         self._yaw_hist: deque[tuple[float, float]] = deque(maxlen=2000)  # FOLLOWING odom yaw
         self._exit_start_odom: tuple[float, float] | None = None  # odom (x, y) at the exit start
+        # this row's end as its first exit aborted as a false end of row measured it: odom (x,
+        # y, row heading). The headland may have begun there (the rows followed since were a
+        # gap's or the headland's, and nothing tells which): the robot stays within
+        # turn.headland_depth of it, the next exit fits the rows before it and the turn counts
+        # the headland from it
+        self._false_end: tuple[float, float, float] | None = None
+        self._exit_cap = math.inf         # [m] the exit's path up to that headland's edge
         self._row_heading: float | None = None  # the row's heading in odom (exit start)
         # FOLLOWING this row (through false-end aborts; cleared when the row is done, _go):
         # the good rows' ground segments in odom (the line exit) and the followed row at
@@ -349,6 +357,7 @@ class RowStateMachine:
         elif self._state == RowState.EXITING:
             if self._abort_streak >= p.abort_frames and not self.past_row_end:
                 self._pause_exit()
+                self._note_false_end()
                 # the exit's headland frames say nothing about the rows now ahead
                 self._window = deque(x for x in self._window if x[1])
                 self._start_following(
@@ -512,8 +521,10 @@ class RowStateMachine:
         or the end was not measured on the ground."""
         ep = self.params.exit
         if ep.past_end > 0.0 and math.isfinite(self._end_ahead):
-            return self._end_ahead + ep.past_end
-        return ep.distance
+            target = self._end_ahead + ep.past_end
+        else:
+            target = ep.distance
+        return min(target, self._exit_cap)
 
     @property
     def abort_limit(self) -> float:
@@ -743,6 +754,8 @@ class RowStateMachine:
         recent = [yaw for t, yaw in self._yaw_hist if t >= self._now - w]
         self._row_heading = (circular_mean(recent) if pose is not None and len(recent) >= 3
                              else None)
+        edge = self._to_false_end_edge(pose)
+        self._exit_cap = math.inf if edge is None else max(0.0, edge)
         line, why = self._fit_exit_line(pose)
         hold = self._hold_heading(window)
         if line is not None and hold is not None:
@@ -804,7 +817,31 @@ class RowStateMachine:
         row's end seen by the exit's first frame (``_seen_end``)."""
         if self.params.exit.mode != "line" or pose is None:
             return None, ""
-        return self._row_memory.fit(pose, self.params.exit, self._seen_end())
+        return self._row_memory.fit(pose, self.params.exit, self._seen_end(), self._false_end)
+
+    def _note_false_end(self) -> None:
+        """An exit aborted as a false end of row: the row's end it measured (odom), the row's
+        first such end only (the nearest the headland may have begun)."""
+        if (self._false_end is not None or self._exit_start_odom is None
+                or self._row_heading is None or not math.isfinite(self._end_ahead)):
+            return
+        sx, sy = self._exit_start_odom
+        h = self._row_heading
+        self._false_end = (sx + self._end_ahead * math.cos(h), sy + self._end_ahead * math.sin(h),
+                           h)
+
+    def _to_false_end_edge(self, pose) -> float | None:
+        """Distance [m] the robot may drive along the row from ``pose`` before a body corner
+        reaches the headland's edge counted from ``_false_end`` as the turn counts it (from the
+        row end less ``turn.row_end_uncertainty``, ``turn.headland_depth`` less
+        ``turn.margin``); None without one."""
+        if self._false_end is None or pose is None:
+            return None
+        ex, ey, h = self._false_end
+        tp = self.params.turn
+        c, s_ = math.cos(h), math.sin(h)
+        reach = max((cx - ex) * c + (cy - ey) * s_ for cx, cy in body_corners(pose, tp))
+        return tp.headland_depth - tp.row_end_uncertainty - tp.margin - reach
 
     def _seen_end(self) -> float:
         """How far ahead [m] the exit's first frame saw the row: its own end of row on the
@@ -873,7 +910,13 @@ class RowStateMachine:
         elif state == RowState.FOLLOWING:
             share = self.good_share
             grace = p.end_hold if self._approach else p.invalid_grace
-            if now - self._last_good > grace:
+            edge = self._to_false_end_edge(self.odom_pose())
+            if edge is not None and edge <= 0.0:
+                self._safe_stop(f"rows followed up to the headland's edge "
+                                f"({p.turn.headland_depth:g} m) past this row's end measured by "
+                                "an exit aborted as a false end of row: a gap that long or the "
+                                "headland's rows", final=True)
+            elif now - self._last_good > grace:
                 why = (" (end of row not confirmed)" if self._approach else
                        f" (last: {self.last_problem})" if self.last_problem else "")
                 self._safe_stop(f"no good crop_row for {grace:g} s{why}")
@@ -911,7 +954,12 @@ class RowStateMachine:
         # measured this row's end; else at the nominal row_end_ahead
         end = (self._end_ahead if self.params.exit.past_end > 0.0
                and math.isfinite(self._end_ahead) else tp.row_end_ahead)
-        plan = plan_turn(origin, step, end - along, tp)
+        # an exit aborted before measured the row's end nearer: the headland may begin there
+        headland_from = None
+        if self._false_end is not None:
+            fx, fy, _ = self._false_end
+            headland_from = (fx - origin[0]) * ux + (fy - origin[1]) * uy
+        plan = plan_turn(origin, step, end - along, tp, headland_from)
         self.plan = plan
         if not plan.ok:
             self._go(RowState.HALTED, f"{reason}; no headland turn: {plan.reason}")
@@ -1107,10 +1155,15 @@ class RowStateMachine:
         self._exit_resumed = math.nan
         self._last_cmd = None
 
-    def _safe_stop(self, reason: str, since: float | None = None) -> None:
+    def _safe_stop(self, reason: str, since: float | None = None, final: bool = False) -> None:
+        """SAFE_STOP, and what resumes when the rows come back; ``final``: nothing does (until
+        reset)."""
         if self._state == RowState.EXITING:
             self._pause_exit(since)
-        if self._state in (RowState.WAITING, RowState.TURNING, RowState.ACQUIRING):
+        if final:
+            self._resume = RowState.SAFE_STOP
+            reason += " (nothing resumes until reset)"
+        elif self._state in (RowState.WAITING, RowState.TURNING, RowState.ACQUIRING):
             self._resume = self._state
         elif self.past_row_end:
             # the camera's view past the row's end: no row to follow, rows seen there are
@@ -1137,6 +1190,8 @@ class RowStateMachine:
                 # row again: its next exit fits all of it, not only the frames since the abort)
                 self._row_memory.clear()
                 self._row_jump.clear()
+                self._false_end = None
+                self._exit_cap = math.inf
 
     def _log(self, source: RowState, target: RowState, reason: str) -> None:
         self.transitions.append(Transition(self._now, source, target, reason))
