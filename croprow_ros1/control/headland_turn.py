@@ -255,6 +255,13 @@ def _footprint(segments: list, p: TurnParams) -> tuple[float, float]:
     return max_x, min_wx
 
 
+def headland_limit(row_end: float, p: TurnParams) -> float:
+    """The farthest any part of the robot may reach along the row [m]: the headland's edge
+    counted from row ends at ``row_end`` as near as they may be (less ``row_end_uncertainty``),
+    less ``margin``."""
+    return row_end - p.row_end_uncertainty + p.headland_depth - p.margin
+
+
 def plan_turn(origin, step: int, row_end_x: float, params: TurnParams,
               headland_from: float | None = None) -> TurnPlan:
     """Plan the turn ``step`` rows over (+ left) from the robot at the row frame's origin.
@@ -290,7 +297,7 @@ def plan_turn(origin, step: int, row_end_x: float, params: TurnParams,
             return plan
     if p.turn_type in ("auto", "pivot"):
         kinds.append("pivot")
-    limit = plan.headland_x - p.margin
+    limit = headland_limit(start, p)
     clear = plan.row_end_x + p.margin
     reasons = []
     for kind in kinds:

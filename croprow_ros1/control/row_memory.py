@@ -75,11 +75,11 @@ class FollowedRowMemory:
         a row more than ``max_jump`` from the newest ones is another row); with ``before``
         (x, y, heading in odom) only the segments that end before that point along that
         heading."""
+        c, s_ = (math.cos(before[2]), math.sin(before[2])) if before is not None else (0.0, 0.0)
+
         def ahead(seg) -> bool:
-            if before is None:
-                return False
-            c, s_ = math.cos(before[2]), math.sin(before[2])
-            return max((px - before[0]) * c + (py - before[1]) * s_ for px, py in seg) > 0.0
+            return before is not None and max((px - before[0]) * c + (py - before[1]) * s_
+                                              for px, py in seg) > 0.0
 
         return followed_row_segments(
             [seg for q, seg in self._hist

@@ -112,13 +112,14 @@ from .headland_turn import (
     TurnTracker,
     bent_row_reading,
     body_corners,
+    headland_limit,
     plan_turn,
     row_in_base_link,
 )
 from .params import CameraIntrinsics, CameraMounting, StateMachineParams
 from .row_jump import RowJumpGuard
 from .row_memory import FollowedRowMemory
-from .turn_in import AcquisitionTurnIn, turn_on_the_spot
+from .turn_in import TURN_IN_TOLERANCE_DEG, AcquisitionTurnIn, turn_on_the_spot
 from .twist import ZERO, Twist, safe_twist
 
 #: ``shifts`` of a row from the scan's fallback anchor (every anchor band failed); never good.
@@ -127,11 +128,11 @@ FALLBACK_SHIFTS = 3
 #: ACQUIRING begins standing: for up to ALIGN_LOOK_S it reads the rows' direction on the ground
 #: (any good row, the target or a neighbour: rows are parallel; within ALIGN_MAX_DEG of the
 #: approach line, the median of at least ALIGN_MIN_ROWS), turns on the spot onto it when it lies
-#: more than ALIGN_MIN_DEG off (``_align_command``), and the approach line takes that direction
+#: more than TURN_IN_TOLERANCE_DEG off (``_align_command``), and the approach line takes that
+#: direction
 ALIGN_LOOK_S = 0.5
 ALIGN_MIN_ROWS = 3
 ALIGN_MAX_DEG = 15.0
-ALIGN_MIN_DEG = 1.0
 
 #: [s] a time at most this far behind the newest one is not a clock that jumped back (a bag
 #: looped, a simulator restarted: seconds) but the node's callbacks, each of which reads the
@@ -832,16 +833,15 @@ class RowStateMachine:
 
     def _to_false_end_edge(self, pose) -> float | None:
         """Distance [m] the robot may drive along the row from ``pose`` before a body corner
-        reaches the headland's edge counted from ``_false_end`` as the turn counts it (from the
-        row end less ``turn.row_end_uncertainty``, ``turn.headland_depth`` less
-        ``turn.margin``); None without one."""
+        reaches the headland's edge counted from ``_false_end`` as the turn counts it
+        (``headland_limit``); None without one."""
         if self._false_end is None or pose is None:
             return None
         ex, ey, h = self._false_end
         tp = self.params.turn
         c, s_ = math.cos(h), math.sin(h)
         reach = max((cx - ex) * c + (cy - ey) * s_ for cx, cy in body_corners(pose, tp))
-        return tp.headland_depth - tp.row_end_uncertainty - tp.margin - reach
+        return headland_limit(0.0, tp) - reach
 
     def _seen_end(self) -> float:
         """How far ahead [m] the exit's first frame saw the row: its own end of row on the
@@ -1095,7 +1095,7 @@ class RowStateMachine:
             self._aligning = False
             return None
         err = wrap(self._align_yaw - pose[2])
-        if abs(err) > math.radians(ALIGN_MIN_DEG):
+        if abs(err) > math.radians(TURN_IN_TOLERANCE_DEG):
             self._align_turned = True
             return turn_on_the_spot(err, p.exit.heading_gain, p.acquire_turn_omega, p.limits)
         px, py, _ = self.plan.to_row_frame(*pose)

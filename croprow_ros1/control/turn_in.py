@@ -16,7 +16,8 @@ from .exit import wrap
 from .params import RobotLimits
 from .twist import ZERO, Twist, safe_twist
 
-#: the acquisition turn-in (WAITING) stops this close to the row's direction [deg]
+#: a turn on the spot (WAITING's turn-in, ACQUIRING's turn onto the rows) stops this close to
+#: the rows' direction [deg]
 TURN_IN_TOLERANCE_DEG = 1.0
 
 
