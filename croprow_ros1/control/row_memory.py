@@ -23,9 +23,12 @@ from .exit import (
 )
 from .params import CameraIntrinsics, CameraMounting, ExitParams
 
-#: line exit on a bend: the rows seen (their ground segments' own directions) must turn the same
-#: way by at least BEND_AGREEMENT of the row's fitted bend
-BEND_AGREEMENT = 0.5
+#: line exit on a bend over a short span: the rows seen (their ground segments' own directions)
+#: must turn the same way by at least BEND_AGREEMENT of the row's fitted bend. They read 0.43-1.3
+#: of a true bend in dense rows and 0.25-0.75 in sparse ones (plants 0.4-0.45 m apart: few
+#: plants per view, each one's scatter turns the view's line); a straight row's noise turns
+#: them either way (docs/sim.md "Sparse rows on a bend")
+BEND_AGREEMENT = 0.2
 
 Pose = Tuple[float, float, float]  # odometry (x [m], y [m], yaw [rad])
 
@@ -93,11 +96,12 @@ class FollowedRowMemory:
         through them (``fit_row_curve``), evaluated level with the robot. A bend (radius at most
         ``line_max_radius``) is followed from there up to the farthest row point seen (the
         segments' or ``bend_to_end`` [m] ahead, the exit's first frame's own end of row on the
-        ground); otherwise the line is straight on the parabola's tangent there when the rows
-        span ``line_curve_span`` (a long row: no lag behind a bend or the odometry's yaw
-        drift), else the straight line through the rows of the last ``line_distance`` (a short
-        row: a parabola over a few metres is too noisy). On a short span a bend also needs the
-        rows' own directions to turn with it, and no bend below ``line_bend_min_span``.
+        ground). Below ``line_curve_span`` a bend also needs the rows' own directions to turn
+        with it, and below ``line_bend_min_span`` (a start mid-row, a short row) there is no
+        bend. Otherwise the line is straight: on the parabola's tangent there (no lag behind a
+        bend or the odometry's yaw drift) where the rows span ``line_curve_span`` or the
+        parabola read a bend the directions did not confirm; else (a short row read straight)
+        through the rows of the last ``line_distance``, less noisy than the tangent.
         Doubtful (None) when the line lies more than ``line_max_offset`` from the robot or
         ``line_max_heading_deg`` off its yaw. ``before``: only the rows seen before that point
         (``followed``: a row's end measured before, the headland's rows beyond it)."""
@@ -121,6 +125,7 @@ class FollowedRowMemory:
         # both tests bent a straight row to R 19 m (9.2 cm after the halt); a 25 m bend's
         # sagitta over 1.5 m is 1.1 cm, the U-Net rows' own noise
         bent = bent and curve.s_max - curve.s_min >= ep.line_bend_min_span
+        read_bent = bent
         if bent and not long_span:
             turn = direction_curvature(segs, curve.line)
             bent = turn * kappa > 0 and abs(turn) >= BEND_AGREEMENT * abs(kappa)
@@ -132,7 +137,11 @@ class FollowedRowMemory:
             # rows"); the raw end is where that frame saw the row end (docs/sim.md "Held-out
             # probes of 2026-12-15 16:30-17:45")
             line = RowLine(x, y, h, kappa, max(0.0, curve.s_max - s0, bend_to_end))
-        elif long_span:
+        elif long_span or read_bent:
+            # a bend the rows' directions did not confirm (sparse rows: few plants in view) takes
+            # the tangent too: were it the row's, the chord through line_distance would lag its
+            # direction at the robot by half its length (R -30 m, 6 m rows: 4.7 deg, 17-24 cm
+            # after the halt); were it noise, the tangent is off by its slope error at the robot
             line = RowLine(x, y, h)
         else:
             short = self.followed(pose, ep.line_distance, ep.line_row_jump, before)

@@ -144,3 +144,34 @@ def test_the_window_and_the_fit_hold_on_a_row_at_any_direction_in_odom():
     near = short.followed(robot, 1.0, ep.line_row_jump)
     assert 0 < len(near) < len(short)    # within 1 m of the robot by x and y
     assert len(near) == pytest.approx(1.0 / 0.05 + 1, abs=1)
+
+
+def bend_seen(memory: FollowedRowMemory, radius: float, agreement: float, metres: float = 5.0):
+    """A row bending on ``radius`` (lateral x^2 / 2R), followed ``metres``: each frame's ground
+    segment starts on the row, its direction turns with the row by ``agreement`` of the bend
+    (sparse plants: few in view, the view's line turns less, or the other way)."""
+    for i in range(int(metres / 0.05) + 1):
+        x = 0.05 * i
+        near, turn = (x, x * x / (2.0 * radius)), agreement * x / radius
+        far = (x + 0.5 * math.cos(turn), near[1] + 0.5 * math.sin(turn))
+        memory._hist.append(((x, near[1], math.atan(x / radius)), (near, far)))
+
+
+def test_a_short_span_bends_where_the_rows_directions_turn_with_it_even_partly():
+    """Rows spanning line_bend_min_span..line_curve_span (a 6 m row): the parabola's bend is
+    followed when the rows' own directions turn the same way, by as little as a sparse row's
+    0.25-0.75 of it; turning the other way, the line is the parabola's tangent at the robot,
+    not the chord through line_distance, which lags the bend by half its length."""
+    ep, radius = ExitParams(mode="line"), -30.0
+    robot = (5.0, 25.0 / (2.0 * radius), math.atan(5.0 / radius))
+    m = FollowedRowMemory()
+    bend_seen(m, radius, 0.3)
+    line, why = m.fit(robot, ep)
+    assert why == "" and line.curvature == pytest.approx(1.0 / radius, rel=0.15)
+    m = FollowedRowMemory()
+    bend_seen(m, radius, -0.3)
+    line, why = m.fit(robot, ep)
+    assert why == "" and line.curvature == 0.0
+    assert math.degrees(abs(line.heading - robot[2])) < 1.5   # 1.0 deg: the turned far points
+    chord, _ = m.fit(robot, ExitParams(mode="line", line_bend_min_span=50.0))
+    assert math.degrees(abs(chord.heading - robot[2])) > 4.0  # 4.9 deg
