@@ -242,8 +242,8 @@ class ExitParams:
     hold_max_omega: float = param(0.5, "line/hold exit: |omega| limit", "rad/s", lo=0.0,
                                   hi=HUSKY_MAX_OMEGA, lo_open=True)
     line_distance: float = param(5.0, "line exit on a short row (its rows spanning less than "
-                                      "line_curve_span, read straight): the straight row line "
-                                      "is fitted to "
+                                      "line_bend_min_span, or less than line_curve_span and "
+                                      "read straight): the straight row line is fitted to "
                                       "the good rows seen within this distance (odometry) "
                                       "before the exit's start (the last metres before a "
                                       "row's end, its end in view, are the least accurate)",
@@ -267,16 +267,16 @@ class ExitParams:
                                         "turn with it, else is its tangent where it read a "
                                         "bend and the straight line through line_distance "
                                         "where it read none (over 4.5 m the U-Net's rows bend "
-                                        "a straight row's "
-                                        "parabola by up to 0.01 1/m in dense rows, 0.02 in "
-                                        "sparse ones, over 8-12 m by 0.004)", "m", lo=0.5,
+                                        "a straight row's parabola by up to 0.01 1/m in dense "
+                                        "rows, 0.02 in sparse ones, over 8-12 m by 0.004)",
+                                    "m", lo=0.5,
                                     hi=100.0, tunable=True)
     line_bend_min_span: float = param(3.0, "line exit: rows spanning less than this along "
                                            "the row are never bent and their line is the "
                                            "straight one through line_distance (a start "
                                            "mid-row, a short row: over 1.7 m the parabola and "
-                                           "the rows' "
-                                           "directions bent a straight row to R 19 m; a 25 m "
+                                           "the rows' directions bent a straight row to R 19 m; "
+                                           "a 25 m "
                                            "bend's sagitta over 1.5 m is 1.1 cm, the U-Net "
                                            "rows' noise)", "m", lo=0.0, hi=100.0, tunable=True)
     line_segment: float = param(0.5, "line exit: each row's ground segment runs this far beyond "
