@@ -269,16 +269,15 @@ class ExitParams:
                                         "where it read none (over 4.5 m the U-Net's rows bend "
                                         "a straight row's parabola by up to 0.01 1/m in dense "
                                         "rows, 0.02 in sparse ones, over 8-12 m by 0.004)",
-                                    "m", lo=0.5,
-                                    hi=100.0, tunable=True)
+                                    "m", lo=0.5, hi=100.0, tunable=True)
     line_bend_min_span: float = param(3.0, "line exit: rows spanning less than this along "
                                            "the row are never bent and their line is the "
                                            "straight one through line_distance (a start "
                                            "mid-row, a short row: over 1.7 m the parabola and "
                                            "the rows' directions bent a straight row to R 19 m; "
-                                           "a 25 m "
-                                           "bend's sagitta over 1.5 m is 1.1 cm, the U-Net "
-                                           "rows' noise)", "m", lo=0.0, hi=100.0, tunable=True)
+                                           "a 25 m bend's sagitta over 1.5 m is 1.1 cm, the "
+                                           "U-Net rows' noise)", "m", lo=0.0, hi=100.0,
+                                      tunable=True)
     line_segment: float = param(0.5, "line exit: each row's ground segment runs this far beyond "
                                      "its bottom point P_r (the nearest, most accurate part; "
                                      "never beyond the row's measured end)", "m", lo=0.05,

@@ -149,7 +149,9 @@ def test_the_window_and_the_fit_hold_on_a_row_at_any_direction_in_odom():
 def bend_seen(memory: FollowedRowMemory, radius: float, agreement: float, metres: float = 5.0):
     """A row bending on ``radius`` (lateral x^2 / 2R), followed ``metres``: each frame's ground
     segment starts on the row, its direction turns with the row by ``agreement`` of the bend
-    (sparse plants: few in view, the view's line turns less, or the other way)."""
+    (sparse plants: few in view, the view's line turns less, or the other way). The segments go
+    into the memory as they are: ``keep`` derives them from detections, whose ground directions
+    follow the row."""
     for i in range(int(metres / 0.05) + 1):
         x = 0.05 * i
         near, turn = (x, x * x / (2.0 * radius)), agreement * x / radius
