@@ -40,7 +40,7 @@ is the fraction of good rows among the CropRows that arrived in the last ``good_
 - TURNING   -> ACQUIRING  the turn's last segment done: the robot faces the target row in the
                           headland. ACQUIRING stands up to ALIGN_LOOK_S reading the rows'
                           direction (any good rows), turns on the spot onto it and lays the
-                          approach line along it (``_align_command``), then drives slowly
+                          approach line along it (``RowReacquisition``), then drives slowly
                           (``turn.acquire_speed``) along the
                           target row's line on odometry until ``acquire_frames`` consecutive
                           good rows *consistent* with the target row (bottom point near the
@@ -103,36 +103,25 @@ from .exit import (
     RowLineExit,
     circular_mean,
     row_end_ahead,
-    wrap,
 )
 from .ground import pixel_to_ground
 from .headland_turn import (
-    LineHold,
     TurnPlan,
     TurnTracker,
-    bent_row_reading,
     body_corners,
     headland_limit,
     plan_turn,
     row_in_base_link,
 )
 from .params import CameraIntrinsics, CameraMounting, StateMachineParams
+from .reacquisition import RowReacquisition, next_row_curvature
 from .row_jump import RowJumpGuard
 from .row_memory import FollowedRowMemory
-from .turn_in import TURN_IN_TOLERANCE_DEG, AcquisitionTurnIn, turn_on_the_spot
+from .turn_in import AcquisitionTurnIn
 from .twist import ZERO, Twist, safe_twist
 
 #: ``shifts`` of a row from the scan's fallback anchor (every anchor band failed); never good.
 FALLBACK_SHIFTS = 3
-
-#: ACQUIRING begins standing: for up to ALIGN_LOOK_S it reads the rows' direction on the ground
-#: (any good row, the target or a neighbour: rows are parallel; within ALIGN_MAX_DEG of the
-#: approach line, the median of at least ALIGN_MIN_ROWS), turns on the spot onto it when it lies
-#: more than TURN_IN_TOLERANCE_DEG off (``_align_command``), and the approach line takes that
-#: direction
-ALIGN_LOOK_S = 0.5
-ALIGN_MIN_ROWS = 3
-ALIGN_MAX_DEG = 15.0
 
 #: [s] a time at most this far behind the newest one is not a clock that jumped back (a bag
 #: looped, a simulator restarted: seconds) but the node's callbacks, each of which reads the
@@ -268,22 +257,9 @@ class RowStateMachine:
         self.detector_resets = 0
         self.plan: TurnPlan | None = None  # the current (or last) headland turn
         self._tracker: TurnTracker | None = None
-        self._approach_line: LineHold | None = None
         self._turn_started = math.nan     # [s] of the current turn (time in SAFE_STOP included)
-        self._acq_distance = 0.0          # [m] driven while ACQUIRING (odometry)
-        self._acq_streak = 0              # consecutive fresh rows consistent with the target
-        self._acq_locked = False          # vision steers (consistent rows seen)
-        # ACQUIRING's start: the rows' directions seen standing (odom yaw [rad]), the yaw to
-        # turn onto (None: not yet known), and whether the alignment is still running
-        self._align_dirs: list[float] = []
-        self._align_yaw: float | None = None
-        self._aligning = False
-        self._align_turned = False
-        self._acq_started = -math.inf     # [s] the current ACQUIRING's start
-        # the streak's entry errors (lateral [m], heading [rad]) at base_link: the row line read
-        # straight, and read as bent by _target_kappa (inf without a bend)
-        self._acq_rows: deque[tuple[float, float, float, float]] = deque(maxlen=64)
-        self._target_kappa = 0.0          # [1/m] the target row's expected bend (+ left)
+        # ACQUIRING (the next row after the turn; kept through a SAFE_STOP that resumes it)
+        self.reacquisition: RowReacquisition | None = None
         self._fresh_streak = 0            # consecutive fresh CropRows (resume of a turn)
         self._turn_in = AcquisitionTurnIn()  # WAITING: the turn on the spot towards a row
 
@@ -406,8 +382,8 @@ class RowStateMachine:
             if step < 10.0:  # a jump (odometry reset) is not travel
                 if self._state == RowState.EXITING:
                     self._exit_distance += step
-                else:
-                    self._acq_distance += step
+                elif self.reacquisition is not None:
+                    self.reacquisition.distance += step
         self._odom = (self._now, x, y)
         if not math.isfinite(yaw_f):
             self._odom_pose = None
@@ -967,162 +943,49 @@ class RowStateMachine:
         self.turns += 1
         self.detector_resets += 1
         self._tracker = TurnTracker(plan, tp, self.params.limits)
-        self._approach_line = None
+        self.reacquisition = None
         self._turn_started = self._now
         self._go(RowState.TURNING, f"{reason}; {plan.reason} (row {self.rows_done + 1} of "
                                    f"{tp.rows})")
 
     def _start_acquiring(self) -> None:
-        tp, plan = self.params.turn, self.plan
-        speed = min(tp.acquire_speed, self.params.limits.max_v)
-        self._approach_line = LineHold(plan, (plan.turn_x, plan.target_y), math.pi, tp, speed,
-                                       self.params.limits)
-        self._acq_distance = 0.0
-        self._acq_streak = 0
-        self._acq_rows.clear()
-        self._acq_locked = False
-        self._align_dirs = []
-        self._align_yaw = None
-        self._aligning = True
-        self._align_turned = False
-        self._acq_started = self._now
-        self._target_kappa = self._next_row_curvature(plan.step)
+        plan = self.plan
+        self.reacquisition = RowReacquisition(plan, self.params, self.camera, self.mounting,
+                                              self._next_row_curvature(plan.step), self._now)
         self.detector_resets += 1
         self._go(RowState.ACQUIRING, f"turn done ({plan.kind}): approaching the row "
                                      f"{plan.step:+d} over")
 
     def _acquire(self, det, good: bool) -> None:
-        """A CropRow while ACQUIRING: count rows consistent with the target row."""
-        tp, p = self.params.turn, self.params
-        if good and self._aligning and self._align_yaw is None:
-            self._read_rows_direction(det)
-        if good and self.is_target_row(det, tp.acquire_max_offset, tp.acquire_max_heading_deg):
-            self._acq_streak += 1
-            self._acq_rows.append(self._entry_errors(det))
-        else:
-            self._acq_streak = 0
-            self._acq_rows.clear()
-            if self._acq_locked and self._now - self._last_good > p.invalid_grace:
-                self._acq_locked = False  # vision lost: back to the blind approach on odometry
-        if self._acq_streak >= p.acquire_frames:
-            self._acq_locked = True
-            # aligned: the row line's x at the image bottom (offset) and top (heading) near the
-            # centre in each of the last acquire_frames consistent rows (the robot no longer
-            # swinging through the alignment at the end of the turn)
-            last = list(self._acq_rows)[-p.acquire_frames:]
-
-            def within(errors) -> bool:
-                return all(abs(o) <= tp.entry_max_lateral
-                           and abs(math.degrees(a)) <= tp.entry_max_heading_deg
-                           for o, a in errors)
-
-            # metric: the row line on the ground (camera model) at base_link, read straight;
-            # or, in a bent field, read as bent as the row just driven (``_target_kappa``): a
-            # straight image line's chord of a bent row reads beside base_link and turned
-            # towards the bend although the robot is on the row (R 40 m: 7 cm, 3.2 deg
-            # against 3 cm / 2 deg, and the entry never came)
-            bent = self._target_kappa != 0.0 and not within([r[:2] for r in last])
-            errors = [r[2:] if bent else r[:2] for r in last]
-            aligned = within(errors)
-            first = sum(o for o, _ in errors) / len(errors)
-            second = sum(a for _, a in errors) / len(errors)
-            how = (f"lateral {100 * first:+.1f} cm, heading {math.degrees(second):+.2f} deg "
-                   f"at base_link over {len(last)} rows"
-                   + (f", the row read as bent R {1 / self._target_kappa:+.0f} m as the last"
-                      if bent else ""))
-            if aligned:
-                # the headland frames of the turn and the approach say nothing about the row
-                # now ahead (as after a false end of row)
-                self._window = deque(x for x in self._window if x[1])
-                self._start_following(
-                    f"row {self.rows_done + 1} acquired after {self._acq_distance:.2f} m "
-                    f"({how})")
-
-    def _entry_errors(self, det) -> tuple[float, float, float, float]:
-        """The entry test's errors of a consistent row: lateral [m] and heading [rad] of the row
-        line on the ground at base_link (camera geometry), then the same less what a row bent
-        by ``_target_kappa`` under a robot on it reads (``bent_row_reading``; inf without a
-        bend); a row off the ground fails."""
-        got = row_in_base_link(det, self.camera, self.mounting)
-        if got is None:
-            return math.inf, math.inf, math.inf, math.inf
-        bias = (bent_row_reading(self._target_kappa, det, self.camera, self.mounting)
-                if self._target_kappa != 0.0 else None)
-        if bias is None:
-            return got[0], got[1], math.inf, math.inf
-        return got[0], got[1], got[0] - bias[0], got[1] - bias[1]
+        """A CropRow while ACQUIRING: rows consistent with the target row, until aligned."""
+        tp = self.params.turn
+        target = good and self.is_target_row(det, tp.acquire_max_offset,
+                                             tp.acquire_max_heading_deg)
+        how = self.reacquisition.on_row(det, good, target, self.odom_pose(), self._now,
+                                        self._last_good)
+        if how is not None:
+            # the headland frames of the turn and the approach say nothing about the row now
+            # ahead (as after a false end of row)
+            self._window = deque(x for x in self._window if x[1])
+            self._start_following(f"row {self.rows_done + 1} acquired after "
+                                  f"{self.reacquisition.distance:.2f} m ({how})")
 
     def _next_row_curvature(self, step: int) -> float:
-        """The bend [1/m, + left] of the target row ``step`` rows over (+ left), driven the other
-        way: the rows of a bent field are concentric, so the last exit's bent row line
-        (curvature k) has its centre 1/k to its side; the target row lies step x row_spacing
-        nearer it and, driven back, bends the other way: -k / (1 - k step spacing). 0 after a
-        straight row, or when the target row would lie at or beyond the bend's centre."""
+        """The target row's bend ``step`` rows over after the last exit's row line
+        (``next_row_curvature``; 0 without a bent exit line)."""
         line = self.exit_line
-        k = line.curvature if line is not None else 0.0
-        if not (k != 0.0 and math.isfinite(k)):
-            return 0.0
-        rest = 1.0 - k * step * self.params.turn.row_spacing
-        return -k / rest if rest > 0.0 else 0.0
-
-    def _read_rows_direction(self, det) -> None:
-        """ACQUIRING's start, standing: a good row's direction on the ground in odom (the rows
-        are parallel: a neighbour's is the target row's); ALIGN_MIN_ROWS of them within
-        ALIGN_MAX_DEG of the approach line give the yaw to turn onto (their median)."""
-        pose, got, line = self.odom_pose(), row_in_base_link(det, self.camera, self.mounting), \
-            self._approach_line
-        if pose is None or got is None or line is None or self.plan is None:
-            return
-        nominal = wrap(self.plan.origin[2] + line.heading)       # the line's heading in odom
-        d = wrap(pose[2] + got[1] - nominal)
-        if abs(d) <= math.radians(ALIGN_MAX_DEG):
-            self._align_dirs.append(d)
-        if len(self._align_dirs) >= ALIGN_MIN_ROWS:
-            self._align_yaw = wrap(nominal + float(np.median(self._align_dirs)))
-
-    def _align_command(self, pose) -> Twist | None:
-        """ACQUIRING's start: stand while the rows' direction is read (up to ALIGN_LOOK_S),
-        then turn on the spot onto it (at most ``acquire_turn_omega``) and lay the approach
-        line along it through the robot's place (the turn's end, on the target row). A turn
-        ends with the odometry's yaw error (2 % of 180 deg: 3.6 deg; a far camera then has a
-        neighbour at the image top's centre) and the blind approach carried it across the
-        rows (docs/sim.md "A turn two rows over"). None: the alignment is over (no direction
-        read in time, or aligned)."""
-        p = self.params
-        if self._align_yaw is None:
-            if self._now - self._acq_started <= ALIGN_LOOK_S:
-                return ZERO
-            self._aligning = False
-            return None
-        err = wrap(self._align_yaw - pose[2])
-        if abs(err) > math.radians(TURN_IN_TOLERANCE_DEG):
-            self._align_turned = True
-            return turn_on_the_spot(err, p.exit.heading_gain, p.acquire_turn_omega, p.limits)
-        px, py, _ = self.plan.to_row_frame(*pose)
-        line = self._approach_line
-        line.point = (px, py)
-        line.heading = wrap(self._align_yaw - self.plan.origin[2])
-        self._aligning = False
-        if self._align_turned:
-            # the track was taken while the robot stood turned off the rows: a neighbour may
-            # hold the image top's centre then (a far camera, narrow rows)
-            self.detector_resets += 1
-        return None
+        return next_row_curvature(line.curvature if line is not None else 0.0, step,
+                                  self.params.turn.row_spacing)
 
     def _acquire_command(self) -> Twist:
-        pose = self.odom_pose()
-        if pose is None or self._approach_line is None:
+        acq = self.reacquisition
+        if acq is None:
             return ZERO
-        if self._aligning and not self._acq_locked:
-            cmd = self._align_command(pose)
-            if cmd is not None:
-                return cmd
-        speed = self._approach_line.speed
-        if (self._acq_locked and self._acq_streak >= 1
-                and self._follow_time >= self._last_good - 1e-9 and self._follow.v > 1e-6):
-            k = speed / self._follow.v  # the follow path, slower
-            return safe_twist(self._follow.v * k, self._follow.omega * k, self.params.limits)
-        return self._approach_line.command(*pose)
+        cmd = acq.command(self.odom_pose(), self._now, self._follow, self._follow_time,
+                          self._last_good)
+        if acq.take_detector_reset():
+            self.detector_resets += 1
+        return cmd
 
     def _turn_checks(self) -> bool:
         """TURNING / ACQUIRING limits; True when they ended the manoeuvre (HALTED)."""
@@ -1133,18 +996,11 @@ class RowStateMachine:
             return True
         if self._state != RowState.ACQUIRING:
             return False
-        if self._acq_distance > tp.acquire_distance:
-            self._go(RowState.HALTED, f"re-acquisition failed: no row consistent with the target "
-                                      f"row and aligned within {tp.acquire_distance:g} m "
-                                      f"({self.last_problem or 'rows off the image centre'})")
+        failed = (self.reacquisition.failure(self.odom_pose(), self.last_problem)
+                  if self.reacquisition is not None else None)
+        if failed is not None:
+            self._go(RowState.HALTED, failed)
             return True
-        pose = self.odom_pose()
-        if pose is not None and self._approach_line is not None:
-            _, e, _ = self._approach_line.offset(*pose)
-            if abs(e) > tp.max_odom_error * tp.row_spacing:
-                self._go(RowState.HALTED, f"re-acquisition failed: odometry {e:+.2f} m off the "
-                                          "target row line")
-                return True
         return False
 
     def _pause_exit(self, at: float | None = None) -> None:

@@ -81,7 +81,7 @@ def acquire_bent_row(kappa: float, det, seconds: float = 3.0) -> World:
     w = World(rows=2)
     w.to_turning()
     w.until(RowState.ACQUIRING, headland)
-    w.sm._target_kappa = kappa
+    w.sm.reacquisition.target_kappa = kappa
     t_end = w.t + seconds
     while w.sm.state == RowState.ACQUIRING and w.t < t_end:
         w.tick(det)
@@ -92,7 +92,7 @@ def test_a_bent_target_row_is_entered_only_when_read_as_bent():
     det, _ = scanned_row(-40.0)                # driven back, the R 40 m left bend bends right
     w = acquire_bent_row(0.0, det)
     assert w.sm.state == RowState.ACQUIRING    # read straight: never aligned (in the field:
-    assert w.sm._acq_locked                    # HALTED after acquire_distance), vision steers
+    assert w.sm.reacquisition.locked           # HALTED after acquire_distance), vision steers
     w = acquire_bent_row(-1.0 / 40.0, det)
     assert w.sm.state == RowState.FOLLOWING
     assert "read as bent R -40 m" in w.sm.reason

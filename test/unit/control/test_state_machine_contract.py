@@ -22,7 +22,7 @@ from croprow_ros1.control.exit import HeadingHoldExit, RowLineExit, row_end_ahea
 from croprow_ros1.control.headland_turn import row_in_base_link
 from croprow_ros1.control.kinematics import arc_step
 from croprow_ros1.control.params import CameraMounting, RobotLimits, TurnParams
-from croprow_ros1.control.state_machine import ALIGN_LOOK_S
+from croprow_ros1.control.reacquisition import ALIGN_LOOK_S
 from croprow_ros1.perception.detection import RowDetection
 
 ZERO = Twist(0.0, 0.0)

@@ -8,7 +8,7 @@ import pytest
 
 from croprow_ros1.control import ExitParams, RowState, RowStateMachine, StateMachineParams, Twist
 from croprow_ros1.control.params import TurnParams
-from croprow_ros1.control.state_machine import ALIGN_LOOK_S
+from croprow_ros1.control.reacquisition import ALIGN_LOOK_S
 from croprow_ros1.perception.detection import RowDetection
 
 DT = 0.05
@@ -248,9 +248,9 @@ def test_acquisition_rejects_a_row_far_off_base_link():
     w.until(RowState.ACQUIRING, headland)
     for _ in range(5):
         w.tick(good(bottom_x=175.0, top_x=300.0))
-    assert w.sm._acq_streak == 0 and w.sm.state == RowState.ACQUIRING
+    assert w.sm.reacquisition.streak == 0 and w.sm.state == RowState.ACQUIRING
     w.tick(good(bottom_x=200.0, top_x=256.0))
-    assert w.sm._acq_streak == 1
+    assert w.sm.reacquisition.streak == 1
 
 
 def rows_seen(w, deg, row_y=1.0):

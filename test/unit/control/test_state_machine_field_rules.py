@@ -220,7 +220,7 @@ def test_acquiring_steers_by_the_follow_twist_slowed_to_the_acquire_speed():
     # a consistent but unaligned row: vision steers, on the follow path at acquire_speed
     for _ in range(4):
         w.tick(good(bottom_x=256 + 0.15 * 256, top_x=256 + 0.15 * 256))
-    assert w.sm.state == RowState.ACQUIRING and w.sm._acq_locked
+    assert w.sm.state == RowState.ACQUIRING and w.sm.reacquisition.locked
     k = TurnParams().acquire_speed / follow.v
     assert w.cmd.v == pytest.approx(follow.v * k)
     assert w.cmd.omega == pytest.approx(follow.omega * k)
@@ -247,7 +247,7 @@ def test_vision_lost_while_acquiring_needs_a_new_streak_to_steer_again():
     k = TurnParams().acquire_speed / follow.v
     for _ in range(3):
         w.tick(off())
-    assert w.sm._acq_locked and w.cmd.omega == pytest.approx(follow.omega * k)
+    assert w.sm.reacquisition.locked and w.cmd.omega == pytest.approx(follow.omega * k)
     # one invalid row (within invalid_grace): the next consistent row steers by vision again
     w.tick(headland())
     blind = abs(w.cmd.omega - follow.omega * k) > 0.05
@@ -257,7 +257,7 @@ def test_vision_lost_while_acquiring_needs_a_new_streak_to_steer_again():
     # longer than invalid_grace without a good row: vision is lost, one row does not steer
     for _ in range(8):
         w.tick(headland())
-    assert not w.sm._acq_locked
+    assert not w.sm.reacquisition.locked
     w.tick(off())
     assert abs(w.cmd.omega - follow.omega * k) > 0.05
     for _ in range(2):                                  # a full streak again: steering
