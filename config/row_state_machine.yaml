@@ -85,8 +85,9 @@ row_jump_after: 1.0
 # docs/control.md). [frames, >= 1]
 exit_confirm_frames: 3
 
-# end-of-row frames (shifts 3 right after good rows with the end in view) hold the follow twist up
-# to this long after the last good row, to confirm the end of row. [s, [0, 5]]
+# end-of-row frames (shifts 3 after good rows with the end in view, fewer than abort_frames full
+# rows since) hold the follow twist up to this long after the last good row with the end in view,
+# to confirm the end of row. [s, [0, 5]]
 end_hold: 1.0
 
 # consecutive good full-length rows (shifts 0) while EXITING -> FOLLOWING (a false end of row).

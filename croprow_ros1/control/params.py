@@ -524,9 +524,10 @@ class StateMachineParams:
     exit_confirm_frames: int = param(3, "consecutive fresh rows with eor_detected (anchor "
                                         "shifted) to start EXITING (measured, docs/control.md)",
                                      "frames", lo=1)
-    end_hold: float = param(1.0, "end-of-row frames (shifts 3 right after good rows with the "
-                                 "end in view) hold the follow twist up to this long after the "
-                                 "last good row, to confirm the end of row", "s", lo=0.0, hi=5.0)
+    end_hold: float = param(1.0, "end-of-row frames (shifts 3 after good rows with the end in "
+                                 "view, fewer than abort_frames full rows since) hold the follow "
+                                 "twist up to this long after the last good row with the end in "
+                                 "view, to confirm the end of row", "s", lo=0.0, hi=5.0)
     abort_frames: int = param(3, "consecutive good full-length rows (shifts 0) while EXITING -> "
                                  "FOLLOWING (a false end of row)", "frames", lo=1)
     abort_past_end: float = param(0.0, "the false-end abort (abort_frames full rows while "

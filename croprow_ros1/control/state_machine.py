@@ -14,12 +14,14 @@ is the fraction of good rows among the CropRows that arrived in the last ``good_
 - WAITING   -> FOLLOWING  ``acquire_frames`` consecutive good rows and share >= ``stop_share``
 - FOLLOWING -> EXITING    ``exit_confirm_frames`` consecutive fresh rows with the filtered EOR in
                           the exit band (``eor_detected`` set, shifts >= 1), and a good row with
-                          the end in view (shifts >= 1) within ``end_hold``; omega_EOR and v
+                          the end in view (shifts >= 1) within ``end_hold``, fewer than
+                          ``abort_frames`` good full-length rows since (one such row amid the
+                          row's end is no row going on); omega_EOR and v
                           are the follow command then. The scan reaches the band [2h, 3h] when
                           every anchor band fails (shifts 3): such *end-of-row frames* right
-                          after good rows with the end in view hold the follow twist up to
-                          ``end_hold`` and do not count in the share, while the end of row is
-                          confirmed
+                          after good rows with the end in view (the same test) hold the follow
+                          twist up to ``end_hold`` and do not count in the share, while the end
+                          of row is confirmed
 - EXITING   -> FOLLOWING  ``abort_frames`` consecutive good full-length rows (shifts 0: the
                           anchor band at the image top finds the row): the rows continue ahead,
                           the end of row was false (a gap); only until the camera's nearest
@@ -205,7 +207,8 @@ class RowStateMachine:
         self._resume = RowState.WAITING
         self._last_row = -math.inf        # newest fresh CropRow [stamp]
         self._last_good = -math.inf       # newest good row [stamp]
-        self._last_good_shifts = 0        # its anchor shifts (>= 1: the row's end is in view)
+        self._last_end_good = -math.inf   # newest good row with the end in view (shifts >= 1)
+        self._full_since_end = 0          # good full-length rows (shifts 0) since that one
         self._last_full = -math.inf       # newest good full-length row (shifts 0) [stamp]
         self._last_confident = -math.inf  # newest good row at min_confidence (any shifts) [stamp]
         self._last_line: tuple[float, float] | None = None  # the last good row's x at H/2, H-1
@@ -295,9 +298,12 @@ class RowStateMachine:
         if good:
             self._good_streak += 1
             self._last_good = max(self._last_good, min(stamp_f, self._now))
-            self._last_good_shifts = int(_num(getattr(det, "shifts", 0)))
-            if self._last_good_shifts == 0:
+            if int(_num(getattr(det, "shifts", 0))) == 0:
                 self._last_full = max(self._last_full, min(stamp_f, self._now))
+                self._full_since_end += 1
+            else:
+                self._last_end_good = max(self._last_end_good, min(stamp_f, self._now))
+                self._full_since_end = 0
             self._last_line = _line_xs(det)
             if _num(getattr(det, "confidence", math.nan)) >= p.min_confidence:
                 self._last_confident = max(self._last_confident, min(stamp_f, self._now))
@@ -328,8 +334,7 @@ class RowStateMachine:
             elif good:
                 self._aim_turn_in(det)
         elif self._state == RowState.FOLLOWING:
-            if (self._eor_streak >= p.exit_confirm_frames and self._last_good_shifts >= 1
-                    and self._now - self._last_good <= p.end_hold):
+            if self._eor_streak >= p.exit_confirm_frames and self._end_in_view():
                 self._start_exit(det)
         elif self._state == RowState.EXITING:
             if self._abort_streak >= p.abort_frames and not self.past_row_end:
@@ -630,16 +635,22 @@ class RowStateMachine:
         return all(abs(a - b) <= gate for ref in (self._last_line, self._confident_line)
                    for a, b in zip(xs, ref))
 
+    def _end_in_view(self) -> bool:
+        """The row's end was in view lately: a good row with it (shifts >= 1) within
+        ``end_hold``, and fewer than ``abort_frames`` good full-length rows since. One full row
+        amid the row's end (a steep camera over maize 0.9 m before the end: the network drew the
+        row on into the headland for one frame, and the robot stopped in SAFE_STOP short of
+        the end) is no row going on; ``abort_frames`` of them are, as in EXITING."""
+        return (self._now - self._last_end_good <= self.params.end_hold
+                and self._full_since_end < self.params.abort_frames)
+
     def _end_of_row_frame(self, det) -> bool:
         """A frame of the row's end coming down the image: every anchor band failed (shifts 3)
-        with the end of row measured (finite ``eor_raw``), right after good rows whose end was
-        already in view (shifts >= 1) and while FOLLOWING, within ``end_hold`` of the last good
-        row. Not a good row, but it neither counts against the share nor stops the robot before
-        ``end_hold``: the end of row is being confirmed. A sudden shifts-3 frame (a photo, an
-        occlusion) after full rows is no end of row."""
-        return (self._state == RowState.FOLLOWING and det is not None
-                and self._last_good_shifts >= 1
-                and self._now - self._last_good <= self.params.end_hold
+        with the end of row measured (finite ``eor_raw``), while FOLLOWING with the row's end
+        in view lately (``_end_in_view``). Not a good row, but it neither counts against the
+        share nor stops the robot before ``end_hold``: the end of row is being confirmed. A
+        sudden shifts-3 frame (a photo, an occlusion) after full rows is no end of row."""
+        return (self._state == RowState.FOLLOWING and det is not None and self._end_in_view()
                 and _num(getattr(det, "shifts", math.nan)) == FALLBACK_SHIFTS
                 and math.isfinite(_num(getattr(det, "eor_raw", math.nan))))
 

@@ -336,6 +336,26 @@ def test_end_of_row_frames_hold_the_follow_twist_only_after_a_shifted_good_row()
     assert sm.state == RowState.SAFE_STOP
 
 
+def test_a_full_row_amid_the_rows_end_keeps_the_end_in_view_abort_frames_of_them_do_not():
+    # a steep camera over maize 0.9 m before the row's end: shifted rows, one full-length row
+    # (the network drew the row on into the headland), then the row's end in the exit band;
+    # the exit used to wait for a shifted row after it, and the robot stopped short of the end
+    def end_frame():
+        det = RowDetection.invalid(shifts=3)
+        det.eor_raw, det.eor_detected, det.eor_filtered = 300.0, True, 250.0
+        return det
+
+    for fulls, ends in ((1, True), (2, True), (3, False)):   # abort_frames 3 (default)
+        sm = machine(exit_confirm_frames=3, invalid_grace=0.125, end_hold=0.5)
+        t = feed(sm, [good()] * 3 + [good(shifts=2)] * 2 + [good()] * fulls)
+        feed(sm, [end_frame()] * 2, t)                    # 0.125 s: within invalid_grace
+        assert sm.state == RowState.FOLLOWING
+        sm.on_row(end_frame(), t + 2 * DT)                # the third in the band, 0.19 s
+        # the end in view: its frames hold, the exit starts; else (the rows went on) they are
+        # invalid rows for longer than invalid_grace
+        assert sm.state == (RowState.EXITING if ends else RowState.SAFE_STOP), fulls
+
+
 def test_the_row_timeout_is_strict():
     sm = machine(row_timeout=0.25)
     feed(sm, [good()] * 3)                          # the last row at 2 DT
