@@ -506,6 +506,23 @@ def _cmd_row_end(a) -> int:
     return 0
 
 
+def _cmd_slant(a) -> int:
+    import os
+
+    os.environ.setdefault("OMP_NUM_THREADS", "1")
+    from .evaluation import slant
+    from .sim.scenario import load_scenario
+
+    if a.seeds < 1:
+        raise ValueError(f"--seeds must be >= 1, got {a.seeds}")
+    name = Path(a.scenario).stem if a.scenario else "default"
+    s = slant.run(load_scenario(a.scenario), name, a.out, range(a.seed, a.seed + a.seeds),
+                  a.perception, threads=a.threads, model=a.model)
+    print(f"frames: {Path(a.out) / 'frames.csv'}, plot: {Path(a.out) / 'slant.png'}")
+    print(slant.summary_line(name, a.perception, s))
+    return 0
+
+
 def _cmd_synth(a) -> int:
     from .sim.scenario import load_scenario
     from .sim.synth import synthesize
@@ -740,6 +757,19 @@ def build_parser() -> argparse.ArgumentParser:
     re_.add_argument("--quiet", action="store_true", help="no per-trial progress on stderr")
     re_.add_argument("--out", required=True, help="output folder")
     re_.set_defaults(func=_cmd_row_end)
+
+    sl = sub.add_parser("slant", help="how the perception reads the row's direction and offset "
+                        "at base_link as the robot stands turned against it (sim frames at "
+                        "headings -8..8 deg and offsets -5..5 cm): gain and bias of the reading "
+                        "(frames.csv, summary.json, slant.png)")
+    sl.add_argument("--scenario", help="scenario YAML (default: straight 6 m sugar-beet rows)")
+    sl.add_argument("--seed", type=int, default=0, help="first field seed")
+    sl.add_argument("--seeds", type=int, default=4, help="fields (seeds) measured")
+    sl.add_argument("--perception", choices=("unet", "oracle"), default="unet")
+    sl.add_argument("--model", help="model folder or .onnx for --perception unet; default: shipped")
+    sl.add_argument("--threads", type=int, default=1, help="inference threads")
+    sl.add_argument("--out", required=True, help="output folder")
+    sl.set_defaults(func=_cmd_slant)
 
     sy = sub.add_parser("synth", help="render a CRDLD-layout data set (image/, label/) in the simulator")
     sy.add_argument("--n", type=int, required=True, help="number of images")
