@@ -51,13 +51,14 @@ class RowReacquisition:
     """One ACQUIRING: the approach along the target row's line and the entry test.
 
     ``plan``: the headland turn just driven (its row frame and target row); ``target_kappa``:
-    the target row's expected bend (``next_row_curvature``); ``now``: the start [s]."""
+    the target row's expected bend (``next_row_curvature``); ``now``: the start [s]. The rows
+    go on the ground with the state machine's ``camera`` and ``mounting`` of each call (the
+    node updates them from camera_info and tf)."""
 
-    def __init__(self, plan: TurnPlan, params: StateMachineParams, camera: CameraIntrinsics,
-                 mounting: CameraMounting, target_kappa: float, now: float):
+    def __init__(self, plan: TurnPlan, params: StateMachineParams, target_kappa: float,
+                 now: float):
         tp = params.turn
         self.plan, self.params = plan, params
-        self.camera, self.mounting = camera, mounting
         speed = min(tp.acquire_speed, params.limits.max_v)
         self.approach_line = LineHold(plan, (plan.turn_x, plan.target_y), math.pi, tp, speed,
                                       params.limits)
@@ -77,18 +78,18 @@ class RowReacquisition:
         self.align_turned = False
         self._reset_detector = False
 
-    def on_row(self, det, good: bool, target: bool, pose, now: float, last_good: float
-               ) -> str | None:
+    def on_row(self, det, good: bool, target: bool, pose, now: float, last_good: float,
+               camera: CameraIntrinsics, mounting: CameraMounting) -> str | None:
         """A fresh or stale CropRow: ``good`` (the state machine's test), ``target`` (good and
         consistent with the target row), ``pose`` the fresh odometry pose or None. Counts the
         consistent rows; returns the entry's description when the last ``acquire_frames`` of
         them are aligned (the row is taken), else None."""
         tp, p = self.params.turn, self.params
         if good and self.aligning and self.align_yaw is None:
-            self._read_rows_direction(det, pose)
+            self._read_rows_direction(det, pose, camera, mounting)
         if target:
             self.streak += 1
-            self.rows.append(self.entry_errors(det))
+            self.rows.append(self.entry_errors(det, camera, mounting))
         else:
             self.streak = 0
             self.rows.clear()
@@ -123,25 +124,27 @@ class RowReacquisition:
                 + (f", the row read as bent R {1 / self.target_kappa:+.0f} m as the last"
                    if bent else ""))
 
-    def entry_errors(self, det) -> tuple[float, float, float, float]:
+    def entry_errors(self, det, camera: CameraIntrinsics, mounting: CameraMounting
+                     ) -> tuple[float, float, float, float]:
         """The entry test's errors of a consistent row: lateral [m] and heading [rad] of the row
         line on the ground at base_link (camera geometry), then the same less what a row bent
         by ``target_kappa`` under a robot on it reads (``bent_row_reading``; inf without a
         bend); a row off the ground fails."""
-        got = row_in_base_link(det, self.camera, self.mounting)
+        got = row_in_base_link(det, camera, mounting)
         if got is None:
             return math.inf, math.inf, math.inf, math.inf
-        bias = (bent_row_reading(self.target_kappa, det, self.camera, self.mounting)
+        bias = (bent_row_reading(self.target_kappa, det, camera, mounting)
                 if self.target_kappa != 0.0 else None)
         if bias is None:
             return got[0], got[1], math.inf, math.inf
         return got[0], got[1], got[0] - bias[0], got[1] - bias[1]
 
-    def _read_rows_direction(self, det, pose) -> None:
+    def _read_rows_direction(self, det, pose, camera: CameraIntrinsics,
+                             mounting: CameraMounting) -> None:
         """The start, standing: a good row's direction on the ground in odom (the rows are
         parallel: a neighbour's is the target row's); ALIGN_MIN_ROWS of them within
         ALIGN_MAX_DEG of the approach line give the yaw to turn onto (their median)."""
-        got = row_in_base_link(det, self.camera, self.mounting)
+        got = row_in_base_link(det, camera, mounting)
         if pose is None or got is None:
             return
         nominal = wrap(self.plan.origin[2] + self.approach_line.heading)  # the line in odom

@@ -961,7 +961,7 @@ class RowStateMachine:
 
     def _start_acquiring(self) -> None:
         plan = self.plan
-        self.reacquisition = RowReacquisition(plan, self.params, self.camera, self.mounting,
+        self.reacquisition = RowReacquisition(plan, self.params,
                                               self._next_row_curvature(plan.step), self._now)
         self.detector_resets += 1
         self._go(RowState.ACQUIRING, f"turn done ({plan.kind}): approaching the row "
@@ -969,17 +969,19 @@ class RowStateMachine:
 
     def _acquire(self, det, good: bool) -> None:
         """A CropRow while ACQUIRING: rows consistent with the target row, until aligned."""
-        tp = self.params.turn
+        tp, acq = self.params.turn, self.reacquisition
+        if acq is None:
+            return
         target = good and self.is_target_row(det, tp.acquire_max_offset,
                                              tp.acquire_max_heading_deg)
-        how = self.reacquisition.on_row(det, good, target, self.odom_pose(), self._now,
-                                        self._last_good)
+        how = acq.on_row(det, good, target, self.odom_pose(), self._now, self._last_good,
+                         self.camera, self.mounting)
         if how is not None:
             # the headland frames of the turn and the approach say nothing about the row now
             # ahead (as after a false end of row)
             self._window = deque(x for x in self._window if x[1])
             self._start_following(f"row {self.rows_done + 1} acquired after "
-                                  f"{self.reacquisition.distance:.2f} m ({how})")
+                                  f"{acq.distance:.2f} m ({how})")
 
     def _next_row_curvature(self, step: int) -> float:
         """The target row's bend ``step`` rows over after the last exit's row line

@@ -19,6 +19,7 @@ from croprow_ros1.control.turn_in import TURN_IN_TOLERANCE_DEG
 from croprow_ros1.perception.detection import RowDetection
 
 MOUNT, CAM = CameraMounting(), CameraIntrinsics.d435i_640x480()
+GEOMETRY = (CAM, MOUNT)  # the state machine's camera and mounting, passed on each row
 PARAMS = StateMachineParams(turn=TurnParams(rows=2))
 
 
@@ -30,7 +31,7 @@ def at_turn_end(kappa=0.0):
     """A re-acquisition one row over (left) from a row along +x, the robot at the turn's end
     facing back along the target row (odometry pose)."""
     plan = plan_turn((0.0, 0.0, 0.0), 1, -1.5, PARAMS.turn)
-    acq = RowReacquisition(plan, PARAMS, CAM, MOUNT, kappa, now=0.0)
+    acq = RowReacquisition(plan, PARAMS, kappa, now=0.0)
     return acq, plan.to_odom(plan.turn_x, plan.target_y, math.pi)
 
 
@@ -52,7 +53,7 @@ def test_it_stands_reading_the_rows_direction_then_turns_onto_it_and_lays_the_li
     seen = row_in_base_link(det, CAM, MOUNT)[1]
     assert math.degrees(seen) == pytest.approx(4.0, abs=1.5)
     for t in (0.1, 0.2, 0.3):
-        assert acq.on_row(det, True, False, pose, t, t) is None
+        assert acq.on_row(det, True, False, pose, t, t, *GEOMETRY) is None
     assert wrap(acq.align_yaw - pose[2] - seen) == pytest.approx(0.0, abs=1e-9)
     cmd = acq.command(pose, 0.4, *no_follow)
     assert cmd.v == 0.0 and cmd.omega > 0.0                        # on the spot, to the left
@@ -79,19 +80,20 @@ def test_consistent_aligned_rows_are_the_entry_unaligned_ones_steer_by_vision_on
     n = PARAMS.acquire_frames
     off = row(bottom_x=256.0 + 0.15 * 256, top_x=256.0 + 0.15 * 256)  # consistent, off base_link
     for k in range(n):
-        assert acq.on_row(off, True, True, pose, 0.1 * k, 0.1 * k) is None
+        assert acq.on_row(off, True, True, pose, 0.1 * k, 0.1 * k, *GEOMETRY) is None
     assert acq.locked and acq.streak == n
     follow = Twist(0.5, 0.3)
     cmd = acq.command(pose, 0.35, follow, 0.3, 0.3)
     k = PARAMS.turn.acquire_speed / follow.v
     assert (cmd.v, cmd.omega) == pytest.approx((follow.v * k, follow.omega * k))
     # a row that is not the target's breaks the streak; within invalid_grace it stays locked
-    assert acq.on_row(off, True, False, pose, 0.4, 0.3) is None
+    assert acq.on_row(off, True, False, pose, 0.4, 0.3, *GEOMETRY) is None
     assert acq.streak == 0 and acq.locked
-    assert acq.on_row(off, False, False, pose, 0.4 + PARAMS.invalid_grace, 0.3) is None
+    assert acq.on_row(off, False, False, pose, 0.4 + PARAMS.invalid_grace, 0.3, *GEOMETRY) is None
     assert not acq.locked                                          # vision lost
     on = row(bottom_x=258.0, top_x=257.0)
-    got = [acq.on_row(on, True, True, pose, 1.0 + 0.1 * k, 1.0 + 0.1 * k) for k in range(n)]
+    got = [acq.on_row(on, True, True, pose, 1.0 + 0.1 * k, 1.0 + 0.1 * k, *GEOMETRY)
+           for k in range(n)]
     assert got[:-1] == [None] * (n - 1)
     assert got[-1].startswith("lateral -0.") and got[-1].endswith(f"over {n} rows")
 
@@ -103,9 +105,9 @@ def test_a_bent_target_row_is_entered_when_read_as_bent():
     straight, pose = at_turn_end(0.0)
     bent, _ = at_turn_end(-1 / 40.0)
     n = PARAMS.acquire_frames
-    assert [straight.on_row(det, True, True, pose, 0.1 * k, 0.1 * k) for k in range(n)] == \
-        [None] * n                                                  # read straight: not aligned
-    entry = [bent.on_row(det, True, True, pose, 0.1 * k, 0.1 * k) for k in range(n)][-1]
+    rows = [(det, True, True, pose, 0.1 * k, 0.1 * k, *GEOMETRY) for k in range(n)]
+    assert [straight.on_row(*r) for r in rows] == [None] * n      # read straight: not aligned
+    entry = [bent.on_row(*r) for r in rows][-1]
     assert entry is not None and entry.endswith("the row read as bent R -40 m as the last")
 
 

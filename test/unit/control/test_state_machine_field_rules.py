@@ -8,7 +8,8 @@ import pytest
 from test_state_machine_field import World as FieldWorld
 
 from croprow_ros1.control import ExitParams, RowState, RowStateMachine, StateMachineParams, Twist
-from croprow_ros1.control.params import TurnParams
+from croprow_ros1.control.headland_turn import row_in_base_link
+from croprow_ros1.control.params import CameraMounting, TurnParams
 from croprow_ros1.perception.detection import RowDetection
 
 DT = 0.05
@@ -233,6 +234,21 @@ def test_the_entry_reason_gives_the_mean_errors_at_base_link():
     # a row line 0.67 cm right of base_link and 0.07 deg off on the ground (camera geometry)
     w.until(RowState.FOLLOWING, lambda: good(bottom_x=259.0, top_x=257.0), limit=5.0)
     assert w.sm.reason.endswith("(lateral -0.7 cm, heading -0.07 deg at base_link over 3 rows)")
+
+
+def test_the_entry_reads_rows_with_the_machines_camera_geometry_of_the_moment():
+    # the node sets the machine's mounting from tf (and the camera from camera_info) at any
+    # time: a re-acquisition under way reads its rows with the new one
+    w = World(rows=2)
+    w.to_exit_end()
+    w.until(RowState.ACQUIRING, headland)
+    w.sm.mounting = CameraMounting(height=1.3)
+    row = good(bottom_x=259.0, top_x=257.0)
+    lat, head = row_in_base_link(row, w.sm.camera, w.sm.mounting)
+    assert round(100 * lat, 1) != -0.7                   # not the default mounting's reading
+    w.until(RowState.FOLLOWING, lambda: row, limit=5.0)
+    assert w.sm.reason.endswith(f"(lateral {100 * lat:+.1f} cm, heading {math.degrees(head):+.2f} "
+                                "deg at base_link over 3 rows)")
 
 
 def test_vision_lost_while_acquiring_needs_a_new_streak_to_steer_again():
