@@ -28,9 +28,9 @@ def row(bottom_x=256.0, top_x=256.0):
 
 
 def at_turn_end(kappa=0.0):
-    """A re-acquisition one row over (left) from a row along +x, the robot at the turn's end
-    facing back along the target row (odometry pose)."""
-    plan = plan_turn((0.0, 0.0, 0.0), 1, -1.5, PARAMS.turn)
+    """A re-acquisition one row over (left) from a row whose frame lies at (1, 2) turned 0.6 rad
+    in odom, the robot at the turn's end facing back along the target row (odometry pose)."""
+    plan = plan_turn((1.0, 2.0, 0.6), 1, -1.5, PARAMS.turn)
     acq = RowReacquisition(plan, PARAMS, kappa, now=0.0)
     return acq, plan.to_odom(plan.turn_x, plan.target_y, math.pi)
 
@@ -40,6 +40,9 @@ def test_the_target_row_bends_the_other_way_about_the_same_centre():
     assert next_row_curvature(1 / 40.0, -1, 0.5) == pytest.approx(-1 / 40.5)
     assert next_row_curvature(-1 / 40.0, 1, 0.5) == pytest.approx(1 / 40.5)
     assert next_row_curvature(1 / 0.4, 1, 0.5) == 0.0             # the centre within a row
+    assert next_row_curvature(1 / 40.0, 2, 0.5) == pytest.approx(-1 / 39.0)  # two rows over
+    assert next_row_curvature(1.0, 1, 0.5) == pytest.approx(-2.0)
+    assert next_row_curvature(2.0, 1, 0.5) == 0.0                 # on the centre itself
     assert next_row_curvature(0.0, 1, 0.5) == 0.0
     assert next_row_curvature(math.nan, 1, 0.5) == 0.0
 
@@ -52,6 +55,9 @@ def test_it_stands_reading_the_rows_direction_then_turns_onto_it_and_lays_the_li
     det = row(bottom_x=256.0, top_x=230.0)
     seen = row_in_base_link(det, CAM, MOUNT)[1]
     assert math.degrees(seen) == pytest.approx(4.0, abs=1.5)
+    acq.on_row(det, False, False, pose, 0.05, -math.inf, *GEOMETRY)   # not a good row
+    acq.on_row(det, True, False, None, 0.05, 0.05, *GEOMETRY)         # no fresh odometry
+    assert acq.align_dirs == []
     for t in (0.1, 0.2, 0.3):
         assert acq.on_row(det, True, False, pose, t, t, *GEOMETRY) is None
     assert wrap(acq.align_yaw - pose[2] - seen) == pytest.approx(0.0, abs=1e-9)
@@ -73,6 +79,9 @@ def test_without_a_direction_read_in_time_it_approaches_on_the_turns_line():
     cmd = acq.command(pose, ALIGN_LOOK_S + 0.1, Twist(0.0, 0.0), -math.inf, -math.inf)
     assert not acq.aligning and cmd.v == pytest.approx(PARAMS.turn.acquire_speed)
     assert acq.approach_line.heading == math.pi and not acq.take_detector_reset()
+    for t in (0.7, 0.8, 0.9):                                     # rows after it: too late
+        acq.on_row(row(top_x=230.0), True, False, pose, t, t, *GEOMETRY)
+    assert acq.align_yaw is None and acq.align_dirs == []
 
 
 def test_consistent_aligned_rows_are_the_entry_unaligned_ones_steer_by_vision_only():
@@ -86,6 +95,8 @@ def test_consistent_aligned_rows_are_the_entry_unaligned_ones_steer_by_vision_on
     cmd = acq.command(pose, 0.35, follow, 0.3, 0.3)
     k = PARAMS.turn.acquire_speed / follow.v
     assert (cmd.v, cmd.omega) == pytest.approx((follow.v * k, follow.omega * k))
+    # a follow twist older than the last good row is not the rows': the approach line
+    assert acq.command(pose, 0.35, follow, 0.3 - 0.5, 0.3) == acq.approach_line.command(*pose)
     # a row that is not the target's breaks the streak; within invalid_grace it stays locked
     assert acq.on_row(off, True, False, pose, 0.4, 0.3, *GEOMETRY) is None
     assert acq.streak == 0 and acq.locked
@@ -109,6 +120,10 @@ def test_a_bent_target_row_is_entered_when_read_as_bent():
     assert [straight.on_row(*r) for r in rows] == [None] * n      # read straight: not aligned
     entry = [bent.on_row(*r) for r in rows][-1]
     assert entry is not None and entry.endswith("the row read as bent R -40 m as the last")
+    # the straight reading, then the same less what the bent row reads under a robot on it
+    lat, head = row_in_base_link(det, CAM, MOUNT)
+    errors = bent.entry_errors(det, CAM, MOUNT)
+    assert errors[:2] == (lat, head) and abs(errors[2]) < abs(lat)
 
 
 def test_it_fails_beyond_the_acquire_distance_or_off_the_target_row_line():
