@@ -30,6 +30,18 @@ from .params import CameraIntrinsics, CameraMounting, ExitParams
 #: them either way (docs/sim.md "Sparse rows on a bend")
 BEND_AGREEMENT = 0.2
 
+#: line exit, any span: a bend must also show in the rows seen before the robot's last
+#: BEND_HOLDOUT_M [m] (the row-end zone, where the rows read worst: the network follows the last
+#: plants, draws the row on past its end): their parabola bends the same way by at least
+#: BEND_HOLDOUT_AGREEMENT of it (when they span at least BEND_HOLDOUT_MIN_SPAN [m]; fewer say
+#: nothing and the short-span rules, ``line_bend_min_span``, decide alone). A
+#: row's bend is the row's over its length; one that only the last metre's rows make is
+#: theirs (measured on 121 recorded exit starts of the held-out sets: 2 false bends of 16 and
+#: 4 cm dropped, every true bend kept; docs/sim.md "Held-out fuzz at seed 15000")
+BEND_HOLDOUT_M = 1.0
+BEND_HOLDOUT_MIN_SPAN = 1.5
+BEND_HOLDOUT_AGREEMENT = 0.5
+
 Pose = Tuple[float, float, float]  # odometry (x [m], y [m], yaw [rad])
 
 
@@ -73,11 +85,11 @@ class FollowedRowMemory:
             hist.popleft()
 
     def followed(self, pose: Pose, dist: float, max_jump: float,
-                 before: Pose | None = None) -> list:
+                 before: Pose | None = None, skip: float = 0.0) -> list:
         """The followed row's segments seen within ``dist`` of ``pose`` (``followed_row_segments``:
         a row more than ``max_jump`` from the newest ones is another row); with ``before``
         (x, y, heading in odom) only the segments that end before that point along that
-        heading."""
+        heading; with ``skip`` only those seen at least that far from ``pose``."""
         c, s_ = (math.cos(before[2]), math.sin(before[2])) if before is not None else (0.0, 0.0)
 
         def ahead(seg) -> bool:
@@ -86,8 +98,17 @@ class FollowedRowMemory:
 
         return followed_row_segments(
             [seg for q, seg in self._hist
-             if math.hypot(pose[0] - q[0], pose[1] - q[1]) <= dist and not ahead(seg)],
+             if skip <= math.hypot(pose[0] - q[0], pose[1] - q[1]) <= dist and not ahead(seg)],
             max_jump)
+
+    def _bend_held(self, pose: Pose, ep: ExitParams, before: Pose | None, kappa: float) -> bool:
+        """The bend ``kappa`` also shows in the rows seen before the last BEND_HOLDOUT_M."""
+        older = fit_row_curve(self.followed(pose, line_window(ep), ep.line_row_jump, before,
+                                            skip=BEND_HOLDOUT_M))
+        if older is None or older.s_max - older.s_min < BEND_HOLDOUT_MIN_SPAN:
+            return True  # too few older rows to say: the span rules decide (line_bend_min_span)
+        k_old = older.point(older.along(pose[0], pose[1]))[3]
+        return k_old * kappa > 0 and abs(k_old) >= BEND_HOLDOUT_AGREEMENT * abs(kappa)
 
     def fit(self, pose: Pose, ep: ExitParams, bend_to_end: float = 0.0,
             before: Pose | None = None) -> tuple[RowLine | None, str]:
@@ -98,7 +119,8 @@ class FollowedRowMemory:
         segments' or ``bend_to_end`` [m] ahead, the exit's first frame's own end of row on the
         ground). Below ``line_curve_span`` a bend also needs the rows' own directions to turn
         with it, and below ``line_bend_min_span`` (a start mid-row, a short row) there is no
-        bend. Otherwise the line is straight: on the parabola's tangent there (no lag behind a
+        bend; at any span it must show in the rows seen before the last BEND_HOLDOUT_M too
+        (``_bend_held``). Otherwise the line is straight: on the parabola's tangent there (no lag behind a
         bend or the odometry's yaw drift) where the rows span ``line_curve_span`` or the
         parabola read a bend the directions did not confirm; else (a short row read straight)
         through the rows of the last ``line_distance``, less noisy than the tangent.
@@ -129,6 +151,8 @@ class FollowedRowMemory:
         if bent and not long_span:
             turn = direction_curvature(segs, curve.line)
             bent = turn * kappa > 0 and abs(turn) >= BEND_AGREEMENT * abs(kappa)
+        if bent:
+            bent = self._bend_held(pose, ep, before, kappa)
         if bent:
             # up to the farthest row point seen: the segments' farthest point or the row's
             # end in the exit's first frame (its raw end of row, never beyond the filtered
