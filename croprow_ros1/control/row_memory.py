@@ -34,10 +34,10 @@ BEND_AGREEMENT = 0.2
 #: BEND_HOLDOUT_M [m] (the row-end zone, where the rows read worst: the network follows the last
 #: plants, draws the row on past its end): their parabola bends the same way by at least
 #: BEND_HOLDOUT_AGREEMENT of it (when they span at least BEND_HOLDOUT_MIN_SPAN [m]; fewer say
-#: nothing and the short-span rules, ``line_bend_min_span``, decide alone). A
-#: row's bend is the row's over its length; one that only the last metre's rows make is
-#: theirs (measured on 121 recorded exit starts of the held-out sets: 2 false bends of 16 and
-#: 4 cm dropped, every true bend kept; docs/sim.md "Held-out fuzz at seed 15000")
+#: nothing and the short-span rules, ``line_bend_min_span``, decide alone). A row's bend is
+#: the row's over its length; one that only the last metre's rows make is theirs (121 recorded
+#: exit starts of the held-out sets: two false bends dropped, 16.3 -> 8.1 and 4.2 -> 0.8 cm
+#: after the halt, every true bend kept; docs/sim.md "Held-out fuzz at seed 15000")
 BEND_HOLDOUT_M = 1.0
 BEND_HOLDOUT_MIN_SPAN = 1.5
 BEND_HOLDOUT_AGREEMENT = 0.5
@@ -120,10 +120,10 @@ class FollowedRowMemory:
         ground). Below ``line_curve_span`` a bend also needs the rows' own directions to turn
         with it, and below ``line_bend_min_span`` (a start mid-row, a short row) there is no
         bend; at any span it must show in the rows seen before the last BEND_HOLDOUT_M too
-        (``_bend_held``). Otherwise the line is straight: on the parabola's tangent there (no lag behind a
-        bend or the odometry's yaw drift) where the rows span ``line_curve_span`` or the
-        parabola read a bend the directions did not confirm; else (a short row read straight)
-        through the rows of the last ``line_distance``, less noisy than the tangent.
+        (``_bend_held``). Otherwise the line is straight: on the parabola's tangent there (no
+        lag behind a bend or the odometry's yaw drift) where the rows span ``line_curve_span``
+        or the parabola read a bend the other tests did not confirm; else (a short row read
+        straight) through the rows of the last ``line_distance``, less noisy than the tangent.
         Doubtful (None) when the line lies more than ``line_max_offset`` from the robot or
         ``line_max_heading_deg`` off its yaw. ``before``: only the rows seen before that point
         (``followed``: a row's end measured before, the headland's rows beyond it)."""
@@ -162,8 +162,8 @@ class FollowedRowMemory:
             # probes of 2026-12-15 16:30-17:45")
             line = RowLine(x, y, h, kappa, max(0.0, curve.s_max - s0, bend_to_end))
         elif long_span or read_bent:
-            # a bend the rows' directions did not confirm (sparse rows: few plants in view) takes
-            # the tangent too: were it the row's, the chord through line_distance would lag its
+            # a bend the rows' directions (sparse rows: few plants in view) or the older rows
+            # did not confirm takes the tangent too: were it the row's, the chord through line_distance would lag its
             # direction at the robot by half its length (R -30 m, 6 m rows: 4.7 deg, 17-24 cm
             # after the halt); were it noise, the tangent is off by its slope error at the robot
             line = RowLine(x, y, h)
